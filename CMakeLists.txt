@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.18)
+project(vecset VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(VECSET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(VECSET_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# A runtime-only build needs LibTorch and header-only libraries alone (for machines without the
+# Debian -dev packages of Embree, assimp and friends): mesh I/O falls back to glTF/OBJ/PLY readers
+# of our own and rendering to a software ray caster.
+option(VECSET_RUNTIME_ONLY "Build without Embree/assimp/GoogleTest/benchmark" OFF)
+
+find_package(Torch REQUIRED)
+find_package(Threads REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+
+if(NOT VECSET_RUNTIME_ONLY)
+  find_package(embree 3 REQUIRED)
+  set(VECSET_HAVE_ASSIMP 1)
+  find_package(assimp REQUIRED)
+  find_package(TinyGLTF QUIET)
+else()
+  set(VECSET_BUILD_TESTS OFF)
+  set(VECSET_BUILD_BENCH OFF)
+endif()
+
+# Header-only third-party search paths (stb, tinygltf, nanoflann, CLI11, httplib).
+set(VECSET_THIRD_PARTY_INCLUDE /usr/include/stb CACHE STRING "extra include dirs for header-only libs")
+
+include(cmake/VecsetTarget.cmake)
+
+add_subdirectory(src)
+add_subdirectory(apps)
+if(VECSET_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(VECSET_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

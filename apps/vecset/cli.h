@@ -1,0 +1,27 @@
+// The vecset program: git-style subcommands, each defined in its own cmd_*.cpp and registered at
+// start-up. Commands throw vecset::Error; main() turns it into a message and an exit code.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+namespace vecset::cli {
+
+// Options every command shares (set on the root command).
+struct Globals {
+  int threads = 0;  // 0: LibTorch default
+  bool verbose = false;
+  bool quiet = false;
+};
+Globals& globals();
+
+using Setup = std::function<void(CLI::App& root)>;
+
+// A static Registrar in each command file adds its subcommand to the root app.
+struct Registrar {
+  Registrar(const char* name, Setup setup);
+};
+
+}  // namespace vecset::cli

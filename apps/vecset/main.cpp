@@ -1,0 +1,58 @@
+#include <torch/torch.h>
+
+#include <cstdio>
+#include <map>
+
+#include "cli.h"
+#include "core/error.h"
+#include "core/log.h"
+
+namespace vecset::cli {
+
+Globals& globals() {
+  static Globals g;
+  return g;
+}
+
+static std::map<std::string, Setup>& registry() {
+  static std::map<std::string, Setup> r;
+  return r;
+}
+
+Registrar::Registrar(const char* name, Setup setup) { registry()[name] = std::move(setup); }
+
+}  // namespace vecset::cli
+
+int main(int argc, char** argv) {
+  using namespace vecset;
+  CLI::App app{"vecset: VecSet 3D generative models and VecSet-Edit, native C++"};
+  app.require_subcommand(1);
+  auto& g = cli::globals();
+  app.add_option("--threads", g.threads, "CPU threads for LibTorch (0: default)");
+  app.add_flag("-v,--verbose", g.verbose, "debug logging");
+  app.add_flag("-q,--quiet", g.quiet, "warnings and errors only");
+  app.parse_complete_callback([&g] {
+    if (g.verbose) log::set_level(log::Level::kDebug);
+    if (g.quiet) log::set_level(log::Level::kWarn);
+    if (g.threads > 0) {
+      torch::set_num_threads(g.threads);
+      torch::set_num_interop_threads(1);
+    }
+  });
+  for (auto& [name, setup] : cli::registry()) setup(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "vecset: %s: %s\n", error_code_name(e.code()), e.what());
+    return e.exit_code();
+  } catch (const c10::Error& e) {
+    std::fprintf(stderr, "vecset: tensor error: %s\n", e.what_without_backtrace());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vecset: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

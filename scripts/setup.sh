@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Installs the Debian packages vecset builds and runs with, then configures and builds it.
+# Usage: bash scripts/setup.sh [build-dir]   (default: build)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${1:-build}
+PKGS=(cmake ninja-build g++ pkg-config
+      libtorch-dev libopenblas0-pthread
+      nlohmann-json3-dev libstb-dev libcli11-dev libtinygltf-dev libassimp-dev
+      libembree-dev libnanoflann-dev libeigen3-dev libspdlog-dev libfmt-dev
+      libgtest-dev libgmock-dev libbenchmark-dev libcpp-httplib-dev)
+missing=()
+for p in "${PKGS[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[setup] installing: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+JOBS=${JOBS:-$(nproc)}
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release
+cmake --build "$BUILD_DIR" -j "$JOBS"

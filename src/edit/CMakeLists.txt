@@ -1,0 +1,1 @@
+vecset_library(NAME edit DEPS vecset_sampling vecset_render)

@@ -1,0 +1,1 @@
+vecset_library(NAME eval DEPS vecset_edit vecset_texture)

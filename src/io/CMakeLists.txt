@@ -1,0 +1,1 @@
+vecset_library(NAME io DEPS vecset_core)

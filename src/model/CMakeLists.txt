@@ -1,0 +1,1 @@
+vecset_library(NAME model DEPS vecset_io)

@@ -1,0 +1,5 @@
+if(VECSET_RUNTIME_ONLY)
+  vecset_library(NAME render DEPS vecset_geometry)
+else()
+  vecset_library(NAME render DEPS vecset_geometry embree DEFS VECSET_HAVE_EMBREE=1)
+endif()

@@ -1,0 +1,1 @@
+vecset_library(NAME texture DEPS vecset_render)

@@ -1,0 +1,1 @@
+vecset_library(NAME train DEPS vecset_eval)
