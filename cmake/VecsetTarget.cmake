@@ -1,6 +1,6 @@
 # vecset_library(NAME <layer> DEPS <targets...> [DEFS <definitions...>]): one static library per folder of src/, built from
-# every .cpp in it. Dependencies point one way: core <- io <- geometry <- render <- model <-
-# sampling <- edit/texture <- eval <- train.
+# every .cpp in it. Dependencies point one way: core <- io <- geometry <- render <- toy;
+# io <- model <- sampling <- edit; render <- texture; edit/texture/toy <- eval <- train.
 function(vecset_library)
   cmake_parse_arguments(ARG "" "NAME" "DEPS;DEFS" ${ARGN})
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)

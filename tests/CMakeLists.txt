@@ -18,6 +18,6 @@ function(vecset_test_dir layer)
   # Labels come from the test-suite name prefix: Unit*, Parity*, E2E*.
   gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
 endfunction()
-foreach(layer core io model sampling geometry render edit texture eval train)
+foreach(layer core io model sampling geometry render toy edit texture eval train)
   vecset_test_dir(${layer})
 endforeach()

@@ -1,0 +1,39 @@
+// A plain image type (float channels in [0, 1], row-major, interleaved) with PNG/JPEG I/O.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace vecset {
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  int channels = 0;          // 1 (grey/mask), 3 (RGB) or 4 (RGBA)
+  std::vector<float> data;   // height * width * channels, values in [0, 1]
+
+  Image() = default;
+  Image(int w, int h, int c, float fill = 0.f) : width(w), height(h), channels(c), data(size_t(w) * h * c, fill) {}
+  bool empty() const { return data.empty(); }
+  float& at(int x, int y, int ch) { return data[(size_t(y) * width + x) * channels + ch]; }
+  float at(int x, int y, int ch) const { return data[(size_t(y) * width + x) * channels + ch]; }
+};
+
+// Reads PNG/JPEG/BMP/TGA (stb_image). Throws kNotFound / kCorrupt naming `what` and the path.
+Image read_image(const std::string& path, const std::string& what = "image");
+// Writes an 8-bit PNG atomically (values clamped to [0, 1] and rounded).
+void write_png(const std::string& path, const Image& image);
+// Encodes an 8-bit PNG into memory.
+std::vector<uint8_t> encode_png(const Image& image);
+
+// Channel conversions: RGBA -> RGB composited over a background colour; any -> 1-channel (mean of
+// RGB, or alpha when `use_alpha`); grey -> RGB.
+Image composite_over(const Image& rgba, float r, float g, float b);
+Image to_grey(const Image& image, bool use_alpha = false);
+Image to_rgb(const Image& image);
+// Places images left to right (heights padded with `fill`), for side-by-side sheets.
+Image hstack(const std::vector<Image>& images, float fill = 1.f);
+Image vstack(const std::vector<Image>& images, float fill = 1.f);
+
+}  // namespace vecset
