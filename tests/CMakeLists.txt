@@ -7,14 +7,13 @@ function(vecset_test_dir layer)
     return()
   endif()
   add_executable(test_${layer} ${_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
-  target_link_libraries(test_${layer} PRIVATE vecset_train GTest::gtest GTest::gmock)
+  target_link_libraries(test_${layer} PRIVATE vecset_${layer} GTest::gtest GTest::gmock)
   target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${layer} PRIVATE
     VECSET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VECSET_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     VECSET_BINARY="${PROJECT_BINARY_DIR}/vecset")
-  add_dependencies(test_${layer} vecset)
   # Labels come from the test-suite name prefix: Unit*, Parity*, E2E*.
   gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
 endfunction()
