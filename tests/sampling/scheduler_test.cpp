@@ -130,7 +130,8 @@ TEST(ParityScheduler, EulerStepsMatchGoldenExactly) {
     EXPECT_EQ(s.sigma(i + 1), g.load(name + ".sigma_next").item<float>()) << name;
     auto prev = s.step(g.load(name + ".model_output"), i, g.load(name + ".sample"));
     auto want = g.load(name + ".prev_sample");
-    EXPECT_LE((prev - want).abs().max().item<float>(), 1e-6f) << name;
+    EXPECT_TRUE(torch::equal(prev, want))
+        << name << ": max diff " << (prev - want).abs().max().item<float>();
   }
 }
 
@@ -140,7 +141,9 @@ TEST(ParityScheduler, ScaleNoiseMatchesGolden) {
   SafeTensors g(dir + "/scheduler/cases.safetensors");
   auto xt = s.scale_noise(g.load("scale_noise.x0"), g.load("scale_noise.timestep"),
                           g.load("scale_noise.noise"));
-  EXPECT_LE((xt - g.load("scale_noise.x_t")).abs().max().item<float>(), 1e-6f);
+  auto want = g.load("scale_noise.x_t");
+  EXPECT_LE((xt - want).abs().max().item<float>(), 1e-6f);
+  EXPECT_TRUE(torch::equal(xt, want)) << (xt - want).abs().max().item<float>();
   auto xt_scalar = s.scale_noise(g.load("scale_noise.x0"), 600.f, g.load("scale_noise.noise"));
   EXPECT_TRUE(torch::equal(xt, xt_scalar));
 }
