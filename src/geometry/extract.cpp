@@ -67,28 +67,38 @@ ScalarGrid empty_grid(int cells, float bmin, float bmax) {
 }
 
 // In-place 3x3x3 box dilation (a voxel is set when any voxel within Chebyshev distance 1 is set),
-// as three separable passes. Out-of-range voxels count as unset.
+// as three separable passes over contiguous runs. Out-of-range voxels count as unset.
 void dilate(std::vector<uint8_t>& m, int64_t n, std::vector<uint8_t>& tmp) {
   tmp.resize(m.size());
-  const int64_t strides[3] = {n * n, n, 1};
-  for (int axis = 0; axis < 3; ++axis) {
-    const int64_t s = strides[axis];
-    const uint8_t* src = m.data();
-    uint8_t* dst = tmp.data();
-    for (int64_t i = 0; i < n; ++i)
-      for (int64_t j = 0; j < n; ++j) {
-        const int64_t base = i * n * n + j * n;
-        for (int64_t k = 0; k < n; ++k) {
-          const int64_t idx = base + k;
-          const int64_t coord = axis == 0 ? i : (axis == 1 ? j : k);
-          uint8_t v = src[idx];
-          if (coord > 0) v |= src[idx - s];
-          if (coord + 1 < n) v |= src[idx + s];
-          dst[idx] = v;
-        }
-      }
-    m.swap(tmp);
+  const int64_t plane = n * n;
+  auto or3 = [](uint8_t* dst, const uint8_t* a, const uint8_t* b, const uint8_t* c, int64_t len) {
+    for (int64_t q = 0; q < len; ++q) dst[q] = a[q] | b[q] | c[q];
+  };
+  // Along i (stride n * n): whole planes.
+  for (int64_t i = 0; i < n; ++i) {
+    const uint8_t* mid = m.data() + i * plane;
+    or3(tmp.data() + i * plane, mid, i > 0 ? mid - plane : mid, i + 1 < n ? mid + plane : mid,
+        plane);
   }
+  // Along j (stride n): whole rows.
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t j = 0; j < n; ++j) {
+      const uint8_t* mid = tmp.data() + i * plane + j * n;
+      or3(m.data() + i * plane + j * n, mid, j > 0 ? mid - n : mid, j + 1 < n ? mid + n : mid, n);
+    }
+  // Along k (stride 1).
+  for (int64_t r = 0; r < plane; ++r) {
+    const uint8_t* src = m.data() + r * n;
+    uint8_t* dst = tmp.data() + r * n;
+    if (n == 1) {
+      dst[0] = src[0];
+      continue;
+    }
+    dst[0] = src[0] | src[1];
+    for (int64_t k = 1; k + 1 < n; ++k) dst[k] = src[k - 1] | src[k] | src[k + 1];
+    dst[n - 1] = src[n - 2] | src[n - 1];
+  }
+  m.swap(tmp);
 }
 
 int sign_of(float v) {

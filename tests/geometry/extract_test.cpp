@@ -222,6 +222,33 @@ TEST(UnitExtract, CoarseToFineMatchesDenseWithFarFewerQueries) {
   EXPECT_GT(rc.marching.nan_cells, 0);  // unknown voxels away from the surface
 }
 
+TEST(UnitExtract, QueryCountsFollowTheReferenceBandAndDilation) {
+  // A plane x = -0.06 on the ladder 8 -> 16 -> 32 over [-1.005, 1.005]: every mark depends on the
+  // x index only, so each level queries whole index planes (17^2 or 33^2 points each).
+  auto f = [](const Vec3& p) { return -0.06f - p.x(); };
+  ExtractOptions opt;
+  opt.resolutions = {8, 16, 32};
+  opt.band = 0.f;
+  auto r = extract_mesh(batched(f), opt);
+  ASSERT_EQ(r.levels.size(), 3u);
+  // Level 0: 9^3. Sign change at coarse x-index 3|4, dilated twice: 1..6; fine 2..12 even,
+  // dilated once: 1..13 -> 13 planes.
+  EXPECT_EQ(r.levels[0].queries, 9 * 9 * 9);
+  EXPECT_EQ(r.levels[1].queries, 13 * 17 * 17);
+  // Level 1: sign change at 7|8 (the border of the known slab does not count); last level, no
+  // coarse dilation: fine 14 and 16, dilated twice: 12..18 -> 7 planes.
+  EXPECT_EQ(r.levels[2].queries, 7 * 33 * 33);
+  for (const auto& v : r.mesh.vertices) ASSERT_NEAR(v.x(), -0.06f, 1e-5f);
+
+  // |value| < band marks too: level 0 marks x-index 2..5 -> dilated 0..7 -> fine 0..15;
+  // level 1 marks 4..11 -> fine 8..22 -> dilated twice 6..24.
+  opt.band = 0.5f;
+  r = extract_mesh(batched(f), opt);
+  EXPECT_EQ(r.levels[1].queries, 16 * 17 * 17);
+  EXPECT_EQ(r.levels[2].queries, 19 * 33 * 33);
+  EXPECT_EQ(r.queries, 9 * 9 * 9 + 16 * 17 * 17 + 19 * 33 * 33);
+}
+
 TEST(UnitExtract, BoxThroughTheBandAndReferenceScale) {
   const Vec3 half(0.45f, 0.25f, 0.35f);
   auto f = [&](const Vec3& p) { return box_sdf(p, half); };
