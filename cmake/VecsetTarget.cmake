@@ -20,4 +20,13 @@ function(vecset_library)
   target_compile_definitions(${_target} PUBLIC ${ARG_DEFS})
   target_compile_options(${_target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   set_target_properties(${_target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  vecset_use_pch(${_target})
+endfunction()
+
+# Every target shares the one precompiled header of vecset_core (LibTorch, JSON, STL): building it
+# once per build folder instead of once per target saves minutes on a small machine.
+function(vecset_use_pch target)
+  if(NOT target STREQUAL "vecset_core")
+    target_precompile_headers(${target} REUSE_FROM vecset_core)
+  endif()
 endfunction()

@@ -9,6 +9,9 @@ function(vecset_test_dir layer)
   add_executable(test_${layer} ${_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
   target_link_libraries(test_${layer} PRIVATE vecset_${layer} GTest::gtest GTest::gmock)
   target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_options(test_${layer} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  set_target_properties(test_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  vecset_use_pch(test_${layer})
   target_compile_definitions(test_${layer} PRIVATE
     VECSET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
