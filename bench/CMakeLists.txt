@@ -5,6 +5,7 @@ foreach(src ${_benches})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE vecset_train benchmark::benchmark benchmark::benchmark_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra -Wno-unused-parameter)
-  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # -fPIC (not -fPIE) so that the shared precompiled header of the libraries stays valid.
+  target_compile_options(${name} PRIVATE -fPIC)
   vecset_use_pch(${name})
 endforeach()

@@ -10,7 +10,8 @@ function(vecset_test_dir layer)
   target_link_libraries(test_${layer} PRIVATE vecset_${layer} GTest::gtest GTest::gmock)
   target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(test_${layer} PRIVATE -Wall -Wextra -Wno-unused-parameter)
-  set_target_properties(test_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # -fPIC (not -fPIE) so that the shared precompiled header of the libraries stays valid.
+  target_compile_options(test_${layer} PRIVATE -fPIC)
   vecset_use_pch(test_${layer})
   target_compile_definitions(test_${layer} PRIVATE
     VECSET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
