@@ -1,0 +1,391 @@
+#include "edit/vecset_edit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <numeric>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "sampling/sampler.h"
+
+namespace vecset::edit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Counts DiT forwards and routes the observer to the conditional row of the batch.
+struct DitRunner {
+  model::TripoSGDiT& dit;
+  int forwards = 0;
+
+  // Guided velocity v = v_u + g (v_c - v_u) (TripoSG CFG, all-zero unconditional embedding);
+  // `observer` (optional) sees the conditional row only.
+  torch::Tensor guided(const torch::Tensor& x, float t, const torch::Tensor& cond, double g,
+                       model::AttentionObserver* observer) {
+    torch::NoGradGuard ng;
+    ++forwards;
+    if (g > 1.0) {
+      if (observer) observer->cond_batch_index = 1;
+      auto xx = torch::cat({x, x}, 0);
+      auto cc = torch::cat({torch::zeros_like(cond), cond}, 0);
+      auto tt =
+          torch::full({2}, t, torch::TensorOptions().dtype(torch::kFloat32).device(x.device()));
+      auto v = dit->forward(xx, tt, cc, observer);
+      auto vu = v.slice(0, 0, 1), vc = v.slice(0, 1, 2);
+      return vu + g * (vc - vu);
+    }
+    if (observer) observer->cond_batch_index = 0;
+    auto tt = torch::full({1}, t, torch::TensorOptions().dtype(torch::kFloat32).device(x.device()));
+    return dit->forward(x, tt, cond, observer);
+  }
+
+  // A conditional-only forward for statistics (the cond row of a CFG batch sees the same maps).
+  void observe_only(const torch::Tensor& x, float t, const torch::Tensor& cond,
+                    model::AttentionObserver* observer) {
+    guided(x, t, cond, 1.0, observer);
+  }
+};
+
+ObservePlan plan_of(const EditParams& p) {
+  ObservePlan plan;
+  plan.blocks.insert(p.observed_blocks.begin(), p.observed_blocks.end());
+  return plan;
+}
+
+// Analysis pass (method doc §1.3): x = scale_noise(V, eps_seed, t_start), then the img2img loop
+// under `cond` while the observers record. `set_step` tells them the step index.
+void analysis_pass(DitRunner& runner, sampling::RectifiedFlowScheduler sched,
+                   const torch::Tensor& V, const torch::Tensor& cond, const AnalysisPass& pass,
+                   int num_steps, model::AttentionObserver* observer,
+                   const std::function<void(int)>& set_step, const std::string& stage,
+                   const EditProgress& progress) {
+  sched.set_timesteps(num_steps);
+  const int start = sampling::RectifiedFlowScheduler::img2img_start(num_steps, pass.strength);
+  VECSET_CHECK(start < num_steps, ErrorCode::kUsage, stage, ": strength ", pass.strength,
+               " leaves no denoising step");
+  sched.set_begin_index(start);
+  auto noise = sampling::seeded_noise(V.sizes(), pass.noise_seed, V.options());
+  auto x = sched.scale_noise(V, sched.timestep(start), noise);
+  log::Progress prog(stage, num_steps - start);
+  for (int i = start; i < num_steps; ++i) {
+    set_step(i);
+    auto v = runner.guided(x, sched.timestep(i), cond, pass.guidance, observer);
+    x = sched.step(v, i, x);
+    prog.step(i - start + 1);
+    if (progress) progress(stage, i - start + 1, num_steps - start);
+  }
+}
+
+void check_selection(const TokenSet& tokens, int64_t n, double max_fraction, const char* what) {
+  if (tokens.empty())
+    fail(ErrorCode::kInvalidInput, what,
+         " selected no token: the mask may not cover the object in the source view, or the "
+         "thresholds are too strict");
+  if (static_cast<double>(tokens.size()) > max_fraction * static_cast<double>(n))
+    fail(ErrorCode::kInvalidInput, what, " selected ", tokens.size(), " of ", n,
+         " tokens (nearly everything): the mask may cover most of the object; a local edit needs "
+         "a smaller mask");
+}
+
+torch::Tensor index_tensor(const TokenSet& s, const torch::Device& device) {
+  return torch::tensor(std::vector<int64_t>(s.begin(), s.end()), torch::kInt64).to(device);
+}
+
+}  // namespace
+
+const char* preset_name(Preset p) {
+  return p == Preset::kPaper ? "paper" : "official";
+}
+
+Preset parse_preset(const std::string& name) {
+  if (name == "paper") return Preset::kPaper;
+  if (name == "official") return Preset::kOfficial;
+  fail(ErrorCode::kUsage, "--preset must be 'paper' or 'official', got '", name, "'");
+}
+
+EditParams EditParams::preset_params(Preset preset, int num_dit_blocks) {
+  EditParams p;
+  p.preset = preset;
+  if (preset == Preset::kOfficial) {
+    // Method doc §1.1-§3: blocks 0..L-2 observed, per-step top-8, KL-restricted-to-mask seed
+    // score, bottom-p gating, x3 duplication, strength 0.9, CFG 15 (seeding) and 7.5, pruning at
+    // edit step 5 on the maps of that step's own forward.
+    for (int b = 0; b < std::max(1, num_dit_blocks - 1); ++b) p.observed_blocks.push_back(b);
+    p.seeding = {SelectionRule::kOfficial, 8, 0.2, 0.2, 0.7, 1.0};
+    p.gating = {SelectionRule::kOfficial, 0.5, 0.5, 1.0, 0.1};
+    p.pruning_seeding = {SelectionRule::kOfficial, 8, 0.2, 0.1, 0.7, 1.0};
+    p.pruning_gating = {SelectionRule::kOfficial, 0.1, 0.5, 1.0, 0.1};
+    p.seeding_pass = {0.5, 15.0, 50};
+    p.gating_pass = {0.2, 7.5, 50};
+    p.repaint_strength = 0.9;
+    p.edit_guidance = 7.5;
+    p.duplicate_editable = 3;
+    p.pruning_step = 5;
+    p.pruning_maps_after_update = false;
+    p.gate_condition_tokens = true;
+  } else {
+    // Paper §4 and App. B/D: masked attention mass, global top-K informative layers (K = 8),
+    // tau = alpha * mean(Top10%) with alpha_I = 0.7 and alpha_A = 0.5 read as fractions (the
+    // literal alpha/100 is alpha_scale = 0.01), T_repaint 0.7, T_pruning 0.6 (step 5 of the
+    // 35-step loop), CFG 10 everywhere, pruning on the maps of V_RP^(t - dt), no duplication.
+    p.seeding = {SelectionRule::kPaper, 8, 0.1, 0.2, 0.7, 1.0};
+    p.gating = {SelectionRule::kPaper, 0.5, 0.5, 1.0, 0.1};
+    p.pruning_seeding = p.seeding;
+    p.pruning_gating = p.gating;
+    p.seeding_pass = {0.5, 10.0, 50};
+    p.gating_pass = {0.2, 10.0, 50};
+    p.repaint_strength = 0.7;
+    p.edit_guidance = 10.0;
+    p.duplicate_editable = 1;
+    p.pruning_step = 5;
+    p.pruning_maps_after_update = true;
+    p.gate_condition_tokens = false;
+  }
+  return p;
+}
+
+nlohmann::json EditParams::to_json() const {
+  auto seed_json = [](const SeedingParams& s) {
+    return nlohmann::json{{"rule", s.rule == SelectionRule::kPaper ? "paper" : "official"},
+                          {"top_k_layers", s.top_k_layers},
+                          {"top_fraction", s.top_fraction},
+                          {"beta", s.beta},
+                          {"alpha", s.alpha},
+                          {"alpha_scale", s.alpha_scale}};
+  };
+  auto gate_json = [](const GatingParams& g) {
+    return nlohmann::json{{"rule", g.rule == SelectionRule::kPaper ? "paper" : "official"},
+                          {"cut_off_p", g.cut_off_p},
+                          {"alpha", g.alpha},
+                          {"alpha_scale", g.alpha_scale},
+                          {"top_fraction", g.top_fraction}};
+  };
+  auto pass_json = [](const AnalysisPass& a) {
+    return nlohmann::json{
+        {"strength", a.strength}, {"guidance", a.guidance}, {"noise_seed", a.noise_seed}};
+  };
+  return {{"preset", preset_name(preset)},
+          {"num_steps", num_steps},
+          {"seeding_pass", pass_json(seeding_pass)},
+          {"gating_pass", pass_json(gating_pass)},
+          {"seeding", seed_json(seeding)},
+          {"gating", gate_json(gating)},
+          {"repaint_strength", repaint_strength},
+          {"edit_guidance", edit_guidance},
+          {"edit_seed", edit_seed},
+          {"duplicate_editable", duplicate_editable},
+          {"pruning_step", pruning_step},
+          {"pruning_maps_after_update", pruning_maps_after_update},
+          {"gate_condition_tokens", gate_condition_tokens},
+          {"pruning_seeding", seed_json(pruning_seeding)},
+          {"pruning_gating", gate_json(pruning_gating)},
+          {"observed_blocks", observed_blocks},
+          {"use_gating", use_gating},
+          {"use_pruning", use_pruning},
+          {"max_editable_fraction", max_editable_fraction}};
+}
+
+nlohmann::json EditResult::report() const {
+  nlohmann::json t = nlohmann::json::object();
+  double total = 0;
+  for (const auto& s : timings) {
+    t[s.stage] = s.seconds;
+    total += s.seconds;
+  }
+  t["total"] = total;
+  return {{"tokens",
+           {{"source", static_cast<int64_t>(editable.size() + preserved.size())},
+            {"seeds", seeds.size()},
+            {"editable", editable.size()},
+            {"preserved", preserved.size()},
+            {"pruning_conflict", pruning_conflict.size()},
+            {"pruning_condition", pruning_condition.size()},
+            {"pruned", pruned},
+            {"output", latents.defined() ? latents.size(1) : 0}}},
+          {"thresholds", {{"seeding", seeding_threshold}, {"gating", gating_threshold}}},
+          {"seeding_layers", seeding_layers},
+          {"dit_forwards", dit_forwards},
+          {"statistics_bytes_peak", stats_bytes_peak},
+          {"seconds", t}};
+}
+
+Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
+                        const torch::Tensor& V, const torch::Tensor& cond_S,
+                        const torch::Tensor& mask_S, const EditParams& p,
+                        const EditProgress& progress) {
+  VECSET_CHECK(V.dim() == 3 && V.size(0) == 1, ErrorCode::kShape, "latents must be [1, N, C], got ",
+               V.sizes());
+  const int64_t N = V.size(1);
+  DitRunner runner{dit};
+  Selection sel;
+  // Mask-guided Token Seeding (eq. a_M, a~_M, V_I): cross attention on I_S.
+  {
+    CrossStatsObserver cross(mask_S, plan_of(p));
+    analysis_pass(
+        runner, scheduler, V, cond_S, p.seeding_pass, p.num_steps, &cross,
+        [&](int s) { cross.set_step(s); }, "seeding", progress);
+    sel.seeding = token_seeding(cross.stats(), p.seeding);
+    sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, cross.bytes());
+  }
+  check_selection(sel.seeding.tokens, N, p.max_editable_fraction, "token seeding");
+  // Attention-aligned Token Gating (eq. a_self, a~_self, V_A) with V_ref = V_I.
+  if (p.use_gating) {
+    SelfMassObserver self(sel.seeding.tokens, plan_of(p));
+    analysis_pass(
+        runner, scheduler, V, cond_S, p.gating_pass, p.num_steps, &self,
+        [&](int s) { self.set_step(s); }, "gating", progress);
+    sel.gating = token_gating(self.stats(), sel.seeding.tokens, p.gating);
+    sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, self.bytes());
+    sel.editable = sel.gating.tokens;
+  } else {
+    sel.editable = sel.seeding.tokens;
+  }
+  check_selection(sel.editable, N, p.max_editable_fraction, "token selection");
+  sel.dit_forwards = runner.forwards;
+  return sel;
+}
+
+EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
+                        const torch::Tensor& V, const torch::Tensor& cond_S,
+                        const torch::Tensor& cond_E, const torch::Tensor& mask_S,
+                        const torch::Tensor& mask_E, const EditParams& p,
+                        const std::optional<TokenSet>& editable_override,
+                        const EditProgress& progress) {
+  torch::NoGradGuard ng;
+  VECSET_CHECK(V.dim() == 3 && V.size(0) == 1, ErrorCode::kShape, "latents must be [1, N, C], got ",
+               V.sizes());
+  VECSET_CHECK(p.duplicate_editable >= 1, ErrorCode::kUsage, "duplicate_editable must be >= 1");
+  const int64_t N = V.size(1);
+  const auto dev = V.device();
+  EditResult r;
+  DitRunner runner{dit};
+
+  // Editable Token Decomposition: V_I = Seeding(V, I_S, M_I), V_E = Gating(V, V_I), V_P = V \ V_E.
+  auto t0 = Clock::now();
+  if (editable_override) {
+    r.editable = *editable_override;
+    check_selection(r.editable, N, 1.0, "the given editable set");
+  } else {
+    Selection sel = select_tokens(dit, scheduler, V, cond_S, mask_S, p, progress);
+    r.seeds = sel.seeding.tokens;
+    r.seeding_threshold = sel.seeding.threshold;
+    r.gating_threshold = sel.gating.threshold;
+    r.seeding_layers = sel.seeding.layers_per_step;
+    r.editable = sel.editable;
+    r.dit_forwards += sel.dit_forwards;
+    r.stats_bytes_peak = sel.stats_bytes_peak;
+  }
+  r.preserved = complement(r.editable, N);
+  r.timings.push_back({"selection", seconds_since(t0)});
+
+  // RePaint in token space (eq. repaint). Token list [V_P ; V_E x dup]; fixed = positions of V_P.
+  t0 = Clock::now();
+  const int64_t nP = static_cast<int64_t>(r.preserved.size());
+  std::vector<torch::Tensor> parts{V.index_select(1, index_tensor(r.preserved, dev))};
+  for (int d = 0; d < p.duplicate_editable; ++d)
+    parts.push_back(V.index_select(1, index_tensor(r.editable, dev)));
+  auto x0 = torch::cat(parts, 1);  // [1, N0, C] clean values
+  auto flex = torch::zeros({1, x0.size(1), 1}, V.options());
+  flex.slice(1, nP).fill_(1.0);  // 1 on editable copies
+
+  sampling::RectifiedFlowScheduler sched = scheduler;
+  sched.set_timesteps(p.num_steps);
+  const int start =
+      sampling::RectifiedFlowScheduler::img2img_start(p.num_steps, p.repaint_strength);
+  VECSET_CHECK(start < p.num_steps, ErrorCode::kUsage, "repaint strength ", p.repaint_strength,
+               " leaves no denoising step");
+  sched.set_begin_index(start);
+  // One fixed noise eps for the whole loop (eps_P of Algorithm 1).
+  auto eps = sampling::seeded_noise(x0.sizes(), p.edit_seed, x0.options());
+  auto x = sched.scale_noise(x0, sched.timestep(start), eps);
+  const int steps = p.num_steps - start;
+  log::Progress prog("edit", steps);
+
+  for (int k = 0; k < steps; ++k) {
+    const int i = start + k;
+    const bool prune_now = p.use_pruning && k == p.pruning_step;
+    const bool maps_now = prune_now && !p.pruning_maps_after_update;
+    const int64_t n_now = x.size(1);
+    TokenSet fixed_pos(nP);
+    std::iota(fixed_pos.begin(), fixed_pos.end(), 0);
+
+    std::unique_ptr<CrossStatsObserver> cross;
+    std::unique_ptr<SelfMassObserver> self_fixed;
+    std::unique_ptr<ObserverFanout> fan;
+    auto attach = [&]() {
+      cross = std::make_unique<CrossStatsObserver>(mask_E, plan_of(p));
+      self_fixed = std::make_unique<SelfMassObserver>(fixed_pos.empty() ? TokenSet{0} : fixed_pos,
+                                                      plan_of(p));
+      fan = std::make_unique<ObserverFanout>(
+          std::vector<model::AttentionObserver*>{cross.get(), self_fixed.get()});
+    };
+    if (maps_now) attach();
+
+    auto x_before = x;
+    auto v = runner.guided(x, sched.timestep(i), cond_E, p.edit_guidance,
+                           maps_now ? fan.get() : nullptr);
+    x = sched.step(v, i, x);  // V_E^(t - dt) = V_E^(t) + (sigma_i - sigma_{i+1}) u  (all tokens)
+
+    auto paste = [&]() {
+      // V_P^(t - dt) = (1 - sigma') V_P + sigma' eps_P; clean V_P after the last step.
+      auto y = (i + 1 < p.num_steps) ? sched.scale_noise(x0, sched.timestep(i + 1), eps) : x0;
+      x = flex * x + (1 - flex) * y;
+    };
+
+    if (prune_now && nP > 0) {
+      // Drift-aware Token Pruning (eq. pruning): V_E <- V_E \ (V_conflict \ V_cond).
+      auto tp = Clock::now();
+      torch::Tensor x_maps = x_before;
+      float t_maps = sched.timestep(i);
+      if (p.pruning_maps_after_update) {
+        paste();  // V_RP^(t - dt)
+        x_maps = x;
+        t_maps = i + 1 < p.num_steps ? sched.timestep(i + 1) : 0.f;
+        attach();
+        runner.observe_only(x_maps, t_maps, cond_E, fan.get());
+      }
+      auto seeding_e = token_seeding(cross->stats(), p.pruning_seeding);  // Seeding(V_RP, I_E, M_I)
+      TokenSet cond_set = seeding_e.tokens;
+      if (p.gate_condition_tokens && !cond_set.empty()) {
+        SelfMassObserver self_cond(cond_set, plan_of(p));
+        runner.observe_only(x_maps, t_maps, cond_E, &self_cond);
+        cond_set = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating).tokens;
+        r.stats_bytes_peak = std::max(r.stats_bytes_peak, self_cond.bytes());
+      }
+      auto conflict = token_gating(self_fixed->stats(), fixed_pos, p.pruning_gating).tokens;
+      r.stats_bytes_peak = std::max(r.stats_bytes_peak, cross->bytes() + self_fixed->bytes());
+      TokenSet flex_pos(n_now - nP);
+      std::iota(flex_pos.begin(), flex_pos.end(), nP);
+      auto remove = set_intersection(flex_pos, set_difference(conflict, cond_set));
+      r.pruning_conflict = conflict;
+      r.pruning_condition = cond_set;
+      if (static_cast<int64_t>(remove.size()) == n_now - nP) {
+        log::warn("pruning would remove every editable token; keeping them");
+        remove.clear();
+      }
+      r.pruned = static_cast<int64_t>(remove.size());
+      if (!remove.empty()) {
+        auto keep = index_tensor(complement(remove, n_now), dev);
+        x = x.index_select(1, keep);
+        x0 = x0.index_select(1, keep);
+        eps = eps.index_select(1, keep);
+        flex = flex.index_select(1, keep);
+      }
+      r.timings.push_back({"pruning", seconds_since(tp)});
+      if (!p.pruning_maps_after_update) paste();
+    } else {
+      paste();
+    }
+    prog.step(k + 1, "tokens " + std::to_string(x.size(1)));
+    if (progress) progress("edit", k + 1, steps);
+  }
+  r.latents = x;
+  r.dit_forwards += runner.forwards;
+  r.timings.push_back({"repaint", seconds_since(t0)});
+  return r;
+}
+
+}  // namespace vecset::edit

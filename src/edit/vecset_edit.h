@@ -1,0 +1,115 @@
+// VecSet-Edit on latent token sets (paper §4.3 and Algorithm 1; official code: method doc §1-3).
+//
+//   EditParams::preset(Preset::kPaper | kOfficial)   the two documented parameter sets
+//   edit_latents(dit, scheduler, V, cond_S, cond_E, mask_S, mask_E, params) -> EditResult
+//       V [1, N, C] clean latents of the source mesh; cond_* [1, M, D] image embeddings of the
+//       source view I_S and the edited view I_E; mask_* [P] patch masks (P = M - 1 image patches)
+//
+// Stages, one function each: analysis passes that stream attention statistics (seeding: cross
+// attention on I_S; gating: self attention towards V_I), Editable Token Decomposition (eq. V_I,
+// V_E, V_P), RePaint in token space (eq. repaint) with Drift-aware Token Pruning (eq. pruning).
+// Every random draw is seeded; the same inputs, seed and thread count give the same result.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "edit/selection.h"
+#include "model/dit.h"
+#include "sampling/scheduler.h"
+
+namespace vecset::edit {
+
+enum class Preset { kPaper, kOfficial };
+const char* preset_name(Preset p);
+Preset parse_preset(const std::string& name);  // "paper" | "official"; kUsage otherwise
+
+// One analysis pass: re-noise the clean latent to `strength` with its own seed and denoise it
+// under one image while the observers record (its output latent is discarded).
+struct AnalysisPass {
+  double strength = 0.5;
+  double guidance = 15.0;
+  uint64_t noise_seed = 50;
+};
+
+struct EditParams {
+  Preset preset = Preset::kOfficial;
+  int num_steps = 50;
+  AnalysisPass seeding_pass{0.5, 15.0, 50};
+  AnalysisPass gating_pass{0.2, 7.5, 50};
+  SeedingParams seeding;
+  GatingParams gating;
+  // RePaint: T_repaint as an img2img strength, CFG of the edit loop, noise seed.
+  double repaint_strength = 0.9;
+  double edit_guidance = 7.5;
+  uint64_t edit_seed = 42;
+  int duplicate_editable = 3;  // official: [V_P ; V_E ; V_E ; V_E]
+  // Drift-aware Token Pruning: at this step index of the edit loop (-1: never).
+  int pruning_step = 5;
+  bool pruning_maps_after_update = false;  // paper: maps of V_RP^(t - dt); official: of V_RP^(t)
+  bool gate_condition_tokens = true;       // official: V_cond = Gating(Seeding(...), p)
+  SeedingParams pruning_seeding;
+  GatingParams pruning_gating;
+  // DiT blocks observed (empty: all). Official: 0..19 of 21.
+  std::vector<int> observed_blocks;
+  // Ablations.
+  bool use_gating = true;
+  bool use_pruning = true;
+  // Selection sanity: fail when |V_E| is 0 or above this fraction of N.
+  double max_editable_fraction = 0.98;
+
+  static EditParams preset_params(Preset preset, int num_dit_blocks);
+  nlohmann::json to_json() const;
+};
+
+struct StageTiming {
+  std::string stage;
+  double seconds = 0;
+};
+
+struct EditResult {
+  torch::Tensor latents;       // [1, N1, C]: preserved tokens first, then surviving editable ones
+  TokenSet seeds;              // V_I (indices into the source tokens)
+  TokenSet editable;           // V_E
+  TokenSet preserved;          // V_P
+  int64_t pruned = 0;          // editable copies removed at the pruning step
+  TokenSet pruning_conflict;   // V_conflict (positions in the edit loop's token list)
+  TokenSet pruning_condition;  // V_cond (positions)
+  double seeding_threshold = 0, gating_threshold = 0;
+  std::vector<std::vector<int>> seeding_layers;
+  int dit_forwards = 0;          // batched forward calls (a CFG pair counts once)
+  int64_t stats_bytes_peak = 0;  // statistics memory kept at once
+  std::vector<StageTiming> timings;
+  nlohmann::json report() const;
+};
+
+using EditProgress = std::function<void(const std::string& stage, int step, int total)>;
+
+// Token selection alone (used by the edit and by the selection benchmarks).
+struct Selection {
+  SeedingResult seeding;
+  GatingResult gating;
+  TokenSet editable;
+  int dit_forwards = 0;
+  int64_t stats_bytes_peak = 0;
+};
+Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
+                        const torch::Tensor& latents, const torch::Tensor& cond_source,
+                        const torch::Tensor& mask_source, const EditParams& params,
+                        const EditProgress& progress = {});
+
+// The whole edit. `editable_override` replaces token selection (oracle baselines, tests).
+EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
+                        const torch::Tensor& latents, const torch::Tensor& cond_source,
+                        const torch::Tensor& cond_edit, const torch::Tensor& mask_source,
+                        const torch::Tensor& mask_edit, const EditParams& params,
+                        const std::optional<TokenSet>& editable_override = std::nullopt,
+                        const EditProgress& progress = {});
+
+}  // namespace vecset::edit
