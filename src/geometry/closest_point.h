@@ -1,0 +1,50 @@
+// Exact point-to-mesh distance: closest point on a triangle (Ericson, Real-Time Collision
+// Detection, 5.1.5, Voronoi-region test) inside a bounding-volume hierarchy of the faces
+// (axis-aligned boxes, median split on the longest axis, leaves of <= 4 faces, nearest-child-first
+// traversal with box-distance pruning). Used to find, for each point of an edited mesh, the
+// distance to the source surface and the source face + barycentrics (texture transfer).
+#pragma once
+
+#include <limits>
+#include <vector>
+
+#include "geometry/mesh.h"
+
+namespace vecset::geometry {
+
+struct ClosestPoint {
+  float distance = std::numeric_limits<float>::infinity();  // Euclidean, unsquared
+  int face = -1;
+  Vec2 barycentrics{0, 0};  // (b1, b2) of `point` in `face`
+  Vec3 point{0, 0, 0};
+};
+
+// Closest point on triangle (a, b, c) to p; returns it and writes its barycentrics (b1, b2).
+Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                               Vec2* barycentrics);
+
+class SurfaceLocator {
+ public:
+  // Keeps a copy of the vertices and faces. Throws kInvalidInput for an empty mesh.
+  explicit SurfaceLocator(const Mesh& mesh);
+
+  ClosestPoint closest(const Vec3& p) const;
+  // Parallel over points (at::parallel_for); the result does not depend on the thread count.
+  std::vector<ClosestPoint> closest(const std::vector<Vec3>& points) const;
+  // Distances only.
+  std::vector<float> distances(const std::vector<Vec3>& points) const;
+
+ private:
+  struct Node {
+    Eigen::Vector3f lo, hi;
+    int first = 0, count = 0;  // leaf: faces order_[first, first + count)
+    int left = -1, right = -1;
+  };
+  int build(int first, int count, int depth);
+  std::vector<Vec3> vertices_;
+  std::vector<Tri> faces_;
+  std::vector<int> order_;  // face ids in leaf order
+  std::vector<Node> nodes_;
+};
+
+}  // namespace vecset::geometry

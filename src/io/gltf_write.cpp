@@ -1,0 +1,150 @@
+// glTF 2.0 binary writer (no dependency beyond nlohmann::json and the PNG encoder of core/image.h).
+// Layout: 12-byte header "glTF", version 2, total length; a JSON chunk padded with spaces to 4
+// bytes; a BIN chunk padded with zeros. Buffer views: positions, [uvs | colours], indices, [PNG].
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "io/mesh_io.h"
+
+namespace vecset::io {
+
+using geometry::Mesh;
+
+namespace {
+
+constexpr uint32_t kGlbMagic = 0x46546C67;   // "glTF"
+constexpr uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
+constexpr uint32_t kChunkBin = 0x004E4942;   // "BIN\0"
+constexpr int kFloat = 5126, kUint = 5125;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+
+void pad4(std::vector<uint8_t>& v, uint8_t fill) {
+  while (v.size() % 4) v.push_back(fill);
+}
+
+void put_u32(std::vector<uint8_t>& v, uint32_t x) {
+  for (int i = 0; i < 4; ++i) v.push_back(static_cast<uint8_t>((x >> (8 * i)) & 0xff));
+}
+
+}  // namespace
+
+std::vector<uint8_t> encode_glb(const Mesh& mesh, const GlbWriteOptions& options) {
+  geometry::validate(mesh, "mesh to write as .glb");
+  const bool texture = options.texture && mesh.has_texture();
+  const bool colors = !texture && options.colors && mesh.has_colors();
+  const size_t nv = mesh.vertices.size();
+
+  std::vector<uint8_t> bin;
+  nlohmann::json views = nlohmann::json::array(), accessors = nlohmann::json::array();
+  auto add_view = [&](const void* data, size_t bytes, int target) {
+    pad4(bin, 0);
+    const size_t offset = bin.size();
+    bin.insert(bin.end(), static_cast<const uint8_t*>(data),
+               static_cast<const uint8_t*>(data) + bytes);
+    nlohmann::json v = {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}};
+    if (target) v["target"] = target;
+    views.push_back(v);
+    return static_cast<int>(views.size()) - 1;
+  };
+
+  // POSITION with min/max (required by the specification).
+  std::vector<float> pos(nv * 3);
+  Eigen::Vector3f lo = mesh.vertices[0], hi = mesh.vertices[0];
+  for (size_t i = 0; i < nv; ++i) {
+    for (int k = 0; k < 3; ++k) pos[i * 3 + k] = mesh.vertices[i][k];
+    lo = lo.cwiseMin(mesh.vertices[i]);
+    hi = hi.cwiseMax(mesh.vertices[i]);
+  }
+  accessors.push_back({{"bufferView", add_view(pos.data(), pos.size() * 4, kArrayBuffer)},
+                       {"componentType", kFloat},
+                       {"count", nv},
+                       {"type", "VEC3"},
+                       {"min", {lo.x(), lo.y(), lo.z()}},
+                       {"max", {hi.x(), hi.y(), hi.z()}}});
+  nlohmann::json attributes = {{"POSITION", 0}};
+  if (texture) {
+    std::vector<float> uv(nv * 2);
+    for (size_t i = 0; i < nv; ++i) {
+      uv[i * 2] = mesh.uvs[i].x();
+      uv[i * 2 + 1] = mesh.uvs[i].y();
+    }
+    accessors.push_back({{"bufferView", add_view(uv.data(), uv.size() * 4, kArrayBuffer)},
+                         {"componentType", kFloat},
+                         {"count", nv},
+                         {"type", "VEC2"}});
+    attributes["TEXCOORD_0"] = accessors.size() - 1;
+  } else if (colors) {
+    std::vector<float> col(nv * 3);
+    for (size_t i = 0; i < nv; ++i)
+      for (int k = 0; k < 3; ++k) col[i * 3 + k] = mesh.colors[i][k];
+    accessors.push_back({{"bufferView", add_view(col.data(), col.size() * 4, kArrayBuffer)},
+                         {"componentType", kFloat},
+                         {"count", nv},
+                         {"type", "VEC3"}});
+    attributes["COLOR_0"] = accessors.size() - 1;
+  }
+  std::vector<uint32_t> idx(mesh.faces.size() * 3);
+  for (size_t f = 0; f < mesh.faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) idx[f * 3 + k] = static_cast<uint32_t>(mesh.faces[f][k]);
+  accessors.push_back({{"bufferView", add_view(idx.data(), idx.size() * 4, kElementArrayBuffer)},
+                       {"componentType", kUint},
+                       {"count", idx.size()},
+                       {"type", "SCALAR"}});
+  const int indices = static_cast<int>(accessors.size()) - 1;
+
+  const Eigen::Vector4f factor = colors ? Eigen::Vector4f(1, 1, 1, 1) : mesh.base_color;
+  nlohmann::json pbr = {{"baseColorFactor", {factor[0], factor[1], factor[2], factor[3]}},
+                        {"metallicFactor", 0.0},
+                        {"roughnessFactor", 1.0}};
+  nlohmann::json gltf = {{"asset", {{"version", "2.0"}, {"generator", options.generator}}},
+                         {"scene", 0},
+                         {"scenes", {{{"nodes", {0}}}}},
+                         {"nodes", {{{"mesh", 0}}}}};
+  if (texture) {
+    const std::vector<uint8_t> png = encode_png(*mesh.texture);
+    const int view = add_view(png.data(), png.size(), 0);
+    gltf["images"] = {{{"bufferView", view}, {"mimeType", "image/png"}}};
+    // Repeat wrap and linear filtering, as geometry::surface_color samples.
+    gltf["samplers"] = {
+        {{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 10497}, {"wrapT", 10497}}};
+    gltf["textures"] = {{{"source", 0}, {"sampler", 0}}};
+    pbr["baseColorTexture"] = {{"index", 0}, {"texCoord", 0}};
+  }
+  if (mesh.base_color[3] < 1.f && !colors) {
+    gltf["materials"] = {{{"pbrMetallicRoughness", pbr}, {"alphaMode", "BLEND"}}};
+  } else {
+    gltf["materials"] = {{{"pbrMetallicRoughness", pbr}}};
+  }
+  gltf["meshes"] = {
+      {{"primitives",
+        {{{"attributes", attributes}, {"indices", indices}, {"material", 0}, {"mode", 4}}}}}};
+  pad4(bin, 0);
+  gltf["buffers"] = {{{"byteLength", bin.size()}}};
+  gltf["bufferViews"] = views;
+  gltf["accessors"] = accessors;
+
+  std::string js = gltf.dump();
+  while (js.size() % 4) js.push_back(' ');
+  std::vector<uint8_t> out;
+  out.reserve(12 + 8 + js.size() + 8 + bin.size());
+  put_u32(out, kGlbMagic);
+  put_u32(out, 2);
+  put_u32(out, static_cast<uint32_t>(12 + 8 + js.size() + 8 + bin.size()));
+  put_u32(out, static_cast<uint32_t>(js.size()));
+  put_u32(out, kChunkJson);
+  out.insert(out.end(), js.begin(), js.end());
+  put_u32(out, static_cast<uint32_t>(bin.size()));
+  put_u32(out, kChunkBin);
+  out.insert(out.end(), bin.begin(), bin.end());
+  return out;
+}
+
+void write_glb(const std::string& path, const Mesh& mesh, const GlbWriteOptions& options) {
+  const std::vector<uint8_t> bytes = encode_glb(mesh, options);
+  fs::write_bytes_atomic(path, bytes.data(), bytes.size());
+}
+
+}  // namespace vecset::io

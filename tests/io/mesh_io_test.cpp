@@ -1,0 +1,443 @@
+#include "io/mesh_io.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "geometry/primitives.h"
+#include "geometry/sample.h"
+
+namespace {
+using vecset::Error;
+using vecset::ErrorCode;
+using vecset::Image;
+using namespace vecset::geometry;
+using nlohmann::json;
+namespace io = vecset::io;
+
+std::string tmp_path(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() / "vecset_mesh_io_test";
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+ErrorCode code_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.code();
+  }
+  return ErrorCode::kRuntime;  // did not throw; callers expect something else
+}
+
+// Assembles a .glb from a glTF JSON document and its binary buffer (test-side, from the spec).
+std::vector<uint8_t> make_glb(json gltf, std::vector<uint8_t> bin) {
+  while (bin.size() % 4) bin.push_back(0);
+  gltf["asset"] = {{"version", "2.0"}};
+  gltf["buffers"] = {{{"byteLength", bin.size()}}};
+  std::string js = gltf.dump();
+  while (js.size() % 4) js.push_back(' ');
+  std::vector<uint8_t> out;
+  auto u32 = [&](uint32_t v) {
+    for (int i = 0; i < 4; ++i) out.push_back((v >> (8 * i)) & 0xff);
+  };
+  u32(0x46546C67);
+  u32(2);
+  u32(uint32_t(28 + js.size() + bin.size()));
+  u32(uint32_t(js.size()));
+  u32(0x4E4F534A);
+  out.insert(out.end(), js.begin(), js.end());
+  u32(uint32_t(bin.size()));
+  u32(0x004E4942);
+  out.insert(out.end(), bin.begin(), bin.end());
+  return out;
+}
+
+// Appends raw values to a buffer (4-byte aligned) and returns a bufferView JSON for them.
+template <typename T>
+json add_view(std::vector<uint8_t>& bin, const std::vector<T>& values) {
+  while (bin.size() % 4) bin.push_back(0);
+  const size_t off = bin.size();
+  bin.resize(off + values.size() * sizeof(T));
+  std::memcpy(bin.data() + off, values.data(), values.size() * sizeof(T));
+  return {{"buffer", 0}, {"byteOffset", off}, {"byteLength", values.size() * sizeof(T)}};
+}
+
+json primitive(json attributes, int indices = -1, int mode = -1, int material = -1) {
+  json p = json::object();
+  p["attributes"] = attributes;
+  if (indices >= 0) p["indices"] = indices;
+  if (mode >= 0) p["mode"] = mode;
+  if (material >= 0) p["material"] = material;
+  return p;
+}
+
+json mesh_of(json prim) {
+  json m = json::object();
+  m["primitives"] = json::array({prim});
+  return m;
+}
+
+json textured_material(int texture, std::vector<double> factor = {}) {
+  json pbr = json::object();
+  pbr["baseColorTexture"] = json::object({{"index", texture}});
+  if (!factor.empty()) pbr["baseColorFactor"] = factor;
+  return json::object({{"pbrMetallicRoughness", pbr}});
+}
+
+json plain_material(std::vector<double> factor) {
+  json pbr = json::object();
+  pbr["baseColorFactor"] = factor;
+  return json::object({{"pbrMetallicRoughness", pbr}});
+}
+
+// A 2 x 2 texture with exactly representable 8-bit values.
+std::shared_ptr<Image> checker(float r, float g) {
+  auto im = std::make_shared<Image>(2, 2, 3);
+  for (int y = 0; y < 2; ++y)
+    for (int x = 0; x < 2; ++x) {
+      im->at(x, y, 0) = (x + y) % 2 ? r : 51 / 255.f;
+      im->at(x, y, 1) = g;
+      im->at(x, y, 2) = (10 * (x + 2 * y)) / 255.f;
+    }
+  return im;
+}
+
+TEST(UnitMeshIo, GlbRoundTripWithColoursIsExact) {
+  Mesh m = make_icosphere(2, 0.37f, Vec3(0.1f, -0.2f, 0.3f));
+  for (size_t i = 0; i < m.vertices.size(); ++i)
+    m.colors.push_back(Vec3(float(i % 7) / 7, 0.25f, 1.f / float(i + 1)));
+  const std::string p = tmp_path("colors.glb");
+  io::write_glb(p, m);
+  const Mesh r = io::read_mesh(p);
+  EXPECT_EQ(r.vertices, m.vertices);
+  EXPECT_EQ(r.faces, m.faces);
+  EXPECT_EQ(r.colors, m.colors);
+  EXPECT_FALSE(r.has_texture());
+  EXPECT_EQ(r.base_color, Eigen::Vector4f(1, 1, 1, 1));
+}
+
+TEST(UnitMeshIo, GlbRoundTripWithTextureIsExact) {
+  Mesh m = make_box(Vec3(-0.5f, -0.5f, -0.5f), Vec3(0.5f, 0.25f, 0.5f));
+  for (size_t i = 0; i < m.vertices.size(); ++i) m.uvs.emplace_back(0.1f * i, 1.f - 0.05f * i);
+  m.texture = checker(204 / 255.f, 102 / 255.f);
+  m.base_color = Eigen::Vector4f(0.5f, 1.f, 0.75f, 1.f);
+  const std::string p = tmp_path("textured.glb");
+  io::write_glb(p, m);
+  const Mesh r = io::read_mesh(p);
+  EXPECT_EQ(r.vertices, m.vertices);
+  EXPECT_EQ(r.faces, m.faces);
+  EXPECT_EQ(r.uvs, m.uvs);
+  ASSERT_TRUE(r.has_texture());
+  EXPECT_EQ(r.texture->width, 2);
+  EXPECT_EQ(r.texture->channels, 3);
+  EXPECT_EQ(r.texture->data, m.texture->data);
+  EXPECT_EQ(r.base_color, m.base_color);
+  // Same surface colours.
+  for (int f = 0; f < 12; ++f)
+    EXPECT_TRUE(surface_color(r, f, 0.3f, 0.3f).isApprox(surface_color(m, f, 0.3f, 0.3f)));
+  // Plain mesh: base colour carried by the material.
+  Mesh plain = make_box(Vec3(0, 0, 0), Vec3(1, 1, 1));
+  plain.base_color = Eigen::Vector4f(0.2f, 0.4f, 0.6f, 1.f);
+  const Mesh rp = io::read_glb_bytes(io::encode_glb(plain));
+  EXPECT_FALSE(rp.has_colors());
+  EXPECT_EQ(rp.base_color, plain.base_color);
+}
+
+TEST(UnitMeshIo, SceneGraphTransformsStripsAndAttributeTypes) {
+  // Node 0 (translation (1,2,3), child 1); node 1 (scale 2, rotation 90 deg about +Z) holds mesh 0:
+  // one non-indexed triangle with normalized ubyte COLOR_0. Node 2 (mirror x via matrix) holds
+  // mesh 1: an indexed uint16 strip of two triangles with float colours.
+  std::vector<uint8_t> bin;
+  json views = json::array(), accessors = json::array();
+  auto accessor = [&](json view, int comp, size_t count, const char* type, bool norm = false) {
+    views.push_back(view);
+    json a = {{"bufferView", views.size() - 1},
+              {"componentType", comp},
+              {"count", count},
+              {"type", type}};
+    if (norm) a["normalized"] = true;
+    accessors.push_back(a);
+    return int(accessors.size()) - 1;
+  };
+  const int pos0 = accessor(add_view<float>(bin, {0, 0, 0, 1, 0, 0, 0, 1, 0}), 5126, 3, "VEC3");
+  const int col0 =
+      accessor(add_view<uint8_t>(bin, {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255}), 5121, 3,
+               "VEC4", true);
+  const int pos1 =
+      accessor(add_view<float>(bin, {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0}), 5126, 4, "VEC3");
+  const int col1 = accessor(add_view<float>(bin, {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f,
+                                                  0.5f, 0.5f, 0.5f, 0.5f}),
+                            5126, 4, "VEC3");
+  const int idx1 = accessor(add_view<uint16_t>(bin, {0, 1, 2, 3}), 5123, 4, "SCALAR");
+  const double s = std::sqrt(0.5);
+  json gltf = {
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0, 2}}}}},
+      {"nodes",
+       {{{"translation", {1, 2, 3}}, {"children", {1}}},
+        {{"scale", {2, 2, 2}}, {"rotation", {0, 0, s, s}}, {"mesh", 0}},
+        {{"matrix", {-1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}}, {"mesh", 1}}}},
+      {"meshes",
+       json::array(
+           {mesh_of(primitive(json::object({{"POSITION", pos0}, {"COLOR_0", col0}}))),
+            mesh_of(primitive(json::object({{"POSITION", pos1}, {"COLOR_0", col1}}), idx1, 5))})},
+      {"bufferViews", views},
+      {"accessors", accessors}};
+  const Mesh m = io::read_glb_bytes(make_glb(gltf, bin));
+  ASSERT_EQ(m.vertices.size(), 7u);
+  ASSERT_EQ(m.faces.size(), 3u);
+  // Node 1 world transform: T(1,2,3) * Rz(90) * S(2): (1,0,0) -> (1,4,3), (0,1,0) -> (-1,2,3).
+  EXPECT_TRUE(m.vertices[0].isApprox(Vec3(1, 2, 3), 1e-6f));
+  EXPECT_TRUE(m.vertices[1].isApprox(Vec3(1, 4, 3), 1e-6f));
+  EXPECT_TRUE(m.vertices[2].isApprox(Vec3(-1, 2, 3), 1e-6f));
+  EXPECT_TRUE(m.vertices[4].isApprox(Vec3(-1, 0, 0)));  // mirrored
+  // Colours: COLOR_0 (baked since the parts differ; default factor 1).
+  ASSERT_TRUE(m.has_colors());
+  EXPECT_TRUE(m.colors[0].isApprox(Vec3(1, 0, 0)));
+  EXPECT_TRUE(m.colors[2].isApprox(Vec3(0, 0, 1)));
+  EXPECT_TRUE(m.colors[5].isApprox(Vec3(0.5f, 0.5f, 0.5f)));
+  // Strip 0 1 2 3 -> (0,1,2), (2,1,3); the mirror flips both: normals keep pointing to +z.
+  EXPECT_EQ(m.faces[1], Tri(3, 5, 4));
+  EXPECT_EQ(m.faces[2], Tri(5, 6, 4));
+  for (int f = 0; f < 3; ++f) EXPECT_GT(face_normal(m, f).z(), 0.99f) << f;
+}
+
+TEST(UnitMeshIo, DifferentTexturesArePackedIntoAnAtlasWithColoursKept) {
+  // Two primitives (separate nodes), each with its own PNG texture and factor.
+  std::vector<uint8_t> bin;
+  json views = json::array(), accessors = json::array(), images = json::array();
+  auto accessor = [&](json view, int comp, size_t count, const char* type) {
+    views.push_back(view);
+    accessors.push_back({{"bufferView", views.size() - 1},
+                         {"componentType", comp},
+                         {"count", count},
+                         {"type", type}});
+    return int(accessors.size()) - 1;
+  };
+  const auto tex_a = checker(204 / 255.f, 102 / 255.f);
+  auto tex_b = std::make_shared<Image>(3, 1, 3);
+  for (int x = 0; x < 3; ++x)
+    for (int k = 0; k < 3; ++k) tex_b->at(x, 0, k) = (40 * x + 60 * k) / 255.f;
+  for (const auto& t : {tex_a, tex_b}) {
+    const auto png = vecset::encode_png(*t);
+    views.push_back(add_view<uint8_t>(bin, png));
+    images.push_back({{"bufferView", views.size() - 1}, {"mimeType", "image/png"}});
+  }
+  const std::vector<float> tri = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const int pa = accessor(add_view<float>(bin, tri), 5126, 3, "VEC3");
+  const int ua =
+      accessor(add_view<float>(bin, {0.1f, 0.2f, 0.9f, 0.3f, 0.5f, 0.95f}), 5126, 3, "VEC2");
+  const int pb = accessor(add_view<float>(bin, tri), 5126, 3, "VEC3");
+  // UVs in [2, 3] (one period, shifted by two repeats).
+  const int ub =
+      accessor(add_view<float>(bin, {2.05f, 2.5f, 2.95f, 2.5f, 2.4f, 2.7f}), 5126, 3, "VEC2");
+  json gltf = {
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0, 1}}}}},
+      {"nodes", {{{"mesh", 0}}, {{"mesh", 1}, {"translation", {0, 0, 1}}}}},
+      {"meshes",
+       json::array(
+           {mesh_of(primitive(json::object({{"POSITION", pa}, {"TEXCOORD_0", ua}}), -1, -1, 0)),
+            mesh_of(primitive(json::object({{"POSITION", pb}, {"TEXCOORD_0", ub}}), -1, -1, 1))})},
+      {"materials",
+       json::array({textured_material(0), textured_material(1, {0.5, 1.0, 0.25, 1.0})})},
+      {"textures", {{{"source", 0}}, {{"source", 1}}}},
+      {"images", images},
+      {"bufferViews", views},
+      {"accessors", accessors}};
+  const Mesh m = io::read_glb_bytes(make_glb(gltf, bin));
+  ASSERT_TRUE(m.has_texture());
+  EXPECT_EQ(m.base_color, Eigen::Vector4f(1, 1, 1, 1));
+  // Reference colours from each part alone (texture x factor), at many barycentric points.
+  Mesh a, b;
+  a.vertices = b.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  a.faces = b.faces = {{0, 1, 2}};
+  a.uvs = {{0.1f, 0.2f}, {0.9f, 0.3f}, {0.5f, 0.95f}};
+  b.uvs = {{2.05f, 2.5f}, {2.95f, 2.5f}, {2.4f, 2.7f}};
+  a.texture = tex_a;
+  b.texture = tex_b;
+  b.base_color = Eigen::Vector4f(0.5f, 1.f, 0.25f, 1.f);
+  for (float b1 = 0; b1 <= 1.f; b1 += 0.125f)
+    for (float b2 = 0; b1 + b2 <= 1.f; b2 += 0.125f) {
+      EXPECT_LT((surface_color(m, 0, b1, b2) - surface_color(a, 0, b1, b2)).norm(), 2e-5f);
+      EXPECT_LT((surface_color(m, 1, b1, b2) - surface_color(b, 0, b1, b2)).norm(), 2e-5f);
+    }
+}
+
+TEST(UnitMeshIo, RepeatingUvsFallBackToVertexColours) {
+  std::vector<uint8_t> bin;
+  json views = json::array(), accessors = json::array();
+  auto accessor = [&](json view, int comp, size_t count, const char* type) {
+    views.push_back(view);
+    accessors.push_back({{"bufferView", views.size() - 1},
+                         {"componentType", comp},
+                         {"count", count},
+                         {"type", type}});
+    return int(accessors.size()) - 1;
+  };
+  auto tex = std::make_shared<Image>(1, 1, 3, 0.6f);  // uniform: colour independent of UV
+  views.push_back(add_view<uint8_t>(bin, vecset::encode_png(*tex)));
+  const int p = accessor(add_view<float>(bin, {0, 0, 0, 1, 0, 0, 0, 1, 0}), 5126, 3, "VEC3");
+  const int u = accessor(add_view<float>(bin, {0, 0, 5, 0, 0, 5}), 5126, 3, "VEC2");  // 5 repeats
+  json gltf = {
+      {"scenes", {{{"nodes", {0, 1}}}}},
+      {"nodes", {{{"mesh", 0}}, {{"mesh", 1}}}},
+      {"meshes", json::array({mesh_of(primitive(json::object({{"POSITION", p}, {"TEXCOORD_0", u}}),
+                                                -1, -1, 0)),
+                              mesh_of(primitive(json::object({{"POSITION", p}}), -1, -1, 1))})},
+      {"materials", json::array({textured_material(0), plain_material({0.0, 0.5, 1.0, 1.0})})},
+      {"textures", {{{"source", 0}}}},
+      {"images", {{{"bufferView", 0}, {"mimeType", "image/png"}}}},
+      {"bufferViews", views},
+      {"accessors", accessors}};
+  const Mesh m = io::read_glb_bytes(make_glb(gltf, bin));
+  EXPECT_FALSE(m.has_texture());
+  ASSERT_TRUE(m.has_colors());
+  const float v = std::round(0.6f * 255) / 255;
+  EXPECT_TRUE(m.colors[0].isApprox(Vec3(v, v, v)));
+  EXPECT_TRUE(m.colors[4].isApprox(Vec3(0, 0.5f, 1)));
+}
+
+TEST(UnitMeshIo, AsciiGltfWithExternalBuffer) {
+  const std::vector<float> pos = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const std::vector<uint32_t> idx = {0, 1, 2};
+  std::string bin(reinterpret_cast<const char*>(pos.data()), 36);
+  bin.append(reinterpret_cast<const char*>(idx.data()), 12);
+  write_file(tmp_path("tri.bin"), bin);
+  json gltf = {{"asset", {{"version", "2.0"}}},
+               {"buffers", {{{"uri", "tri.bin"}, {"byteLength", 48}}}},
+               {"bufferViews",
+                {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 36}},
+                 {{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 12}}}},
+               {"accessors",
+                {{{"bufferView", 0}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}},
+                 {{"bufferView", 1}, {"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}}}},
+               {"meshes", json::array({mesh_of(primitive(json::object({{"POSITION", 0}}), 1))})},
+               {"nodes", {{{"mesh", 0}}}}};  // no scenes: root nodes are used
+  write_file(tmp_path("tri.gltf"), gltf.dump());
+  const Mesh m = io::read_mesh(tmp_path("tri.gltf"));
+  ASSERT_EQ(m.faces.size(), 1u);
+  EXPECT_EQ(m.vertices[1], Vec3(1, 0, 0));
+}
+
+TEST(UnitMeshIo, ClearErrors) {
+  EXPECT_EQ(code_of([] { io::read_mesh(tmp_path("absent.glb")); }), ErrorCode::kNotFound);
+  EXPECT_EQ(code_of([] { io::read_mesh(tmp_path("x.fbx")); }), ErrorCode::kUnsupported);
+  write_file(tmp_path("garbage.glb"), "this is not a glb file at all....");
+  EXPECT_EQ(code_of([] { io::read_mesh(tmp_path("garbage.glb")); }), ErrorCode::kCorrupt);
+  // Truncated: a valid file cut in half.
+  auto bytes = io::encode_glb(make_box(Vec3(0, 0, 0), Vec3(1, 1, 1)));
+  bytes.resize(bytes.size() / 2);
+  EXPECT_EQ(code_of([&] { io::read_glb_bytes(bytes); }), ErrorCode::kCorrupt);
+  // NaN vertex.
+  Mesh bad = make_box(Vec3(0, 0, 0), Vec3(1, 1, 1));
+  std::vector<uint8_t> bin;
+  std::vector<float> pos;
+  for (const auto& v : bad.vertices) pos.insert(pos.end(), {v.x(), v.y(), v.z()});
+  pos[4] = std::nanf("");
+  json gltf = {
+      {"nodes", {{{"mesh", 0}}}},
+      {"meshes", json::array({mesh_of(primitive(json::object({{"POSITION", 0}})))})},
+      {"bufferViews",
+       json::array({add_view<float>(bin, std::vector<float>(pos.begin(), pos.begin() + 9))})},
+      {"accessors",
+       json::array({json::object(
+           {{"bufferView", 0}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}})})}};
+  EXPECT_EQ(code_of([&] { io::read_glb_bytes(make_glb(gltf, bin)); }), ErrorCode::kInvalidInput);
+  // Index out of range.
+  json bad_idx = gltf;
+  std::vector<uint8_t> bin2 = bin;
+  bad_idx["bufferViews"].push_back(add_view<uint32_t>(bin2, {0, 1, 7}));
+  bad_idx["accessors"].push_back(
+      {{"bufferView", 1}, {"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}});
+  bad_idx["meshes"][0]["primitives"][0]["indices"] = 1;
+  EXPECT_EQ(code_of([&] { io::read_glb_bytes(make_glb(bad_idx, bin2)); }), ErrorCode::kCorrupt);
+  // No triangles at all (a point primitive only).
+  json points = gltf;
+  points["meshes"][0]["primitives"][0]["mode"] = 0;
+  EXPECT_EQ(code_of([&] { io::read_glb_bytes(make_glb(points, bin)); }), ErrorCode::kInvalidInput);
+  EXPECT_EQ(
+      code_of([] { io::write_mesh(tmp_path("out.fbx"), make_box(Vec3(0, 0, 0), Vec3(1, 1, 1))); }),
+      ErrorCode::kUnsupported);
+}
+
+TEST(UnitMeshIo, ObjAndPlyThroughAssimp) {
+  if (!io::assimp_supported()) GTEST_SKIP() << "built without assimp";
+  // A unit square as one quad plus a triangle; OBJ v is up, the reader flips it to glTF's v down.
+  write_file(tmp_path("quad.obj"),
+             "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+             "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+             "f 1 2 3 4\nf 2 5 3\n");
+  const Mesh q = io::read_mesh(tmp_path("quad.obj"));
+  EXPECT_EQ(q.faces.size(), 3u);
+  EXPECT_NEAR(surface_area(q), 1.5f, 1e-6f);
+  for (int f = 0; f < 3; ++f) EXPECT_GT(face_normal(q, f).z(), 0.99f);
+  // PLY written by us (binary, uchar colours) read back by assimp.
+  Mesh m = make_icosphere(1, 0.5f);
+  for (size_t i = 0; i < m.vertices.size(); ++i) m.colors.push_back(Vec3(i % 2, 0.2f, 1));
+  io::write_ply(tmp_path("sphere.ply"), m);
+  const Mesh r = io::read_mesh(tmp_path("sphere.ply"));
+  ASSERT_EQ(r.faces.size(), m.faces.size());
+  EXPECT_NEAR(surface_area(r), surface_area(m), 1e-5f);
+  EXPECT_NEAR(signed_volume(r), signed_volume(m), 1e-6);
+  ASSERT_TRUE(r.has_colors());
+  // Each read vertex matches an original one with its colour (8-bit quantised).
+  for (size_t i = 0; i < r.vertices.size(); ++i) {
+    size_t j = 0;
+    while (j < m.vertices.size() && (m.vertices[j] - r.vertices[i]).norm() > 1e-6f) ++j;
+    ASSERT_LT(j, m.vertices.size());
+    EXPECT_LT((r.colors[i] - m.colors[j]).cwiseAbs().maxCoeff(), 0.5f / 255 + 1e-6f);
+  }
+  // OBJ written by us.
+  io::write_obj(tmp_path("sphere.obj"), m);
+  const Mesh o = io::read_mesh(tmp_path("sphere.obj"));
+  EXPECT_NEAR(surface_area(o), surface_area(m), 1e-5f);
+}
+
+TEST(UnitMeshIo, ChickenRacerExample) {
+  const std::string dir = std::string(VECSET_SHARED_DIR) + "/data/chicken_racer";
+  if (!vecset::fs::exists(dir + "/model.glb")) GTEST_SKIP() << "no " << dir;
+  const Mesh m = io::read_mesh(dir + "/model.glb");
+  EXPECT_EQ(m.vertices.size(), 10064u);
+  EXPECT_EQ(m.faces.size(), 16788u);
+  const Bounds b = bounds(m);
+  EXPECT_NEAR(b.min.x(), -0.4604f, 1e-3f);
+  EXPECT_NEAR(b.max.y(), 0.5004f, 1e-3f);
+  EXPECT_NEAR(b.min.z(), -0.4427f, 1e-3f);
+  ASSERT_TRUE(m.has_texture());
+  EXPECT_EQ(m.texture->width, 1024);
+  EXPECT_EQ(m.texture->height, 1024);
+  EXPECT_EQ(m.texture->channels, 3);
+  // The texture is not blank: sampled colours vary.
+  const SurfaceSamples s = sample_surface(m, 2000, 1);
+  const auto cols = sample_colors(m, s);
+  Vec3 lo = cols[0], hi = cols[0];
+  for (const auto& c : cols) {
+    lo = lo.cwiseMin(c);
+    hi = hi.cwiseMax(c);
+  }
+  EXPECT_GT((hi - lo).maxCoeff(), 0.5f);
+
+  const Mesh region = io::read_mesh(dir + "/3d_edit_region.glb");
+  EXPECT_EQ(region.faces.size(), 960u);
+  const Bounds rb = bounds(region);
+  // UV sphere of radius ~0.347 (node scale) around (-0.0038, 0.2052, -0.1026) (node translation).
+  EXPECT_NEAR(rb.extent().maxCoeff() / 2, 0.3467f, 0.003f);
+  EXPECT_LT((rb.center() - Vec3(-0.0038f, 0.2052f, -0.1026f)).norm(), 0.005f);
+  EXPECT_GT(signed_volume(region), 0.0);
+}
+
+}  // namespace
