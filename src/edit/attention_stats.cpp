@@ -14,7 +14,7 @@ torch::Tensor cross_probs_mean(const AttentionTap& tap, int64_t chunk) {
                tap.q.size(0));
   auto q = tap.q[0].to(torch::kFloat32);  // [H, L, d]
   auto k = tap.k[0].to(torch::kFloat32);  // [H, M, d]
-  const int64_t H = q.size(0), L = q.size(1), M = k.size(1);
+  const int64_t L = q.size(1), M = k.size(1);
   auto out = torch::empty({L - 1, M - 1}, torch::kFloat32);
   auto kt = k.transpose(1, 2);  // [H, d, M]
   for (int64_t r0 = 1; r0 < L; r0 += chunk) {

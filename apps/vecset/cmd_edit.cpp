@@ -1,0 +1,120 @@
+// vecset edit: VecSet-Edit from the command line (a thin layer over edit/mesh_edit.h).
+#include <cstdio>
+#include <memory>
+
+#include "cli.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "edit/mesh_edit.h"
+
+namespace {
+using namespace vecset;
+
+struct EditArgs {
+  edit::EditInputs in;
+  std::string model, output, report, diagnostics, preset = "official", device = "cpu",
+                                                  dtype = "fp32";
+  std::string frame = "auto", latent = "mean";
+  uint64_t seed = 42;
+  int steps = -1, resolution = 0, tokens = 0, pruning_step = -2;
+  int64_t surface_points = 204800;
+  double strength = -1, guidance = -1, seed_guidance = -1, gating_p = -1, seed_beta = -1,
+         seed_alpha_scale = -1;
+  int duplicate = -1, top_k = -1;
+  bool no_gating = false, no_pruning = false, full_frame_mask = false, reference_scale = false;
+};
+
+void run(const EditArgs& a) {
+  auto job = edit::load_edit_job(a.in);
+  sampling::PipelineOptions po;
+  po.device = sampling::parse_device(a.device);
+  po.dtype = sampling::parse_dtype(a.dtype);
+  sampling::Pipeline pipe(a.model, po);
+  edit::EditOptions opt;
+  const auto preset = edit::parse_preset(a.preset);
+  opt.params =
+      edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
+  auto& p = opt.params;
+  p.edit_seed = a.seed;
+  if (a.steps > 0) p.num_steps = a.steps;
+  if (a.strength >= 0) p.repaint_strength = a.strength;
+  if (a.guidance >= 0) p.edit_guidance = a.guidance;
+  if (a.seed_guidance >= 0) p.seeding_pass.guidance = a.seed_guidance;
+  if (a.gating_p >= 0) p.gating.cut_off_p = a.gating_p;
+  if (a.seed_beta >= 0) p.seeding.beta = a.seed_beta;
+  if (a.seed_alpha_scale >= 0) p.seeding.alpha_scale = p.gating.alpha_scale = a.seed_alpha_scale;
+  if (a.duplicate > 0) p.duplicate_editable = a.duplicate;
+  if (a.top_k > 0) p.seeding.top_k_layers = p.pruning_seeding.top_k_layers = a.top_k;
+  if (a.pruning_step >= -1) p.pruning_step = a.pruning_step;
+  p.use_gating = !a.no_gating;
+  p.use_pruning = !a.no_pruning && p.pruning_step >= 0;
+  opt.frame = sampling::parse_frame_mode(a.frame);
+  opt.encode.seed = a.seed;
+  opt.encode.surface_points = a.surface_points;
+  opt.encode.tokens = a.tokens;
+  if (a.latent == "sample")
+    opt.encode.latent = sampling::LatentChoice::kSample;
+  else if (a.latent != "mean")
+    fail(ErrorCode::kUsage, "--latent must be 'mean' or 'sample'");
+  if (a.resolution > 0) opt.extract.resolutions = sampling::resolution_ladder(a.resolution);
+  opt.extract.reference_scale = a.reference_scale;
+  opt.mask_mapping =
+      a.full_frame_mask ? model::MaskMapping::kFullFrame : model::MaskMapping::kCropAligned;
+  opt.diagnostics = !a.diagnostics.empty();
+  auto out = edit::run_edit(pipe, job, opt);
+  edit::write_edit_outputs(out, job, a.output, a.report, a.diagnostics);
+  const auto& t = out.report["edit"]["tokens"];
+  log::info("edited ", a.in.mesh_path, " -> ", a.output, ": ", t["editable"].get<int64_t>(), " of ",
+            t["source"].get<int64_t>(), " tokens editable, ", t["pruned"].get<int64_t>(),
+            " pruned, ", out.report["seconds"]["total"].get<double>(), " s");
+}
+
+vecset::cli::Registrar reg("edit", [](CLI::App& root) {
+  auto a = std::make_shared<EditArgs>();
+  auto* c = root.add_subcommand(
+      "edit", "VecSet-Edit: change the masked part of a mesh from one edited view");
+  c->add_option("--model", a->model, "model folder (TripoSG or vecset-tiny)")->required();
+  c->add_option("--mesh", a->in.mesh_path, "input mesh (.glb/.gltf/.obj/.ply)")->required();
+  c->add_option("--source-view", a->in.source_view_path,
+                "source view I_S (rendered from the camera when omitted)");
+  c->add_option("--edited-view", a->in.edited_view_path, "edited view I_E")->required();
+  c->add_option("--mask", a->in.mask_path, "2-D edit mask (white = edit), the views' aspect ratio")
+      ->required();
+  c->add_option("--azimuth", a->in.azimuth_deg, "camera azimuth in degrees (0: front, +Z)");
+  c->add_option("--elevation", a->in.elevation_deg, "camera elevation in degrees");
+  c->add_option("--distance", a->in.distance, "camera distance (benchmark: 1.8)");
+  c->add_option("--fov", a->in.fov_deg, "vertical field of view in degrees (benchmark: 49.13)");
+  c->add_option("-o,--output", a->output, "edited mesh (.glb)")->required();
+  c->add_option("--report", a->report,
+                "JSON report (token counts, thresholds, timings, parameters)");
+  c->add_option("--diagnostics", a->diagnostics,
+                "folder for token overlay, V_E/V_P meshes, side-by-side PNG");
+  c->add_option("--preset", a->preset, "paper | official (docs/edit-presets.md)");
+  c->add_option("--seed", a->seed, "seed of every random draw");
+  c->add_option("--steps", a->steps, "diffusion steps of the schedule");
+  c->add_option("--strength", a->strength, "RePaint start T_repaint (img2img strength)");
+  c->add_option("--guidance", a->guidance, "CFG scale of the edit loop");
+  c->add_option("--seeding-guidance", a->seed_guidance, "CFG scale of the seeding pass");
+  c->add_option("--gating-p", a->gating_p, "official gating cut-off p");
+  c->add_option("--seeding-beta", a->seed_beta, "official seeding threshold multiplier");
+  c->add_option("--alpha-scale", a->seed_alpha_scale,
+                "paper thresholds: 1 = alpha as a fraction, 0.01 = literal alpha/100");
+  c->add_option("--duplicate", a->duplicate, "copies of the editable tokens in the edit loop");
+  c->add_option("--top-k-layers", a->top_k, "informative DiT blocks used for seeding");
+  c->add_option("--pruning-step", a->pruning_step, "edit-loop step of the pruning (-1: never)");
+  c->add_flag("--no-gating", a->no_gating, "ablation: editable tokens = seeds");
+  c->add_flag("--no-pruning", a->no_pruning, "ablation: skip drift-aware pruning");
+  c->add_flag("--full-frame-mask", a->full_frame_mask,
+              "map the mask from the full frame as the reference does");
+  c->add_option("--frame", a->frame, "auto | bench | normalize | model");
+  c->add_option("--latent", a->latent, "mean | sample (posterior)");
+  c->add_option("--surface-points", a->surface_points, "surface samples for the VAE encoder");
+  c->add_option("--tokens", a->tokens, "latent tokens (0: the model's)");
+  c->add_option("--resolution", a->resolution, "finest extraction grid (cells)");
+  c->add_flag("--reference-scale", a->reference_scale,
+              "reproduce the reference's vertex scale quirk");
+  c->add_option("--device", a->device, "cpu | cuda[:N]");
+  c->add_option("--dtype", a->dtype, "fp32 | fp16 | bf16 (CUDA)");
+  c->callback([a] { run(*a); });
+});
+}  // namespace

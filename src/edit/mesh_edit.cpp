@@ -1,0 +1,291 @@
+#include "edit/mesh_edit.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "geometry/frame.h"
+#include "io/mesh_io.h"
+#include "render/renderer.h"
+
+namespace vecset::edit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+constexpr float kDegToRad = 3.14159265358979f / 180.f;
+
+// Bilinear resize of any channel count (pixel centres aligned).
+Image resize_bilinear(const Image& in, int w, int h) {
+  Image out(w, h, in.channels);
+  for (int y = 0; y < h; ++y) {
+    const float fy = std::clamp((y + 0.5f) * in.height / h - 0.5f, 0.f, in.height - 1.f);
+    const int y0 = static_cast<int>(fy), y1 = std::min(y0 + 1, in.height - 1);
+    const float ay = fy - y0;
+    for (int x = 0; x < w; ++x) {
+      const float fx = std::clamp((x + 0.5f) * in.width / w - 0.5f, 0.f, in.width - 1.f);
+      const int x0 = static_cast<int>(fx), x1 = std::min(x0 + 1, in.width - 1);
+      const float ax = fx - x0;
+      for (int c = 0; c < in.channels; ++c)
+        out.at(x, y, c) = (1 - ay) * ((1 - ax) * in.at(x0, y0, c) + ax * in.at(x1, y0, c)) +
+                          ay * ((1 - ax) * in.at(x0, y1, c) + ax * in.at(x1, y1, c));
+    }
+  }
+  return out;
+}
+
+render::Camera view_camera(const EditInputs& in, int w, int h, float scale = 1.f) {
+  return render::orbit_camera(in.azimuth_deg, in.elevation_deg, in.distance * scale, in.fov_deg, w,
+                              h);
+}
+
+Image shaded_view(const geometry::Mesh& mesh, const render::Camera& cam) {
+  render::RenderOptions ro;
+  ro.background = geometry::Vec3(1, 1, 1);
+  auto r = render::render(mesh, cam, ro);
+  return composite_over(r.color, 1.f, 1.f, 1.f);
+}
+
+// Mesh without colours renders grey; with them, as they are.
+geometry::Mesh with_grey(geometry::Mesh m) {
+  if (!m.has_colors() && !m.has_texture()) m.base_color = Eigen::Vector4f(0.75f, 0.75f, 0.75f, 1.f);
+  return m;
+}
+
+torch::Tensor select_tokens_of(const torch::Tensor& latents, const TokenSet& s) {
+  return latents.index_select(
+      1,
+      torch::tensor(std::vector<int64_t>(s.begin(), s.end()), torch::kInt64).to(latents.device()));
+}
+
+void draw_disc(Image& im, float cx, float cy, float r, const float rgb[3]) {
+  for (int y = static_cast<int>(cy - r); y <= static_cast<int>(cy + r); ++y)
+    for (int x = static_cast<int>(cx - r); x <= static_cast<int>(cx + r); ++x) {
+      if (x < 0 || y < 0 || x >= im.width || y >= im.height) continue;
+      if ((x + 0.5f - cx) * (x + 0.5f - cx) + (y + 0.5f - cy) * (y + 0.5f - cy) > r * r) continue;
+      for (int c = 0; c < 3 && c < im.channels; ++c) im.at(x, y, c) = rgb[c];
+    }
+}
+
+}  // namespace
+
+EditJob load_edit_job(const EditInputs& in, int render_size) {
+  EditJob job;
+  job.inputs = in;
+  fs::require_file(in.mesh_path, "--mesh");
+  fs::require_file(in.edited_view_path, "--edited-view");
+  fs::require_file(in.mask_path, "--mask");
+  if (!in.source_view_path.empty()) fs::require_file(in.source_view_path, "--source-view");
+  VECSET_CHECK(std::isfinite(in.azimuth_deg) && std::isfinite(in.elevation_deg), ErrorCode::kUsage,
+               "--azimuth and --elevation must be finite numbers");
+  VECSET_CHECK(std::fabs(in.elevation_deg) < 90.f, ErrorCode::kUsage,
+               "--elevation must lie strictly between -90 and 90 degrees, got ", in.elevation_deg);
+
+  job.mesh = io::read_mesh(in.mesh_path, "--mesh");
+  geometry::validate(job.mesh, "--mesh " + in.mesh_path);
+  job.edited_view = read_image(in.edited_view_path, "--edited-view");
+  const int W = job.edited_view.width, H = job.edited_view.height;
+  VECSET_CHECK(W > 0 && H > 0, ErrorCode::kInvalidInput, "--edited-view ", in.edited_view_path,
+               " is empty");
+
+  Image mask = to_grey(read_image(in.mask_path, "--mask"));
+  const double view_aspect = static_cast<double>(W) / H;
+  const double mask_aspect = static_cast<double>(mask.width) / mask.height;
+  if (std::fabs(view_aspect - mask_aspect) > 1e-3 * view_aspect)
+    fail(ErrorCode::kShape, "--mask ", in.mask_path, " is ", mask.width, "x", mask.height,
+         " (aspect ", mask_aspect, ") but the views are ", W, "x", H, " (aspect ", view_aspect,
+         "): the mask must have the views' aspect ratio");
+  if (mask.width != W || mask.height != H) mask = resize_bilinear(mask, W, H);
+  int64_t on = 0;
+  for (auto& v : mask.data) {
+    VECSET_CHECK(std::isfinite(v), ErrorCode::kInvalidInput, "--mask has non-finite values");
+    v = v > 0.5f ? 1.f : 0.f;
+    on += v > 0;
+  }
+  job.mask = mask;
+  if (on == 0)
+    fail(ErrorCode::kInvalidInput, "--mask ", in.mask_path, " is empty: nothing to edit");
+  if (on == static_cast<int64_t>(W) * H)
+    fail(ErrorCode::kInvalidInput, "--mask ", in.mask_path,
+         " covers the whole view: a local edit needs a mask of part of the object (use "
+         "`vecset generate` to create a new shape)");
+
+  const auto cam = view_camera(in, W, H);
+  render::RenderOptions ro;
+  auto sil = render::render(job.mesh, cam, ro);
+  job.silhouette = sil.mask;
+  int64_t overlap = 0;
+  for (size_t i = 0; i < mask.data.size(); ++i)
+    overlap += mask.data[i] > 0 && sil.mask.data[i] > 0.5f;
+  if (overlap == 0)
+    fail(ErrorCode::kInvalidInput, "--mask ", in.mask_path,
+         " touches no part of the object seen from azimuth ", in.azimuth_deg, ", elevation ",
+         in.elevation_deg, " (check the camera and the mask)");
+
+  if (!in.source_view_path.empty()) {
+    job.source_view = read_image(in.source_view_path, "--source-view");
+    if (job.source_view.width != W || job.source_view.height != H)
+      fail(ErrorCode::kShape, "--source-view is ", job.source_view.width, "x",
+           job.source_view.height, " but --edited-view is ", W, "x", H,
+           ": both views must have the same size");
+  } else {
+    job.source_view = shaded_view(with_grey(job.mesh), cam);
+    job.source_rendered = true;
+  }
+  (void)render_size;
+  return job;
+}
+
+Image draw_tokens(const Image& base, const render::Camera& camera, const torch::Tensor& points,
+                  const TokenSet& seeds, const TokenSet& editable) {
+  Image out = to_rgb(base);
+  auto p = points.reshape({-1, 3}).to(torch::kCPU).to(torch::kFloat32).contiguous();
+  const float* d = p.data_ptr<float>();
+  const float grey[3] = {0.55f, 0.55f, 0.55f}, orange[3] = {1.f, 0.6f, 0.1f},
+              red[3] = {0.9f, 0.1f, 0.1f};
+  const float r = std::max(1.5f, out.width / 256.f);
+  auto draw_set = [&](const std::function<bool(int64_t)>& in_set, const float* rgb) {
+    for (int64_t i = 0; i < p.size(0); ++i) {
+      if (!in_set(i)) continue;
+      auto q = camera.project(geometry::Vec3(d[3 * i], d[3 * i + 1], d[3 * i + 2]));
+      if (q.z() > 0) draw_disc(out, q.x(), q.y(), r, rgb);
+    }
+  };
+  auto has = [](const TokenSet& s, int64_t i) { return std::binary_search(s.begin(), s.end(), i); };
+  draw_set([&](int64_t i) { return !has(editable, i) && !has(seeds, i); }, grey);
+  draw_set([&](int64_t i) { return has(editable, i) && !has(seeds, i); }, orange);
+  draw_set([&](int64_t i) { return has(seeds, i); }, red);
+  return out;
+}
+
+EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOptions& options,
+                    const EditProgress& progress) {
+  torch::NoGradGuard ng;
+  const auto t_all = Clock::now();
+  EditOutput out;
+  const auto& in = job.inputs;
+
+  // Frames: turn the view into the front view (about the camera target), then into the model frame.
+  const auto turn = geometry::rotation_transform(
+      geometry::view_to_front(in.azimuth_deg * kDegToRad, in.elevation_deg * kDegToRad));
+  const auto turned = geometry::transformed(job.mesh, turn);
+  const auto frame = sampling::choose_frame(turned, options.frame);
+  const geometry::Similarity to_model = frame.to_model * turn;
+  const geometry::Similarity to_user = to_model.inverse();
+  const auto model_mesh = geometry::transformed(job.mesh, to_model);
+
+  // Conditions and the token-grid mask.
+  auto t0 = Clock::now();
+  auto cond_S = pipe.encode_image(job.source_view);
+  auto cond_E = pipe.encode_image(job.edited_view);
+  const int patch = static_cast<int>(pipe.image_encoder()->config().patch_size);
+  auto pm =
+      model::map_mask_to_patches(job.mask, pipe.image_processor(), patch, options.mask_mapping);
+  VECSET_CHECK(pm.count() > 0, ErrorCode::kInvalidInput,
+               "the mask covers no image patch after the resize and centre crop of the model (",
+               pm.grid_w, "x", pm.grid_h, " patches): enlarge the mask");
+  auto patch_mask = pm.selected.to(torch::kFloat32).to(cond_S.device());
+  const double t_images = since(t0);
+
+  // Encode the source mesh (seeded).
+  t0 = Clock::now();
+  auto enc = pipe.encode_mesh(model_mesh, options.encode);
+  const double t_encode = since(t0);
+
+  // Edit the token set.
+  auto& dit = pipe.transformer();
+  EditParams params = options.params;
+  const int nblocks = static_cast<int>(dit->blocks.size());
+  std::vector<int> kept;
+  for (int b : params.observed_blocks)
+    if (b < nblocks) kept.push_back(b);
+  params.observed_blocks = kept;
+  sampling::RectifiedFlowScheduler sched(pipe.scheduler_config());
+  out.result = edit_latents(dit, sched, enc.latents, cond_S, cond_E, patch_mask, patch_mask, params,
+                            std::nullopt, progress);
+
+  // Decode and return to the user's frame.
+  t0 = Clock::now();
+  auto decoded = pipe.decode_to_mesh(out.result.latents, options.extract);
+  VECSET_CHECK(
+      !decoded.mesh.empty(), ErrorCode::kRuntime,
+      "the edited latent decoded to an empty surface (no zero crossing in the decode box)");
+  out.edited = geometry::transformed(decoded.mesh, to_user);
+  const double t_decode = since(t0);
+
+  if (options.diagnostics) {
+    const float s = frame.to_model.scale;
+    auto front = render::orbit_camera(0.f, 0.f, in.distance * s, in.fov_deg, 512, 512);
+    out.token_overlay = draw_tokens(shaded_view(with_grey(model_mesh), front), front,
+                                    enc.query_points, out.result.seeds, out.result.editable);
+    auto decode_part = [&](const TokenSet& set) {
+      if (set.empty()) return geometry::Mesh{};
+      auto m = pipe.decode_to_mesh(select_tokens_of(enc.latents, set), options.extract).mesh;
+      return geometry::transformed(m, to_user);
+    };
+    out.editable_only = decode_part(out.result.editable);
+    out.preserved_only = decode_part(out.result.preserved);
+    const int W = job.edited_view.width, H = job.edited_view.height;
+    auto result_view = shaded_view(with_grey(out.edited), view_camera(in, W, H));
+    out.side_by_side = hstack({job.source_view, job.edited_view, job.mask, result_view});
+  }
+
+  out.report = {
+      {"format", "vecset-edit-report/1"},
+      {"inputs",
+       {{"mesh", in.mesh_path},
+        {"source_view", job.source_rendered ? "(rendered)" : in.source_view_path},
+        {"edited_view", in.edited_view_path},
+        {"mask", in.mask_path},
+        {"azimuth_deg", in.azimuth_deg},
+        {"elevation_deg", in.elevation_deg},
+        {"distance", in.distance},
+        {"fov_deg", in.fov_deg}}},
+      {"frame", frame.to_json()},
+      {"mask_patches", pm.count()},
+      {"mask_mapping",
+       options.mask_mapping == model::MaskMapping::kCropAligned ? "crop-aligned" : "full-frame"},
+      {"encode",
+       {{"surface_points", options.encode.surface_points},
+        {"tokens", enc.latents.size(1)},
+        {"seed", options.encode.seed},
+        {"latent", options.encode.latent == sampling::LatentChoice::kMean ? "mean" : "sample"}}},
+      {"params", params.to_json()},
+      {"edit", out.result.report()},
+      {"decode", decoded.to_json()},
+      {"output", {{"vertices", out.edited.vertices.size()}, {"faces", out.edited.faces.size()}}}};
+  out.report["seconds"] = {{"images", t_images},
+                           {"encode", t_encode},
+                           {"selection", out.report["edit"]["seconds"].value("selection", 0.0)},
+                           {"repaint", out.report["edit"]["seconds"].value("repaint", 0.0)},
+                           {"decode", t_decode},
+                           {"total", since(t_all)}};
+  return out;
+}
+
+void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
+                        const std::string& report_path, const std::string& diagnostics_dir) {
+  const std::vector<std::string> inputs{job.inputs.mesh_path, job.inputs.source_view_path,
+                                        job.inputs.edited_view_path, job.inputs.mask_path};
+  fs::check_not_input(mesh_path, inputs);
+  if (!report_path.empty()) fs::check_not_input(report_path, inputs);
+  io::write_mesh(mesh_path, out.edited);
+  if (!diagnostics_dir.empty()) {
+    fs::make_dirs(diagnostics_dir);
+    if (!out.token_overlay.empty())
+      write_png(fs::join(diagnostics_dir, "tokens.png"), out.token_overlay);
+    if (!out.side_by_side.empty())
+      write_png(fs::join(diagnostics_dir, "side_by_side.png"), out.side_by_side);
+    if (!out.editable_only.empty())
+      io::write_glb(fs::join(diagnostics_dir, "editable_only.glb"), out.editable_only);
+    if (!out.preserved_only.empty())
+      io::write_glb(fs::join(diagnostics_dir, "preserved_only.glb"), out.preserved_only);
+  }
+  if (!report_path.empty()) fs::write_json_atomic(report_path, out.report);
+}
+
+}  // namespace vecset::edit

@@ -1,0 +1,89 @@
+// VecSet-Edit on meshes: the whole job from a mesh, its view, an edited view and a 2-D mask to the
+// edited mesh in the input's frame (issue-level API behind `vecset edit`).
+//
+//   EditJob job = load_edit_job(inputs);     validates and loads every input (nothing written)
+//   EditOutput out = run_edit(pipeline, job, options, progress);
+//   write_edit_outputs(out, paths);          .glb (atomic), report JSON, diagnostics
+//
+// Frames: the mesh goes into TripoSG's frame (benchmark x2 or automatic normalisation), is turned
+// by view_to_front(azimuth, elevation) so that the view becomes the model's front view, edited,
+// and turned and scaled back exactly. The mask is mapped onto the image-token grid through the
+// same resize and centre crop as the image (MaskMapping::kCropAligned) unless the reference's
+// full-frame mapping is asked for.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/image.h"
+#include "edit/vecset_edit.h"
+#include "geometry/mesh.h"
+#include "model/image_processor.h"
+#include "render/camera.h"
+#include "sampling/pipeline.h"
+
+namespace vecset::edit {
+
+struct EditInputs {
+  std::string mesh_path;
+  std::string source_view_path;  // empty: rendered from the camera
+  std::string edited_view_path;
+  std::string mask_path;
+  float azimuth_deg = 0.f;
+  float elevation_deg = 0.f;
+  // Camera of the views (the benchmark's by default: distance 1.8, fov 49.13 degrees).
+  float distance = 1.8f;
+  float fov_deg = 49.13f;
+};
+
+struct EditJob {
+  EditInputs inputs;
+  geometry::Mesh mesh;  // as read, user frame
+  Image source_view;    // RGB(A), the size of the edited view
+  Image edited_view;
+  Image mask;        // 1 channel in [0, 1], resized to the views' size
+  Image silhouette;  // the mesh's mask seen from the camera
+  bool source_rendered = false;
+};
+
+struct EditOptions {
+  EditParams params = EditParams::preset_params(Preset::kOfficial, 21);
+  sampling::FrameMode frame = sampling::FrameMode::kAuto;
+  sampling::EncodeOptions encode;  // surface points, tokens, seed, mean/sample
+  geometry::ExtractOptions extract;
+  model::MaskMapping mask_mapping = model::MaskMapping::kCropAligned;
+  bool diagnostics = false;  // token overlay and V_E / V_P meshes
+};
+
+struct EditOutput {
+  geometry::Mesh edited;  // user frame
+  EditResult result;
+  nlohmann::json report;
+  // Diagnostics (when asked for).
+  Image token_overlay;            // selected tokens over a render of the source mesh
+  geometry::Mesh editable_only;   // decoded from V_E alone (user frame)
+  geometry::Mesh preserved_only;  // decoded from V_P alone (user frame)
+  Image side_by_side;             // I_S | I_E | mask | result render
+};
+
+// Reads and checks every input; throws with the file or field named: missing or unreadable files,
+// views of different sizes, a mask of another aspect ratio than the views (resized when only the
+// resolution differs), a mask that is empty, full, or touches no part of the object.
+EditJob load_edit_job(const EditInputs& inputs, int render_size = 512);
+
+EditOutput run_edit(sampling::Pipeline& pipeline, const EditJob& job, const EditOptions& options,
+                    const EditProgress& progress = {});
+
+// Writes out.edited to `mesh_path` (atomically), the report to `report_path` when not empty and the
+// diagnostics into `diagnostics_dir` when not empty. Refuses to overwrite any input.
+void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
+                        const std::string& report_path, const std::string& diagnostics_dir);
+
+// Draws token query points (model frame, front view) over an image rendered with `camera` in
+// the same frame: seeds red, gated additions orange, preserved grey.
+Image draw_tokens(const Image& base, const render::Camera& camera, const torch::Tensor& points,
+                  const TokenSet& seeds, const TokenSet& editable);
+
+}  // namespace vecset::edit
