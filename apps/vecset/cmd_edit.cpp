@@ -25,13 +25,13 @@ struct EditArgs {
 };
 
 void run(const EditArgs& a) {
+  const auto preset = edit::parse_preset(a.preset);
   auto job = edit::load_edit_job(a.in);
   sampling::PipelineOptions po;
   po.device = sampling::parse_device(a.device);
   po.dtype = sampling::parse_dtype(a.dtype);
   sampling::Pipeline pipe(a.model, po);
   edit::EditOptions opt;
-  const auto preset = edit::parse_preset(a.preset);
   opt.params =
       edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
   auto& p = opt.params;

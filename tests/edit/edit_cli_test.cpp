@@ -1,0 +1,107 @@
+// E2E: `vecset edit` rejects bad input with a clear message and a non-zero exit, and writes
+// nothing.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/image.h"
+#include "geometry/mesh.h"
+#include "io/mesh_io.h"
+
+namespace {
+namespace stdfs = std::filesystem;
+using namespace vecset;
+
+geometry::Mesh cube(float h) {
+  geometry::Mesh m;
+  for (int i = 0; i < 8; ++i)
+    m.vertices.emplace_back(i & 1 ? h : -h, i & 2 ? h : -h, i & 4 ? h : -h);
+  const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                        {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (auto& t : f) m.faces.emplace_back(t[0], t[1], t[2]);
+  return m;
+}
+
+struct Run {
+  int code;
+  std::string out;
+};
+
+Run run(const std::string& args) {
+  const std::string log = (stdfs::temp_directory_path() / "vecset_edit_cli.log").string();
+  const std::string cmd = std::string(VECSET_BINARY) + " edit " + args + " > " + log + " 2>&1";
+  int rc = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+}
+
+class E2EEditCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!stdfs::exists(VECSET_BINARY)) GTEST_SKIP() << "vecset binary not built";
+    dir = stdfs::temp_directory_path() / "vecset_edit_cli";
+    stdfs::remove_all(dir);
+    stdfs::create_directories(dir);
+    io::write_glb(path("cube.glb"), cube(0.3f));
+    Image view(64, 64, 3, 1.f);
+    write_png(path("view.png"), view);
+    write_png(path("small.png"), Image(32, 32, 3, 1.f));
+    Image mask(64, 64, 1, 0.f);
+    for (int y = 20; y < 40; ++y)
+      for (int x = 20; x < 40; ++x) mask.at(x, y, 0) = 1.f;
+    write_png(path("mask.png"), mask);
+    write_png(path("empty.png"), Image(64, 64, 1, 0.f));
+    write_png(path("full.png"), Image(64, 64, 1, 1.f));
+    write_png(path("wide.png"), Image(128, 64, 1, 1.f));
+    Image corner(64, 64, 1, 0.f);
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 4; ++x) corner.at(x, y, 0) = 1.f;
+    write_png(path("corner.png"), corner);
+  }
+  std::string path(const std::string& f) const { return (dir / f).string(); }
+  std::string args(const std::string& mesh, const std::string& mask,
+                   const std::string& extra = "") {
+    return "--model " + path("no_model") + " --mesh " + path(mesh) + " --edited-view " +
+           path("view.png") + " --mask " + path(mask) + " -o " + path("out.glb") + " " + extra;
+  }
+  void expect_failure(const Run& r, int code, const std::string& needle) {
+    EXPECT_EQ(r.code, code) << r.out;
+    EXPECT_NE(r.out.find(needle), std::string::npos) << r.out;
+    EXPECT_FALSE(stdfs::exists(path("out.glb"))) << "an output was written for bad input";
+  }
+  stdfs::path dir;
+};
+
+TEST_F(E2EEditCli, MissingMeshIsNotFound) {
+  expect_failure(run(args("nope.glb", "mask.png")), 3, "--mesh");
+}
+TEST_F(E2EEditCli, EmptyMaskIsRejected) {
+  expect_failure(run(args("cube.glb", "empty.png")), 6, "is empty");
+}
+TEST_F(E2EEditCli, FullMaskIsRejected) {
+  expect_failure(run(args("cube.glb", "full.png")), 6, "whole view");
+}
+TEST_F(E2EEditCli, MaskOfAnotherAspectIsRejected) {
+  expect_failure(run(args("cube.glb", "wide.png")), 5, "aspect ratio");
+}
+TEST_F(E2EEditCli, MaskOffTheObjectIsRejected) {
+  expect_failure(run(args("cube.glb", "corner.png")), 6, "touches no part of the object");
+}
+TEST_F(E2EEditCli, SourceViewOfAnotherSizeIsRejected) {
+  expect_failure(run(args("cube.glb", "mask.png", "--source-view " + path("small.png"))), 5,
+                 "same size");
+}
+TEST_F(E2EEditCli, MissingModelFolderIsNotFound) {
+  expect_failure(run(args("cube.glb", "mask.png")), 3, "no_model");
+}
+TEST_F(E2EEditCli, UnknownPresetIsAUsageError) {
+  expect_failure(run(args("cube.glb", "mask.png", "--preset fancy")), 2, "--preset");
+}
+
+}  // namespace
