@@ -1,1 +1,1 @@
-vecset_library(NAME model DEPS vecset_io)
+vecset_library(NAME model DEPS vecset_io vecset_geometry)

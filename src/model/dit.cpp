@@ -1,0 +1,173 @@
+#include "model/dit.h"
+
+#include "core/error.h"
+#include "core/log.h"
+
+namespace vecset::model {
+
+int64_t config_int(const nlohmann::json& j, const std::string& key, const std::string& what) {
+  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
+  auto it = j.find(key);
+  VECSET_CHECK(it != j.end(), ErrorCode::kCorrupt, what, ": missing config field \"", key,
+               "\" (integer)");
+  VECSET_CHECK(it->is_number_integer(), ErrorCode::kCorrupt, what, ": config field \"", key,
+               "\" must be an integer, got ", it->dump());
+  return it->get<int64_t>();
+}
+
+bool config_bool(const nlohmann::json& j, const std::string& key, const std::string& what,
+                 bool fallback) {
+  auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return fallback;
+  VECSET_CHECK(it->is_boolean(), ErrorCode::kCorrupt, what, ": config field \"", key,
+               "\" must be a boolean, got ", it->dump());
+  return it->get<bool>();
+}
+
+DiTBlockImpl::DiTBlockImpl(const DiTBlockOptions& opts, const torch::TensorOptions& options)
+    : opts_(opts) {
+  const int64_t W = opts.dim;
+  if (opts.self_attention) {
+    norm1 = register_module("norm1", FP32LayerNorm(W, 1e-5, options));
+    AttentionOptions a;
+    a.query_dim = W;
+    a.heads = opts.heads;
+    a.qk_norm = opts.qk_norm;
+    attn1 = register_module("attn1", Attention(a, options));
+  }
+  if (opts.cross_attention) {
+    norm2 = register_module("norm2", FP32LayerNorm(W, 1e-5, options));
+    AttentionOptions a;
+    a.query_dim = W;
+    a.heads = opts.heads;
+    a.context_dim = opts.cross_attention_dim > 0 ? opts.cross_attention_dim : W;
+    a.qk_norm = opts.qk_norm;
+    a.norm_cross = opts.norm_cross;
+    attn2 = register_module("attn2", Attention(a, options));
+  }
+  norm3 = register_module("norm3", FP32LayerNorm(W, 1e-5, options));
+  ff = register_module("ff", FeedForward(W, 4, options));
+  if (opts.skip) {
+    skip_norm = register_module("skip_norm", FP32LayerNorm(W, 1e-5, options));
+    skip_linear = register_module("skip_linear", Linear(2 * W, W, true, options));
+  }
+}
+
+torch::Tensor DiTBlockImpl::forward(torch::Tensor x, const torch::Tensor& context,
+                                    const torch::Tensor& skip, const TapPoint& tap) {
+  if (skip_linear) {
+    VECSET_CHECK(skip.defined(), ErrorCode::kUsage, "DiTBlock ", tap.block, ": missing skip input");
+    // Skip first, then Linear, then the norm ("skip_norm_last" upstream, as trained).
+    x = skip_norm(skip_linear(torch::cat({skip, x}, -1)));
+  }
+  if (attn1) x = x + attn1->forward(norm1(x), torch::Tensor(), tap);
+  if (attn2) {
+    VECSET_CHECK(context.defined(), ErrorCode::kUsage, "DiTBlock ", tap.block,
+                 ": cross-attention needs a context");
+    x = x + attn2->forward(norm2(x), context, tap);
+  }
+  return x + ff(norm3(x));
+}
+
+torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x,
+                                       const std::pair<torch::Tensor, torch::Tensor>& kv,
+                                       const TapPoint& tap) {
+  VECSET_CHECK(attn2 && !attn1 && !skip_linear, ErrorCode::kUsage,
+               "DiTBlock::forward_kv needs a cross-attention-only block");
+  x = x + attn2->attend(norm2(x), kv, tap);
+  return x + ff(norm3(x));
+}
+
+TripoSGDiTConfig TripoSGDiTConfig::from_json(const nlohmann::json& j, const std::string& what) {
+  TripoSGDiTConfig c;
+  c.num_attention_heads = config_int(j, "num_attention_heads", what);
+  c.width = config_int(j, "width", what);
+  c.in_channels = config_int(j, "in_channels", what);
+  c.num_layers = config_int(j, "num_layers", what);
+  c.cross_attention_dim = config_int(j, "cross_attention_dim", what);
+  c.use_cross_attention_2 = config_bool(j, "use_cross_attention_2", what, false);
+  VECSET_CHECK(!c.use_cross_attention_2, ErrorCode::kUnsupported, what,
+               ": use_cross_attention_2 (the scribble variant) is not supported");
+  VECSET_CHECK(c.width > 0 && c.num_attention_heads > 0 && c.width % c.num_attention_heads == 0,
+               ErrorCode::kCorrupt, what, ": width ", c.width,
+               " must be a positive multiple of num_attention_heads ", c.num_attention_heads);
+  VECSET_CHECK(c.in_channels > 0 && c.num_layers > 0 && c.cross_attention_dim > 0,
+               ErrorCode::kCorrupt, what,
+               ": in_channels, num_layers and cross_attention_dim must be positive");
+  return c;
+}
+
+nlohmann::json TripoSGDiTConfig::to_json() const {
+  return {{"num_attention_heads", num_attention_heads},
+          {"width", width},
+          {"in_channels", in_channels},
+          {"num_layers", num_layers},
+          {"cross_attention_dim", cross_attention_dim},
+          {"use_cross_attention_2", use_cross_attention_2},
+          {"cross_attention_2_dim", nullptr}};
+}
+
+TripoSGDiTImpl::TripoSGDiTImpl(const TripoSGDiTConfig& config, const torch::TensorOptions& options)
+    : config_(config) {
+  const int64_t W = config.width;
+  time_proj = register_module("time_proj", TimestepEmbedding(W, 4 * W, W, options));
+  proj_in = register_module("proj_in", Linear(config.in_channels, W, true, options));
+  auto list = register_module("blocks", torch::nn::ModuleList());
+  for (int64_t i = 0; i < config.num_layers; ++i) {
+    DiTBlockOptions b;
+    b.dim = W;
+    b.heads = config.num_attention_heads;
+    b.cross_attention_dim = config.cross_attention_dim;
+    b.qk_norm = true;
+    b.skip = i > config.num_layers / 2;
+    blocks.push_back(DiTBlock(b, options));
+    list->push_back(blocks.back());
+  }
+  norm_out = register_module("norm_out", LayerNorm(W, 1e-5, options));
+  proj_out = register_module("proj_out", Linear(W, config.in_channels, true, options));
+}
+
+torch::Tensor TripoSGDiTImpl::forward(const torch::Tensor& x, const torch::Tensor& t,
+                                      const torch::Tensor& cond, AttentionObserver* observer,
+                                      TensorTrace* trace) {
+  VECSET_CHECK(x.dim() == 3 && x.size(2) == config_.in_channels, ErrorCode::kShape,
+               "TripoSGDiT: expected latents [B, N, ", config_.in_channels, "], got ", x.sizes());
+  const int64_t B = x.size(0), N = x.size(1);
+  VECSET_CHECK(cond.dim() == 3 && cond.size(0) == B && cond.size(2) == config_.cross_attention_dim,
+               ErrorCode::kShape, "TripoSGDiT: expected condition [", B, ", M, ",
+               config_.cross_attention_dim, "], got ", cond.sizes());
+  torch::Tensor tb = t.dim() == 0 ? t.reshape({1}).expand({B}) : t;
+  VECSET_CHECK(tb.dim() == 1 && tb.size(0) == B, ErrorCode::kShape,
+               "TripoSGDiT: expected timesteps [", B, "], got ", t.sizes());
+  auto put = [&](const char* name, const torch::Tensor& v) {
+    if (trace) (*trace)[name] = v;
+  };
+
+  auto h = proj_in(x);  // [B, N, W]
+  put("proj_in", h);
+  auto temb = timestep_sinusoid(tb.to(x.device()), config_.width);  // [B, W] fp32
+  put("temb_sinusoid", temb);
+  temb = time_proj(temb.to(h.scalar_type()));  // [B, W]
+  put("temb", temb);
+  h = torch::cat({temb.unsqueeze(1), h}, 1);  // [B, 1 + N, W], time token first
+
+  const int64_t L = config_.num_layers;
+  std::vector<torch::Tensor> skips;
+  for (int64_t i = 0; i < L; ++i) {
+    torch::Tensor skip;
+    if (i > L / 2) {
+      skip = skips.back();
+      skips.pop_back();
+    }
+    h = blocks[i]->forward(h, cond, skip, TapPoint{observer, AttentionSite::kTransformer, int(i)});
+    if (i < L / 2) skips.push_back(h);
+    if (trace) (*trace)["block" + std::to_string(i) + ".out"] = h;
+  }
+  h = norm_out(h);
+  put("norm_out", h);
+  h = proj_out(h.narrow(1, h.size(1) - N, N));  // drop the time token: [B, N, C]
+  put("output", h);
+  return h;
+}
+
+}  // namespace vecset::model

@@ -1,0 +1,147 @@
+#include "model/dit.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "golden_util.h"
+#include "io/state_dict.h"
+#include "model/checkpoint.h"
+#include "model/golden.h"
+
+namespace {
+
+using namespace vecset::model;
+using vecset::testing::expect_checks;
+using vecset::testing::golden_dir;
+using vecset::testing::have_golden;
+
+const GoldenReport& dit_report() {
+  static const GoldenReport r = run_golden_transformer(golden_dir());
+  return r;
+}
+
+class ParityDit : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!have_golden()) GTEST_SKIP() << "no golden data in " << golden_dir();
+  }
+};
+
+TEST_F(ParityDit, CaseATimeEmbedding) {
+  expect_checks(dit_report(), "a.", "dit.temb");
+}
+TEST_F(ParityDit, CaseABlocksAndNorm) {
+  expect_checks(dit_report(), "a.", "dit.blocks");
+}
+TEST_F(ParityDit, CaseAOutput) {
+  expect_checks(dit_report(), "a.", "dit.output");
+}
+TEST_F(ParityDit, CaseAAttentionProbabilities) {
+  expect_checks(dit_report(), "a.", "dit.probs");
+}
+TEST_F(ParityDit, CaseACfgNoisePrediction) {
+  expect_checks(dit_report(), "a.", "dit.cfg");
+}
+TEST_F(ParityDit, CaseBAllTensors) {
+  expect_checks(dit_report(), "b.", "dit.temb");
+  expect_checks(dit_report(), "b.", "dit.blocks");
+  expect_checks(dit_report(), "b.", "dit.output");
+}
+TEST_F(ParityDit, FourStepLoopWithGoldenSigmas) {
+  expect_checks(dit_report(), "loop.", "dit.loop");
+}
+
+TEST_F(ParityDit, EveryTensorIsAnInputOrChecked) {
+  const auto& r = dit_report();
+  EXPECT_TRUE(r.unchecked.empty())
+      << r.unchecked.size() << " unchecked, first " << (r.unchecked.empty() ? "" : r.unchecked[0]);
+  // 5 blocks x (out, self mean, cross mean) x case a, plus the per-head block-0 maps.
+  int probs = 0;
+  for (const auto& c : r.checks) probs += c.group == "dit.probs";
+  EXPECT_EQ(probs, 12);
+  EXPECT_EQ(r.inputs.size(), 2u * 3u + 5u);  // a, b inputs; loop init, embeds, t, sigmas, g
+}
+
+TEST(UnitDit, CondRowTapEqualsARunOnTheCondRowAlone) {
+  torch::manual_seed(21);
+  TripoSGDiTConfig c;
+  c.num_attention_heads = 2;
+  c.width = 16;
+  c.in_channels = 4;
+  c.num_layers = 3;
+  c.cross_attention_dim = 6;
+  TripoSGDiT dit(c);
+  struct Keep : AttentionObserver {
+    std::vector<AttentionTap> taps;
+    void observe(const AttentionTap& t) override { taps.push_back(t); }
+  } cfg, single;
+  cfg.cond_batch_index = 1;
+  torch::NoGradGuard ng;
+  auto x = torch::randn({1, 5, 4});
+  auto cond = torch::randn({1, 3, 6});
+  auto t = torch::tensor({500.f});
+  auto v2 = dit->forward(torch::cat({x, x}), t.expand({2}),
+                         torch::cat({torch::zeros_like(cond), cond}), &cfg);
+  auto v1 = dit->forward(x, t, cond, &single);
+  EXPECT_TRUE(torch::allclose(v2[1], v1[0], 1e-5, 1e-6));
+  ASSERT_EQ(cfg.taps.size(), 6u);  // 3 blocks x (self, cross)
+  ASSERT_EQ(single.taps.size(), 6u);
+  for (size_t i = 0; i < cfg.taps.size(); ++i) {
+    EXPECT_EQ(cfg.taps[i].block, int(i / 2));
+    EXPECT_EQ(cfg.taps[i].kind, i % 2 ? AttentionKind::kCross : AttentionKind::kSelf);
+    EXPECT_EQ(cfg.taps[i].q.sizes(), (std::vector<int64_t>{1, 2, 6, 8}));  // 1 + N tokens
+    EXPECT_TRUE(torch::allclose(cfg.taps[i].q, single.taps[i].q, 1e-5, 1e-6));
+    EXPECT_TRUE(torch::allclose(cfg.taps[i].k, single.taps[i].k, 1e-5, 1e-6));
+  }
+  // The uncond row has an all-zero context: its cross-attention is uniform.
+  Keep all;
+  dit->forward(torch::cat({x, x}), t.expand({2}), torch::cat({torch::zeros_like(cond), cond}),
+               &all);
+  auto p = attention_probs(all.taps[1]);  // block 0 cross, [2, H, 6, 3]
+  EXPECT_TRUE(torch::allclose(p[0], torch::full_like(p[0], 1.0 / 3), 1e-6, 1e-7));
+}
+
+TEST(UnitDit, SkipsArePairedLastInFirstOut) {
+  TripoSGDiTConfig c;
+  c.num_attention_heads = 1;
+  c.width = 4;
+  c.in_channels = 2;
+  c.num_layers = 7;
+  c.cross_attention_dim = 2;
+  TripoSGDiT dit(c);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(bool(dit->blocks[i]->skip_linear), i > 3) << i;
+  EXPECT_THROW(TripoSGDiTConfig::from_json({{"width", 8}}, "cfg.json"), vecset::Error);
+  try {
+    TripoSGDiTConfig::from_json(
+        {{"num_attention_heads", 2}, {"width", 8}, {"in_channels", 2}, {"num_layers", 2}},
+        "cfg.json");
+    FAIL() << "missing field accepted";
+  } catch (const vecset::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cross_attention_dim"), std::string::npos);
+  }
+}
+
+// Full-size structure on the meta device: exactly the manifest's keys, shapes and count.
+TEST(UnitDitStructure, ReleasedConfigMatchesTheManifestWithoutMemory) {
+  const std::string p = golden_dir() + "/manifest-transformer.json";
+  if (!std::filesystem::exists(p)) GTEST_SKIP() << "no " << p;
+  auto m = vecset::fs::read_json(p, "manifest");
+  auto cfg = TripoSGDiTConfig::from_json(m.at("config"), p);
+  TripoSGDiT dit(cfg, torch::TensorOptions().device(torch::kMeta));
+  auto ours = vecset::io::state_dict_shapes(*dit);
+  const auto& tensors = m.at("tensors");
+  ASSERT_EQ(ours.size(), tensors.size());
+  for (size_t i = 0; i < ours.size(); ++i) {
+    EXPECT_EQ(ours[i].name, tensors[i].at("name").get<std::string>()) << i;
+    EXPECT_EQ(ours[i].shape, tensors[i].at("shape").get<std::vector<int64_t>>()) << ours[i].name;
+  }
+  EXPECT_EQ(vecset::io::count_parameters(*dit), m.at("num_params").get<int64_t>());
+  EXPECT_EQ(vecset::io::count_parameters(*dit), 1439556160);
+  for (const auto& prm : dit->parameters()) EXPECT_TRUE(prm.is_meta());
+}
+
+}  // namespace
