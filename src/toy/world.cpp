@@ -1,0 +1,977 @@
+#include "toy/world.h"
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+
+#include "core/error.h"
+#include "toy/rng.h"
+
+namespace vecset::toy {
+
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+float deg(float d) {
+  return d * kPi / 180.f;
+}
+
+Primitive box(const Vec3& c, const Vec3& half, const Mat3& R = Mat3::Identity()) {
+  Primitive p;
+  p.type = PrimitiveType::kBox;
+  p.center = c;
+  p.half = half;
+  p.rotation = R;
+  return p;
+}
+Primitive rounded_box(const Vec3& c, const Vec3& half, float round,
+                      const Mat3& R = Mat3::Identity()) {
+  Primitive p = box(c, half, R);
+  p.type = PrimitiveType::kRoundedBox;
+  p.radius = std::min(round, 0.95f * half.minCoeff());
+  return p;
+}
+Primitive sphere(const Vec3& c, float r) {
+  Primitive p;
+  p.type = PrimitiveType::kSphere;
+  p.center = c;
+  p.radius = r;
+  return p;
+}
+Primitive ellipsoid(const Vec3& c, const Vec3& radii, const Mat3& R = Mat3::Identity()) {
+  Primitive p = box(c, radii, R);
+  p.type = PrimitiveType::kEllipsoid;
+  return p;
+}
+Primitive cylinder(const Vec3& c, float r, float hh, const Mat3& R = Mat3::Identity()) {
+  Primitive p;
+  p.type = PrimitiveType::kCylinder;
+  p.center = c;
+  p.radius = r;
+  p.half_height = hh;
+  p.rotation = R;
+  return p;
+}
+Primitive cone(const Vec3& c, float r_bottom, float r_top, float hh,
+               const Mat3& R = Mat3::Identity()) {
+  Primitive p = cylinder(c, r_bottom, hh, R);
+  p.type = PrimitiveType::kCone;
+  p.radius2 = r_top;
+  return p;
+}
+Primitive torus(const Vec3& c, float major, float minor, const Mat3& R = Mat3::Identity()) {
+  Primitive p;
+  p.type = PrimitiveType::kTorus;
+  p.center = c;
+  p.radius = major;
+  p.radius2 = minor;
+  p.rotation = R;
+  return p;
+}
+Primitive capsule(const Vec3& c, float r, float hh, const Mat3& R = Mat3::Identity()) {
+  Primitive p = cylinder(c, r, hh, R);
+  p.type = PrimitiveType::kCapsule;
+  return p;
+}
+
+// A bar (leg, pole, arm) of the given type along local Y: half width w, half length hl.
+Primitive bar(PrimitiveType type, const Vec3& c, float w, float hl,
+              const Mat3& R = Mat3::Identity()) {
+  switch (type) {
+    case PrimitiveType::kCylinder:
+      return cylinder(c, w, hl, R);
+    case PrimitiveType::kCapsule:
+      return capsule(c, w, std::max(hl - w, 0.f), R);
+    case PrimitiveType::kRoundedBox:
+      return rounded_box(c, Vec3(w, hl, w), 0.4f * w, R);
+    default:
+      return box(c, Vec3(w, hl, w), R);
+  }
+}
+
+Vec3 hsv(float h, float s, float v) {
+  h = h - std::floor(h);
+  const float c = v * s, x = c * (1.f - std::abs(std::fmod(h * 6.f, 2.f) - 1.f)), m = v - c;
+  const int k = static_cast<int>(h * 6.f) % 6;
+  Vec3 rgb;
+  switch (k) {
+    case 0:
+      rgb = Vec3(c, x, 0);
+      break;
+    case 1:
+      rgb = Vec3(x, c, 0);
+      break;
+    case 2:
+      rgb = Vec3(0, c, x);
+      break;
+    case 3:
+      rgb = Vec3(0, x, c);
+      break;
+    case 4:
+      rgb = Vec3(x, 0, c);
+      break;
+    default:
+      rgb = Vec3(c, 0, x);
+      break;
+  }
+  return rgb.array() + m;
+}
+
+// Distinct colours for the part groups of one shape: hues spread by the golden ratio.
+class Palette {
+ public:
+  explicit Palette(Rng& rng) : rng_(rng), hue_(static_cast<float>(rng.uniform())) {}
+  Vec3 next() {
+    hue_ += 0.618034f;
+    return hsv(hue_, rng_.uniformf(0.45, 0.8), rng_.uniformf(0.6, 0.95));
+  }
+
+ private:
+  Rng& rng_;
+  float hue_;
+};
+
+struct Builder {
+  Shape shape;
+  void add(const std::string& name, const Primitive& p, const Vec3& color) {
+    shape.parts.push_back(Part{name, p, color});
+  }
+};
+
+PrimitiveType pick(Rng& rng, std::initializer_list<PrimitiveType> types) {
+  const int i = rng.index(static_cast<int>(types.size()));
+  return *(types.begin() + i);
+}
+
+// --- Families (natural units: about 1 = the object's size; fitting rescales) ---
+
+void make_table(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const float W = rng.uniformf(0.9, 1.6), H = rng.uniformf(0.45, 0.9), t = rng.uniformf(0.04, 0.09);
+  const bool round = rng.chance(0.3);
+  const float D = round ? W : W * rng.uniformf(0.45, 0.9);
+  const Vec3 top_c(0, H + t / 2, 0);
+  const Vec3 c_top = pal.next(), c_leg = pal.next();
+  if (round)
+    b.add("top", cylinder(top_c, W / 2, t / 2), c_top);
+  else if (rng.chance(0.3))
+    b.add("top", rounded_box(top_c, Vec3(W / 2, t / 2, D / 2), t * 0.4f), c_top);
+  else
+    b.add("top", box(top_c, Vec3(W / 2, t / 2, D / 2)), c_top);
+  const auto leg_type =
+      pick(rng, {PrimitiveType::kBox, PrimitiveType::kCylinder, PrimitiveType::kRoundedBox});
+  const float lw = rng.uniformf(0.03, 0.07), inset = rng.uniformf(0.02, 0.12);
+  float lx, lz;
+  if (round) {
+    const float rr = W / 2 * rng.uniformf(0.45, 0.7);
+    lx = lz = rr / std::sqrt(2.f);
+  } else {
+    lx = W / 2 - inset - lw;
+    lz = D / 2 - inset - lw;
+  }
+  const float hl = (H + t / 2) / 2;
+  const char* names[4] = {"leg_fl", "leg_fr", "leg_bl", "leg_br"};
+  const float sx[4] = {-1, 1, -1, 1}, sz[4] = {1, 1, -1, -1};
+  for (int i = 0; i < 4; ++i)
+    b.add(names[i], bar(leg_type, Vec3(sx[i] * lx, hl, sz[i] * lz), lw, hl), c_leg);
+}
+
+void make_chair(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const float W = rng.uniformf(0.45, 0.7), D = W * rng.uniformf(0.85, 1.15);
+  const float H = rng.uniformf(0.4, 0.55), t = rng.uniformf(0.04, 0.08);
+  const Vec3 c_seat = pal.next(), c_back = rng.chance(0.5) ? c_seat : pal.next(),
+             c_leg = pal.next();
+  const Vec3 seat_c(0, H + t / 2, 0);
+  if (rng.chance(0.4))
+    b.add("seat", rounded_box(seat_c, Vec3(W / 2, t / 2, D / 2), t * 0.45f), c_seat);
+  else
+    b.add("seat", box(seat_c, Vec3(W / 2, t / 2, D / 2)), c_seat);
+  const float Hb = rng.uniformf(0.35, 0.7), tb = rng.uniformf(0.03, 0.06);
+  const float lean = deg(rng.uniformf(0, 12));
+  const Mat3 Rb = rotation_ypr(0, -lean, 0);
+  const Vec3 pivot(0, H + t, -D / 2 + tb / 2);
+  const Vec3 back_c = pivot + Rb * Vec3(0, Hb / 2 - 0.01f, 0);
+  const Vec3 back_half(W / 2 * rng.uniformf(0.85, 1.0), Hb / 2, tb / 2);
+  if (rng.chance(0.4))
+    b.add("back", rounded_box(back_c, back_half, tb * 0.45f, Rb), c_back);
+  else
+    b.add("back", box(back_c, back_half, Rb), c_back);
+  const auto leg_type = pick(rng, {PrimitiveType::kBox, PrimitiveType::kCylinder});
+  const float lw = rng.uniformf(0.022, 0.045), inset = rng.uniformf(0.0, 0.04);
+  const float lx = W / 2 - lw - inset, lz = D / 2 - lw - inset, hl = (H + t / 2) / 2;
+  const char* names[4] = {"leg_fl", "leg_fr", "leg_bl", "leg_br"};
+  const float sx[4] = {-1, 1, -1, 1}, sz[4] = {1, 1, -1, -1};
+  for (int i = 0; i < 4; ++i)
+    b.add(names[i], bar(leg_type, Vec3(sx[i] * lx, hl, sz[i] * lz), lw, hl), c_leg);
+}
+
+void make_lamp(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const Vec3 c_base = pal.next(), c_pole = pal.next(), c_shade = pal.next();
+  const float br = rng.uniformf(0.18, 0.32), bh = rng.uniformf(0.02, 0.05);
+  if (rng.chance(0.7))
+    b.add("base", cylinder(Vec3(0, bh, 0), br, bh), c_base);
+  else
+    b.add("base", rounded_box(Vec3(0, bh, 0), Vec3(br, bh, br), bh * 0.5f), c_base);
+  const float pr = rng.uniformf(0.018, 0.035), L = rng.uniformf(0.6, 1.1);
+  const auto pole_type = pick(rng, {PrimitiveType::kCylinder, PrimitiveType::kCapsule});
+  b.add("pole", bar(pole_type, Vec3(0, 2 * bh + L / 2, 0), pr, L / 2 + 0.01f), c_pole);
+  const Vec3 top(0, 2 * bh + L, 0);
+  const int kind = rng.index(3);
+  if (kind == 0) {
+    const float r0 = rng.uniformf(0.18, 0.35), hh = rng.uniformf(0.1, 0.2);
+    b.add("shade", cone(top, r0, r0 * rng.uniformf(0.3, 0.7), hh), c_shade);
+  } else if (kind == 1) {
+    b.add("shade", sphere(top, rng.uniformf(0.12, 0.22)), c_shade);
+  } else {
+    b.add("shade", cylinder(top, rng.uniformf(0.14, 0.28), rng.uniformf(0.08, 0.16)), c_shade);
+  }
+}
+
+void make_mug(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const Vec3 c_body = pal.next(), c_handle = pal.next();
+  const float r = rng.uniformf(0.28, 0.42), hh = rng.uniformf(0.28, 0.5);
+  float r_top = r;
+  if (rng.chance(0.35)) {
+    r_top = r * rng.uniformf(1.05, 1.25);
+    b.add("body", cone(Vec3(0, hh, 0), r, r_top, hh), c_body);
+  } else {
+    b.add("body", cylinder(Vec3(0, hh, 0), r, hh), c_body);
+  }
+  const float R = hh * rng.uniformf(0.45, 0.7), rt = rng.uniformf(0.03, 0.06);
+  const float side = rng.sign();
+  const float y = hh * rng.uniformf(0.85, 1.15);
+  const float rim = r + (r_top - r) * (y / (2 * hh));
+  b.add("handle", torus(Vec3(side * (rim + R * 0.45f), y, 0), R, rt, rotation_ypr(0, kPi / 2, 0)),
+        c_handle);
+}
+
+void make_car(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const Vec3 c_body = pal.next(), c_cabin = rng.chance(0.5) ? c_body : pal.next(),
+             c_wheel = pal.next();
+  const float L = rng.uniformf(1.2, 1.8), W = rng.uniformf(0.55, 0.85),
+              Hb = rng.uniformf(0.22, 0.36);
+  const float wr = rng.uniformf(0.14, 0.22), ww = rng.uniformf(0.05, 0.09);
+  const float bottom = wr * rng.uniformf(0.6, 1.0);
+  const Vec3 body_half(W / 2, Hb / 2, L / 2);
+  b.add("body",
+        rounded_box(Vec3(0, bottom + Hb / 2, 0), body_half, Hb / 2 * rng.uniformf(0.2, 0.6)),
+        c_body);
+  const float Hc = rng.uniformf(0.18, 0.32);
+  const Vec3 cabin_half(W / 2 * rng.uniformf(0.75, 0.95), Hc / 2, L / 2 * rng.uniformf(0.35, 0.6));
+  const Vec3 cabin_c(0, bottom + Hb + Hc / 2 - 0.02f, L * rng.uniformf(-0.15, 0.1));
+  if (rng.chance(0.6))
+    b.add("cabin", rounded_box(cabin_c, cabin_half, Hc / 2 * rng.uniformf(0.2, 0.7)), c_cabin);
+  else
+    b.add("cabin", box(cabin_c, cabin_half), c_cabin);
+  const Mat3 axis_x = rotation_ypr(0, 0, kPi / 2);
+  const float wz = L / 2 * rng.uniformf(0.55, 0.75), wx = W / 2 - ww * 0.3f;
+  const char* names[4] = {"wheel_fl", "wheel_fr", "wheel_bl", "wheel_br"};
+  const float sx[4] = {-1, 1, -1, 1}, sz[4] = {1, 1, -1, -1};
+  for (int i = 0; i < 4; ++i)
+    b.add(names[i], cylinder(Vec3(sx[i] * wx, wr, sz[i] * wz), wr, ww, axis_x), c_wheel);
+}
+
+void make_robot(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const Vec3 c_torso = pal.next(), c_head = pal.next(), c_limb = pal.next();
+  const Vec3 c_leg = rng.chance(0.5) ? c_limb : pal.next();
+  const float Ll = rng.uniformf(0.35, 0.6), lw = rng.uniformf(0.05, 0.09);
+  const float tw = rng.uniformf(0.2, 0.32), th = rng.uniformf(0.22, 0.35),
+              td = rng.uniformf(0.12, 0.2);
+  const Vec3 torso_c(0, Ll + th - 0.02f, 0);
+  if (rng.chance(0.4))
+    b.add("torso", rounded_box(torso_c, Vec3(tw, th, td), 0.4f * td), c_torso);
+  else
+    b.add("torso", box(torso_c, Vec3(tw, th, td)), c_torso);
+  const float top = torso_c.y() + th;
+  const int head_kind = rng.index(3);
+  const float hr = rng.uniformf(0.1, 0.17);
+  if (head_kind == 0)
+    b.add("head", sphere(Vec3(0, top + hr * 0.85f, 0), hr), c_head);
+  else if (head_kind == 1)
+    b.add("head",
+          box(Vec3(0, top + hr * 0.9f, 0), Vec3(hr, hr * rng.uniformf(0.8, 1.1), hr * 0.9f)),
+          c_head);
+  else
+    b.add("head", ellipsoid(Vec3(0, top + hr * 0.85f, 0), Vec3(hr * 1.2f, hr, hr)), c_head);
+  const auto arm_type =
+      pick(rng, {PrimitiveType::kCapsule, PrimitiveType::kBox, PrimitiveType::kCylinder});
+  const float ar = rng.uniformf(0.035, 0.06), ahl = rng.uniformf(0.18, 0.3);
+  const float spread = deg(rng.uniformf(0, 25));
+  for (int s = 0; s < 2; ++s) {
+    const float side = s == 0 ? -1.f : 1.f;
+    const Mat3 R = rotation_ypr(0, 0, -side * spread);  // hands outward
+    const Vec3 shoulder(side * (tw + ar * 0.8f), top - ar, 0);
+    b.add(s == 0 ? "arm_l" : "arm_r", bar(arm_type, shoulder + R * Vec3(0, -ahl, 0), ar, ahl, R),
+          c_limb);
+  }
+  const auto leg_type =
+      pick(rng, {PrimitiveType::kBox, PrimitiveType::kCapsule, PrimitiveType::kCylinder});
+  const float lx = tw * rng.uniformf(0.4, 0.65);
+  for (int s = 0; s < 2; ++s) {
+    const float side = s == 0 ? -1.f : 1.f;
+    b.add(s == 0 ? "leg_l" : "leg_r", bar(leg_type, Vec3(side * lx, Ll / 2, 0), lw, Ll / 2), c_leg);
+  }
+}
+
+void make_snowman(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const Vec3 c_body = pal.next(), c_head = rng.chance(0.5) ? c_body : pal.next();
+  const float r0 = rng.uniformf(0.3, 0.4), r1 = r0 * rng.uniformf(0.62, 0.8),
+              r2 = r1 * rng.uniformf(0.6, 0.8);
+  const float y0 = r0, y1 = y0 + (r0 + r1) * rng.uniformf(0.75, 0.85),
+              y2 = y1 + (r1 + r2) * rng.uniformf(0.75, 0.85);
+  b.add("bottom", sphere(Vec3(0, y0, 0), r0), c_body);
+  b.add("middle", sphere(Vec3(0, y1, 0), r1), c_body);
+  b.add("head", sphere(Vec3(0, y2, 0), r2), c_head);
+  const float nh = r2 * rng.uniformf(0.25, 0.45);
+  b.add("nose",
+        cone(Vec3(0, y2, r2 * 0.85f + nh), r2 * rng.uniformf(0.12, 0.2), r2 * 0.03f, nh,
+             rotation_ypr(0, kPi / 2, 0)),
+        pal.next());
+  if (rng.chance(0.75)) {
+    const float hh = r2 * rng.uniformf(0.3, 0.5);
+    b.add("hat", cylinder(Vec3(0, y2 + r2 * 0.8f + hh, 0), r2 * rng.uniformf(0.5, 0.8), hh),
+          pal.next());
+  }
+}
+
+void make_mushroom(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const Vec3 c_stem = pal.next(), c_cap = pal.next();
+  const float sr = rng.uniformf(0.07, 0.16), shh = rng.uniformf(0.15, 0.32);
+  const int stem_kind = rng.index(3);
+  if (stem_kind == 0)
+    b.add("stem", cylinder(Vec3(0, shh, 0), sr, shh), c_stem);
+  else if (stem_kind == 1)
+    b.add("stem", capsule(Vec3(0, shh, 0), sr, std::max(shh - sr, 0.01f)), c_stem);
+  else
+    b.add("stem", cone(Vec3(0, shh, 0), sr * 1.3f, sr * 0.8f, shh), c_stem);
+  const float cr = rng.uniformf(0.25, 0.45), ch = rng.uniformf(0.1, 0.25);
+  const Vec3 cap_c(0, 2 * shh + ch * 0.3f, 0);
+  const int cap_kind = rng.index(3);
+  if (cap_kind == 0)
+    b.add("cap", ellipsoid(cap_c, Vec3(cr, ch, cr)), c_cap);
+  else if (cap_kind == 1)
+    b.add("cap", cone(cap_c, cr, cr * rng.uniformf(0.05, 0.3), ch), c_cap);
+  else
+    b.add("cap", cylinder(cap_c, cr, ch * 0.5f), c_cap);
+  if (rng.chance(0.4))
+    b.add(
+        "ring",
+        torus(Vec3(0, 2 * shh * rng.uniformf(0.55, 0.8), 0), sr * 1.05f, rng.uniformf(0.015, 0.03)),
+        pal.next());
+}
+
+void make_blob(Rng& rng, Builder& b) {
+  Palette pal(rng);
+  const int n = 2 + rng.index(5);
+  for (int i = 0; i < n; ++i) {
+    const auto type = static_cast<PrimitiveType>(rng.index(kPrimitiveTypeCount));
+    const Mat3 R = rotation_ypr(rng.uniformf(-kPi, kPi), rng.uniformf(-kPi / 2, kPi / 2),
+                                rng.uniformf(-kPi, kPi));
+    const float s = rng.uniformf(0.12, 0.32);
+    Vec3 c(0, 0, 0);
+    if (i > 0) {
+      const Part& anchor = b.shape.parts[rng.index(i)];
+      Vec3 d(static_cast<float>(rng.normal()), static_cast<float>(rng.normal()),
+             static_cast<float>(rng.normal()));
+      d.normalize();
+      c = anchor.prim.center +
+          d * (anchor.prim.support(d) - anchor.prim.center.dot(d) + s * rng.uniformf(0.0, 0.6));
+    }
+    Primitive p;
+    const Vec3 h(s * rng.uniformf(0.5, 1.0), s * rng.uniformf(0.5, 1.0),
+                 s * rng.uniformf(0.5, 1.0));
+    switch (type) {
+      case PrimitiveType::kBox:
+        p = box(c, h, R);
+        break;
+      case PrimitiveType::kRoundedBox:
+        p = rounded_box(c, h, 0.3f * h.minCoeff(), R);
+        break;
+      case PrimitiveType::kSphere:
+        p = sphere(c, s);
+        break;
+      case PrimitiveType::kEllipsoid:
+        p = ellipsoid(c, h, R);
+        break;
+      case PrimitiveType::kCylinder:
+        p = cylinder(c, h.x(), h.y(), R);
+        break;
+      case PrimitiveType::kCone:
+        p = cone(c, h.x(), h.x() * rng.uniformf(0.0, 0.7), h.y(), R);
+        break;
+      case PrimitiveType::kTorus:
+        p = torus(c, s * 0.7f, s * rng.uniformf(0.15, 0.3), R);
+        break;
+      case PrimitiveType::kCapsule:
+        p = capsule(c, h.x() * 0.6f, h.y(), R);
+        break;
+    }
+    b.add("part_" + std::to_string(i), p, pal.next());
+  }
+}
+
+struct FamilyEntry {
+  const char* name;
+  void (*make)(Rng&, Builder&);
+};
+const FamilyEntry kFamilies[] = {
+    {"table", make_table},     {"chair", make_chair},       {"lamp", make_lamp},
+    {"mug", make_mug},         {"car", make_car},           {"robot", make_robot},
+    {"snowman", make_snowman}, {"mushroom", make_mushroom}, {"blob", make_blob},
+};
+
+const FamilyEntry& family_entry(const std::string& name) {
+  for (const auto& f : kFamilies)
+    if (name == f.name) return f;
+  std::string all;
+  for (const auto& f : kFamilies) all += std::string(all.empty() ? "" : ", ") + f.name;
+  fail(ErrorCode::kUsage, "unknown toy family '", name, "' (expected one of: ", all, ")");
+}
+
+Shape build(const FamilyEntry& fam, uint64_t seed, Rng& rng, const WorldOptions& opt) {
+  Builder b;
+  b.shape.family = fam.name;
+  b.shape.seed = seed;
+  fam.make(rng, b);
+  const float yaw = deg(rng.uniformf(-opt.max_yaw_deg, opt.max_yaw_deg));
+  const Mat3 R = rotation_ypr(yaw, 0, 0);
+  for (auto& p : b.shape.parts) p.prim.rotate(R);
+  fit_to_frame(b.shape, opt.fit_extent);
+  return b.shape;
+}
+
+}  // namespace
+
+// --- Shape ---
+
+float Shape::sdf(const Vec3& p, int* part_out, Vec3* grad) const {
+  float best = std::numeric_limits<float>::infinity();
+  int best_i = -1;
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const float v = parts[i].prim.sdf(p);
+    if (v < best) {
+      best = v;
+      best_i = static_cast<int>(i);
+    }
+  }
+  if (part_out) *part_out = best_i;
+  if (grad) {
+    if (best_i >= 0)
+      parts[best_i].prim.sdf(p, grad);
+    else
+      *grad = Vec3(0, 1, 0);
+  }
+  return best;
+}
+
+int Shape::part_at(const Vec3& p) const {
+  int i = -1;
+  sdf(p, &i);
+  return i;
+}
+
+Vec3 Shape::normal(const Vec3& p) const {
+  Vec3 g;
+  sdf(p, nullptr, &g);
+  const float n = g.norm();
+  return n > 1e-12f ? Vec3(g / n) : Vec3(0, 1, 0);
+}
+
+void Shape::bounds(Vec3* lo, Vec3* hi) const {
+  *lo = Vec3::Constant(std::numeric_limits<float>::infinity());
+  *hi = -*lo;
+  for (const auto& p : parts) {
+    Vec3 a, b;
+    p.prim.bounds(&a, &b);
+    *lo = lo->cwiseMin(a);
+    *hi = hi->cwiseMax(b);
+  }
+}
+
+int Shape::find_part(const std::string& name) const {
+  for (size_t i = 0; i < parts.size(); ++i)
+    if (parts[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::vector<Primitive> Shape::primitives() const {
+  std::vector<Primitive> out;
+  for (const auto& p : parts) out.push_back(p.prim);
+  return out;
+}
+
+const std::vector<std::string>& families() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& f : kFamilies) n.push_back(f.name);
+    return n;
+  }();
+  return names;
+}
+
+Shape generate_shape(uint64_t seed, const WorldOptions& options) {
+  Rng rng(seed);
+  const auto& names = options.families.empty() ? families() : options.families;
+  const std::string& fam = names[rng.index(static_cast<int>(names.size()))];
+  return build(family_entry(fam), seed, rng, options);
+}
+
+Shape generate_shape(const std::string& family, uint64_t seed, const WorldOptions& options) {
+  const FamilyEntry& fam = family_entry(family);
+  Rng rng(seed);
+  rng.next();  // keep the stream aligned with generate_shape(seed), which draws the family first
+  return build(fam, seed, rng, options);
+}
+
+void fit_to_frame(Shape& shape, float extent) {
+  VECSET_CHECK(!shape.parts.empty(), ErrorCode::kInvalidInput,
+               "fit_to_frame: the shape has no parts");
+  Vec3 lo, hi;
+  shape.bounds(&lo, &hi);
+  const Vec3 c = 0.5f * (lo + hi);
+  const float half = 0.5f * (hi - lo).maxCoeff();
+  VECSET_CHECK(half > 0.f && std::isfinite(half), ErrorCode::kInvalidInput,
+               "fit_to_frame: degenerate bounds");
+  const float s = extent / half;
+  for (auto& p : shape.parts) p.prim.transform(s, -s * c);
+}
+
+// --- Boxes ---
+
+bool OrientedBox::contains(const Vec3& p, float pad) const {
+  const Vec3 q = rotation.transpose() * (p - center);
+  return (q.cwiseAbs() - half).maxCoeff() <= pad;
+}
+
+void OrientedBox::mesh(std::vector<Vec3>* vertices, std::vector<Eigen::Vector3i>* faces) const {
+  vertices->clear();
+  for (int i = 0; i < 8; ++i) {
+    const Vec3 s((i & 1) ? 1.f : -1.f, (i & 2) ? 1.f : -1.f, (i & 4) ? 1.f : -1.f);
+    vertices->push_back(center + rotation * s.cwiseProduct(half));
+  }
+  *faces = {{0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}, {0, 1, 5}, {0, 5, 4},
+            {2, 6, 7}, {2, 7, 3}, {0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}};
+}
+
+// --- Edits ---
+
+const char* edit_kind_name(EditKind kind) {
+  switch (kind) {
+    case EditKind::kSwap:
+      return "swap";
+    case EditKind::kResize:
+      return "resize";
+    case EditKind::kMove:
+      return "move";
+    case EditKind::kAdd:
+      return "add";
+    case EditKind::kRemove:
+      return "remove";
+  }
+  return "?";
+}
+
+EditKind edit_kind_from_name(const std::string& name) {
+  for (EditKind k :
+       {EditKind::kSwap, EditKind::kResize, EditKind::kMove, EditKind::kAdd, EditKind::kRemove})
+    if (name == edit_kind_name(k)) return k;
+  fail(ErrorCode::kUsage, "unknown edit kind '", name,
+       "' (expected swap, resize, move, add or remove)");
+}
+
+namespace {
+
+// A primitive of `type` filling the local box `h` of `like` (same centre and axes).
+Primitive fill_box(PrimitiveType type, const Primitive& like, const Vec3& h) {
+  const float radial = 0.5f * (h.x() + h.z());
+  Primitive p = like;
+  p.type = type;
+  switch (type) {
+    case PrimitiveType::kBox:
+    case PrimitiveType::kEllipsoid:
+      p.half = h;
+      break;
+    case PrimitiveType::kRoundedBox:
+      p.half = h;
+      p.radius = 0.35f * h.minCoeff();
+      break;
+    case PrimitiveType::kSphere:
+      p.radius = std::cbrt(h.x() * h.y() * h.z());
+      break;
+    case PrimitiveType::kCylinder:
+      p.radius = radial;
+      p.half_height = h.y();
+      break;
+    case PrimitiveType::kCone:
+      p.radius = radial;
+      p.radius2 = 0.25f * radial;
+      p.half_height = h.y();
+      break;
+    case PrimitiveType::kCapsule:
+      p.radius = radial;
+      p.half_height = std::max(h.y() - radial, 0.f);
+      break;
+    case PrimitiveType::kTorus:
+      p.radius2 = std::min(h.y(), 0.45f * radial);
+      p.radius = radial - p.radius2;
+      break;
+  }
+  return p;
+}
+
+Primitive resized(const Primitive& src, const Vec3& s) {
+  Primitive p = src;
+  const float radial = 0.5f * (s.x() + s.z());
+  switch (p.type) {
+    case PrimitiveType::kBox:
+    case PrimitiveType::kEllipsoid:
+      p.half = p.half.cwiseProduct(s);
+      break;
+    case PrimitiveType::kRoundedBox:
+      p.half = p.half.cwiseProduct(s);
+      p.radius *= s.minCoeff();
+      break;
+    case PrimitiveType::kSphere:
+      p.radius *= (s.x() + s.y() + s.z()) / 3.f;
+      break;
+    case PrimitiveType::kCylinder:
+    case PrimitiveType::kCone:
+    case PrimitiveType::kCapsule:
+      p.radius *= radial;
+      p.radius2 *= radial;
+      p.half_height *= s.y();
+      break;
+    case PrimitiveType::kTorus:
+      p.radius *= radial;
+      p.radius2 *= 0.5f * (radial + s.y());
+      break;
+  }
+  return p;
+}
+
+// Rotation whose local +Y is `dir` (unit).
+Mat3 frame_from_y(const Vec3& dir) {
+  const Vec3 helper = std::abs(dir.y()) < 0.9f ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
+  const Vec3 x = helper.cross(dir).normalized();
+  const Vec3 z = x.cross(dir);
+  Mat3 R;
+  R.col(0) = x;
+  R.col(1) = dir;
+  R.col(2) = z;
+  return R;
+}
+
+// Extent of the solids along the box axes of R: [lo, hi] per axis.
+void extend_interval(const Primitive& p, const Mat3& R, Vec3* lo, Vec3* hi) {
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 a = R.col(k);
+    (*hi)[k] = std::max((*hi)[k], p.support(a));
+    (*lo)[k] = std::min((*lo)[k], -p.support(-a));
+  }
+}
+
+std::string fmt3(const Vec3& v) {
+  return str("(", std::round(v.x() * 1000) / 1000, ", ", std::round(v.y() * 1000) / 1000, ", ",
+             std::round(v.z() * 1000) / 1000, ")");
+}
+
+}  // namespace
+
+EditResult apply_edit(const Shape& source, const Edit& edit, float region_margin, float fit_extent,
+                      float min_thickness) {
+  EditResult r;
+  r.edit = edit;
+  r.target = source;
+  const int idx = source.find_part(edit.part);
+  const Primitive* before = nullptr;
+  const Primitive* after = nullptr;
+  switch (edit.kind) {
+    case EditKind::kSwap:
+      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
+      r.target.parts[idx].prim = edit.new_prim;
+      r.description =
+          str("swap ", edit.part, " from ", primitive_type_name(source.parts[idx].prim.type),
+              " to ", primitive_type_name(edit.new_prim.type));
+      break;
+    case EditKind::kResize:
+      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
+      VECSET_CHECK((edit.scale.array() > 0.f).all(), ErrorCode::kInvalidInput,
+                   "edit: resize factors must be positive");
+      r.target.parts[idx].prim = resized(source.parts[idx].prim, edit.scale);
+      r.description = str("resize ", edit.part, " by ", fmt3(edit.scale));
+      break;
+    case EditKind::kMove:
+      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
+      r.target.parts[idx].prim.center += edit.offset;
+      r.description = str("move ", edit.part, " by ", fmt3(edit.offset));
+      break;
+    case EditKind::kAdd:
+      VECSET_CHECK(idx < 0, ErrorCode::kUsage, "edit: a part named '", edit.part,
+                   "' already exists");
+      VECSET_CHECK(!edit.part.empty(), ErrorCode::kUsage, "edit: the added part needs a name");
+      r.target.parts.push_back(Part{edit.part, edit.new_prim, edit.new_color});
+      r.description = str("add ", primitive_type_name(edit.new_prim.type), " ", edit.part);
+      break;
+    case EditKind::kRemove:
+      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
+      VECSET_CHECK(source.parts.size() >= 2, ErrorCode::kInvalidInput,
+                   "edit: cannot remove the only part of a shape");
+      r.target.parts.erase(r.target.parts.begin() + idx);
+      r.description = str("remove ", edit.part);
+      break;
+  }
+  if (idx >= 0) before = &source.parts[idx].prim;
+  const int tidx = r.target.find_part(edit.part);
+  if (tidx >= 0) after = &r.target.parts[tidx].prim;
+  r.changed = {edit.part};
+
+  if (after) {
+    VECSET_CHECK(after->min_thickness() >= min_thickness, ErrorCode::kInvalidInput, "edit '",
+                 r.description, "': part becomes thinner than ", min_thickness);
+  }
+  Vec3 lo, hi;
+  r.target.bounds(&lo, &hi);
+  const float reach = std::max(hi.maxCoeff(), -lo.minCoeff());
+  VECSET_CHECK(reach <= fit_extent + 1e-4f, ErrorCode::kInvalidInput, "edit '", r.description,
+               "': the target leaves the frame [-", fit_extent, ", ", fit_extent, "]^3 (reaches ",
+               reach, ")");
+
+  const Mat3 R = before ? before->rotation : after->rotation;
+  Vec3 blo = Vec3::Constant(std::numeric_limits<float>::infinity()), bhi = -blo;
+  if (before) extend_interval(*before, R, &blo, &bhi);
+  if (after) extend_interval(*after, R, &blo, &bhi);
+  r.region.rotation = R;
+  r.region.center = R * (0.5f * (blo + bhi));
+  r.region.half = 0.5f * (bhi - blo) + Vec3::Constant(region_margin);
+  return r;
+}
+
+float changed_volume(const Shape& a, const Shape& b, const OrientedBox& box, int samples,
+                     uint64_t seed) {
+  Rng rng(seed);
+  int diff = 0;
+  for (int i = 0; i < samples; ++i) {
+    const Vec3 u(rng.uniformf(-1, 1), rng.uniformf(-1, 1), rng.uniformf(-1, 1));
+    const Vec3 p = box.center + box.rotation * u.cwiseProduct(box.half);
+    if ((a.sdf(p) < 0.f) != (b.sdf(p) < 0.f)) ++diff;
+  }
+  return box.volume() * static_cast<float>(diff) / static_cast<float>(std::max(samples, 1));
+}
+
+EditResult random_edit(const Shape& source, uint64_t seed, const EditOptions& opt) {
+  VECSET_CHECK(!source.parts.empty(), ErrorCode::kInvalidInput,
+               "random_edit: the shape has no parts");
+  std::vector<EditKind> kinds = opt.kinds;
+  if (kinds.empty())
+    kinds = {EditKind::kSwap, EditKind::kResize, EditKind::kMove, EditKind::kAdd,
+             EditKind::kRemove};
+  Rng rng(seed);
+  const int n = static_cast<int>(source.parts.size());
+  std::string last_reason = "no draws";
+  for (int attempt = 0; attempt < opt.max_tries; ++attempt) {
+    Edit e;
+    e.kind = kinds[rng.index(static_cast<int>(kinds.size()))];
+    const int pi = rng.index(n);
+    const Part& part = source.parts[pi];
+    e.part = part.name;
+    switch (e.kind) {
+      case EditKind::kSwap: {
+        PrimitiveType t = part.prim.type;
+        while (t == part.prim.type) t = static_cast<PrimitiveType>(rng.index(kPrimitiveTypeCount));
+        e.new_prim = fill_box(t, part.prim, part.prim.local_half_extents());
+        break;
+      }
+      case EditKind::kResize: {
+        const float f = rng.chance(0.5) ? rng.uniformf(1.3, 1.6) : rng.uniformf(0.5, 0.75);
+        if (rng.chance(0.5)) {
+          e.scale = Vec3::Constant(f);
+        } else {
+          e.scale = Vec3::Ones();
+          e.scale[rng.index(3)] = f;
+        }
+        break;
+      }
+      case EditKind::kMove: {
+        Vec3 d = Vec3::Zero();
+        d[rng.index(3)] = rng.sign();
+        e.offset = d * rng.uniformf(0.08, 0.2);
+        break;
+      }
+      case EditKind::kAdd: {
+        static const Vec3 dirs[5] = {{0, 1, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 0, 1}, {0, 0, -1}};
+        const Vec3 dir = dirs[rng.index(5)];
+        // Surface point of the anchor along dir through its centre (march inward from its support).
+        const Primitive& a = part.prim;
+        float t = a.support(dir) - a.center.dot(dir);
+        const float t0 = t;
+        while (t > 0.f && a.sdf(a.center + t * dir) > 0.f) t -= 0.005f;
+        if (t <= 0.f) t = t0;
+        const Vec3 anchor = a.center + t * dir;
+        const auto type =
+            pick(rng, {PrimitiveType::kSphere, PrimitiveType::kBox, PrimitiveType::kCylinder,
+                       PrimitiveType::kCone, PrimitiveType::kCapsule, PrimitiveType::kRoundedBox});
+        const float s = rng.uniformf(0.06, 0.14);
+        Primitive like;
+        like.rotation = frame_from_y(dir);
+        const Vec3 h(s * rng.uniformf(0.5, 1.0), s, s * rng.uniformf(0.5, 1.0));
+        e.new_prim = fill_box(type, like, h);
+        const float reach = e.new_prim.local_half_extents().y();
+        e.new_prim.center = anchor + dir * (reach * 0.7f);
+        std::string name = "extra";
+        for (int k = 1; source.find_part(name) >= 0; ++k) name = "extra_" + std::to_string(k);
+        e.part = name;
+        Palette pal(rng);
+        e.new_color = pal.next();
+        break;
+      }
+      case EditKind::kRemove:
+        if (n < 3 || pi == 0) {
+          last_reason = "remove needs a non-main part of a shape with >= 3 parts";
+          continue;
+        }
+        break;
+    }
+    EditResult r;
+    try {
+      r = apply_edit(source, e, opt.region_margin, opt.fit_extent, opt.min_thickness);
+    } catch (const Error& err) {
+      last_reason = err.what();
+      continue;
+    }
+    // The change must be substantial: at least a quarter of the (smaller) changed part's volume.
+    float ref = std::numeric_limits<float>::infinity();
+    const int si = source.find_part(e.part), ti = r.target.find_part(e.part);
+    if (si >= 0) ref = std::min(ref, source.parts[si].prim.volume());
+    if (ti >= 0) ref = std::min(ref, r.target.parts[ti].prim.volume());
+    const float dv =
+        changed_volume(source, r.target, r.region, 4000, mix_seed(seed, 1000 + attempt));
+    if (dv < 0.25f * ref) {
+      last_reason = str("edit '", r.description, "' changes too little volume");
+      continue;
+    }
+    return r;
+  }
+  fail(ErrorCode::kInvalidInput, "random_edit: no valid edit for shape ", source.family, " seed ",
+       source.seed, " in ", opt.max_tries, " draws (last: ", last_reason, ")");
+}
+
+// --- JSON ---
+
+namespace {
+nlohmann::json vec_json(const Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
+Vec3 json_vec(const nlohmann::json& j, const char* field) {
+  VECSET_CHECK(j.is_array() && j.size() == 3, ErrorCode::kCorrupt, "toy json: field '", field,
+               "' must be an array of 3 numbers");
+  return Vec3(j[0].get<float>(), j[1].get<float>(), j[2].get<float>());
+}
+const nlohmann::json& req(const nlohmann::json& j, const char* field) {
+  VECSET_CHECK(j.is_object() && j.contains(field), ErrorCode::kCorrupt, "toy json: missing field '",
+               field, "'");
+  return j.at(field);
+}
+nlohmann::json mat_json(const Mat3& R) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) a.push_back(R(r, c));
+  return a;
+}
+Mat3 json_mat(const nlohmann::json& j, const char* field) {
+  VECSET_CHECK(j.is_array() && j.size() == 9, ErrorCode::kCorrupt, "toy json: field '", field,
+               "' must be 9 numbers (row-major 3x3)");
+  Mat3 R;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R(r, c) = j[r * 3 + c].get<float>();
+  return R;
+}
+}  // namespace
+
+nlohmann::json to_json(const Primitive& p) {
+  return {{"type", primitive_type_name(p.type)},
+          {"center", vec_json(p.center)},
+          {"rotation", mat_json(p.rotation)},
+          {"half", vec_json(p.half)},
+          {"radius", p.radius},
+          {"radius2", p.radius2},
+          {"half_height", p.half_height}};
+}
+
+Primitive primitive_from_json(const nlohmann::json& j) {
+  Primitive p;
+  p.type = primitive_type_from_name(req(j, "type").get<std::string>());
+  p.center = json_vec(req(j, "center"), "center");
+  p.rotation = json_mat(req(j, "rotation"), "rotation");
+  p.half = json_vec(req(j, "half"), "half");
+  p.radius = req(j, "radius").get<float>();
+  p.radius2 = req(j, "radius2").get<float>();
+  p.half_height = req(j, "half_height").get<float>();
+  return p;
+}
+
+nlohmann::json to_json(const Shape& s) {
+  nlohmann::json parts = nlohmann::json::array();
+  for (const auto& p : s.parts)
+    parts.push_back(
+        {{"name", p.name}, {"color", vec_json(p.color)}, {"primitive", to_json(p.prim)}});
+  return {{"family", s.family}, {"seed", s.seed}, {"parts", parts}};
+}
+
+Shape shape_from_json(const nlohmann::json& j) {
+  Shape s;
+  s.family = req(j, "family").get<std::string>();
+  s.seed = req(j, "seed").get<uint64_t>();
+  for (const auto& p : req(j, "parts"))
+    s.parts.push_back(Part{req(p, "name").get<std::string>(),
+                           primitive_from_json(req(p, "primitive")),
+                           json_vec(req(p, "color"), "color")});
+  return s;
+}
+
+nlohmann::json to_json(const OrientedBox& b) {
+  return {{"center", vec_json(b.center)},
+          {"rotation", mat_json(b.rotation)},
+          {"half", vec_json(b.half)}};
+}
+
+OrientedBox box_from_json(const nlohmann::json& j) {
+  OrientedBox b;
+  b.center = json_vec(req(j, "center"), "center");
+  b.rotation = json_mat(req(j, "rotation"), "rotation");
+  b.half = json_vec(req(j, "half"), "half");
+  return b;
+}
+
+nlohmann::json to_json(const Edit& e) {
+  nlohmann::json j = {{"kind", edit_kind_name(e.kind)}, {"part", e.part}};
+  if (e.kind == EditKind::kSwap || e.kind == EditKind::kAdd) j["primitive"] = to_json(e.new_prim);
+  if (e.kind == EditKind::kAdd) j["color"] = vec_json(e.new_color);
+  if (e.kind == EditKind::kResize) j["scale"] = vec_json(e.scale);
+  if (e.kind == EditKind::kMove) j["offset"] = vec_json(e.offset);
+  return j;
+}
+
+Edit edit_from_json(const nlohmann::json& j) {
+  Edit e;
+  e.kind = edit_kind_from_name(req(j, "kind").get<std::string>());
+  e.part = req(j, "part").get<std::string>();
+  if (e.kind == EditKind::kSwap || e.kind == EditKind::kAdd)
+    e.new_prim = primitive_from_json(req(j, "primitive"));
+  if (e.kind == EditKind::kAdd) e.new_color = json_vec(req(j, "color"), "color");
+  if (e.kind == EditKind::kResize) e.scale = json_vec(req(j, "scale"), "scale");
+  if (e.kind == EditKind::kMove) e.offset = json_vec(req(j, "offset"), "offset");
+  return e;
+}
+
+}  // namespace vecset::toy
