@@ -2,8 +2,8 @@ vecset_library(NAME io DEPS vecset_core)
 # Mesh I/O (io/mesh_io.h) uses the mesh type and its checks from the geometry layer; the two static
 # libraries reference each other, which CMake resolves at link time.
 target_link_libraries(vecset_io PUBLIC vecset_geometry)
-# glTF: Debian's shared libtinygltf when present, else the single header compiled here, else none
-# (reading .glb/.gltf then fails with a clear error; writing .glb needs no library).
+# glTF: Debian's shared libtinygltf when present, else the single header compiled here, else the
+# reader of our own (io/gltf_native.cpp); writing .glb needs no library.
 find_path(VECSET_TINYGLTF_HEADER tiny_gltf.h PATHS ${VECSET_THIRD_PARTY_INCLUDE})
 if(TARGET TinyGLTF::TinyGLTF)
   target_link_libraries(vecset_io PRIVATE TinyGLTF::TinyGLTF)
@@ -13,7 +13,7 @@ elseif(VECSET_TINYGLTF_HEADER)
   target_compile_definitions(vecset_io PRIVATE VECSET_HAVE_TINYGLTF=1
                              VECSET_TINYGLTF_IMPLEMENTATION=1)
 else()
-  message(STATUS "tinygltf not found: vecset will not read .glb/.gltf files")
+  message(STATUS "tinygltf not found: .glb/.gltf files are read by vecset's own parser")
 endif()
 # OBJ/PLY/STL/OFF via assimp (not in runtime-only builds).
 if(VECSET_HAVE_ASSIMP AND TARGET assimp::assimp)

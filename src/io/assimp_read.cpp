@@ -26,7 +26,7 @@ using geometry::Vec3;
 
 Mesh read_assimp_file(const std::string& path, const std::string& what) {
   fail(ErrorCode::kUnsupported, what, ": cannot read ", path,
-       ": this build has no OBJ/PLY reader (built without assimp); convert it to .glb");
+       ": this build reads only .glb, .gltf, .obj and .ply (built without assimp)");
 }
 
 #else

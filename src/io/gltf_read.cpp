@@ -1,38 +1,24 @@
-// glTF 2.0 reader on top of tinygltf (JSON, buffers and data URIs). Accessors, the scene graph and
-// materials are interpreted here; images are kept encoded by tinygltf and decoded with stb only
-// when a primitive uses them as baseColor.
+// glTF 2.0 interpretation: accessors (checked against their buffers), the scene graph, triangle
+// primitives and baseColor materials, from a GltfDoc read by tinygltf or by our own reader.
 #include <Eigen/Geometry>
 
 #include <cmath>
 #include <cstring>
-#include <functional>
+#include <filesystem>
 #include <map>
 
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "io/gltf_doc.h"
 #include "io/mesh_io.h"
 #include "io/mesh_io_parts.h"
-
-#ifdef VECSET_HAVE_TINYGLTF
-#ifdef VECSET_TINYGLTF_IMPLEMENTATION
-// No shared libtinygltf: compile its implementation here, without its own stb copy.
-#define TINYGLTF_IMPLEMENTATION
-#define TINYGLTF_NO_STB_IMAGE
-#define TINYGLTF_NO_STB_IMAGE_WRITE
-#endif
-#include <tiny_gltf.h>
-#endif
 
 namespace vecset::io {
 
 bool gltf_supported() {
-#ifdef VECSET_HAVE_TINYGLTF
   return true;
-#else
-  return false;
-#endif
-}
+}  // our own reader is always there
 
 namespace detail {
 
@@ -41,90 +27,58 @@ using geometry::Tri;
 using geometry::Vec2;
 using geometry::Vec3;
 
-#ifndef VECSET_HAVE_TINYGLTF
-
-Mesh read_gltf_file(const std::string& path, const std::string& what) {
-  fail(ErrorCode::kUnsupported, what, ": cannot read ", path,
-       ": this build has no glTF reader (tinygltf was not found at configure time)");
-}
-Mesh read_gltf_memory(const std::vector<uint8_t>&, const std::string& what) {
-  fail(ErrorCode::kUnsupported, what,
-       ": this build has no glTF reader (tinygltf was not found at configure time)");
-}
-
-#else
-
 namespace {
 
-// Keeps images encoded; they are decoded on use (normal or occlusion maps never are).
-bool keep_encoded(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
-                  const unsigned char* bytes, int size, void*) {
-  image->image.assign(bytes, bytes + size);
-  image->as_is = true;
-  return true;
-}
+constexpr int kByte = 5120, kUByte = 5121, kShort = 5122, kUShort = 5123, kInt = 5124, kUInt = 5125,
+              kFloat = 5126;
+constexpr int kTriangles = 4, kStrip = 5, kFan = 6;
 
 int component_size(int type) {
   switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+    case kByte:
+    case kUByte:
       return 1;
-    case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+    case kShort:
+    case kUShort:
       return 2;
-    case TINYGLTF_COMPONENT_TYPE_INT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+    case kInt:
+    case kUInt:
+    case kFloat:
       return 4;
     default:
       return 0;
   }
 }
 
-int type_components(int type) {
+double read_component(const uint8_t* p, int type, bool normalized) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR:
-      return 1;
-    case TINYGLTF_TYPE_VEC2:
-      return 2;
-    case TINYGLTF_TYPE_VEC3:
-      return 3;
-    case TINYGLTF_TYPE_VEC4:
-      return 4;
-    default:
-      return 0;
-  }
-}
-
-double read_component(const unsigned char* p, int type, bool normalized) {
-  switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+    case kFloat: {
       float f;
       std::memcpy(&f, p, 4);
       return f;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+    case kUByte:
       return normalized ? p[0] / 255.0 : p[0];
-    case TINYGLTF_COMPONENT_TYPE_BYTE: {
+    case kByte: {
       const int8_t v = static_cast<int8_t>(p[0]);
       return normalized ? std::max(v / 127.0, -1.0) : v;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+    case kUShort: {
       uint16_t v;
       std::memcpy(&v, p, 2);
       return normalized ? v / 65535.0 : v;
     }
-    case TINYGLTF_COMPONENT_TYPE_SHORT: {
+    case kShort: {
       int16_t v;
       std::memcpy(&v, p, 2);
       return normalized ? std::max(v / 32767.0, -1.0) : v;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+    case kUInt: {
       uint32_t v;
       std::memcpy(&v, p, 4);
       return v;
     }
-    case TINYGLTF_COMPONENT_TYPE_INT: {
+    case kInt: {
       int32_t v;
       std::memcpy(&v, p, 4);
       return v;
@@ -133,116 +87,90 @@ double read_component(const unsigned char* p, int type, bool normalized) {
   return 0;
 }
 
-// A checked view of `count` elements of `elem_size` bytes at `stride` in a buffer view.
-const unsigned char* view_data(const tinygltf::Model& m, int view_index, size_t byte_offset,
-                               size_t count, size_t elem_size, size_t stride,
-                               const std::string& ctx) {
-  VECSET_CHECK(view_index >= 0 && size_t(view_index) < m.bufferViews.size(), ErrorCode::kCorrupt,
-               ctx, ": bufferView ", view_index, " does not exist");
-  const tinygltf::BufferView& view = m.bufferViews[view_index];
-  VECSET_CHECK(view.buffer >= 0 && size_t(view.buffer) < m.buffers.size(), ErrorCode::kCorrupt, ctx,
+// A checked pointer to `count` elements of `elem_size` bytes at `stride`, `byte_offset` into a
+// view.
+const uint8_t* view_data(const GltfDoc& d, int view_index, size_t byte_offset, size_t count,
+                         size_t elem_size, size_t stride, const std::string& ctx) {
+  VECSET_CHECK(view_index >= 0 && size_t(view_index) < d.views.size(), ErrorCode::kCorrupt, ctx,
+               ": bufferView ", view_index, " does not exist");
+  const GltfBufferView& view = d.views[view_index];
+  VECSET_CHECK(view.buffer >= 0 && size_t(view.buffer) < d.buffers.size(), ErrorCode::kCorrupt, ctx,
                ": buffer ", view.buffer, " does not exist");
-  const tinygltf::Buffer& buffer = m.buffers[view.buffer];
-  VECSET_CHECK(view.byteOffset + view.byteLength <= buffer.data.size(), ErrorCode::kCorrupt, ctx,
-               ": bufferView ", view_index, " (offset ", view.byteOffset, ", length ",
-               view.byteLength, ") runs past its buffer of ", buffer.data.size(), " bytes");
+  const std::vector<uint8_t>& buffer = d.buffers[view.buffer];
+  VECSET_CHECK(view.byte_offset + view.byte_length <= buffer.size(), ErrorCode::kCorrupt, ctx,
+               ": bufferView ", view_index, " (offset ", view.byte_offset, ", length ",
+               view.byte_length, ") runs past its buffer of ", buffer.size(), " bytes");
   if (count > 0) {
     const size_t need = byte_offset + (count - 1) * stride + elem_size;
-    VECSET_CHECK(need <= view.byteLength, ErrorCode::kCorrupt, ctx, ": ", count, " elements need ",
-                 need, " bytes but bufferView ", view_index, " holds ", view.byteLength);
+    VECSET_CHECK(need <= view.byte_length, ErrorCode::kCorrupt, ctx, ": ", count, " elements need ",
+                 need, " bytes but bufferView ", view_index, " holds ", view.byte_length);
   }
-  return buffer.data.data() + view.byteOffset;
+  return buffer.data() + view.byte_offset + byte_offset;
 }
 
-// Reads accessor `index` as `count x components` doubles (normalized integers mapped to [0, 1] or
-// [-1, 1]); sparse substitutions applied.
-std::vector<double> read_accessor(const tinygltf::Model& m, int index, int* components,
+// Accessor `index` as count x components doubles (normalized integers mapped to [0, 1] or
+// [-1, 1]), sparse substitutions applied.
+std::vector<double> read_accessor(const GltfDoc& d, int index, int* components,
                                   const std::string& ctx) {
-  VECSET_CHECK(index >= 0 && size_t(index) < m.accessors.size(), ErrorCode::kCorrupt, ctx,
+  VECSET_CHECK(index >= 0 && size_t(index) < d.accessors.size(), ErrorCode::kCorrupt, ctx,
                ": accessor ", index, " does not exist");
-  const tinygltf::Accessor& a = m.accessors[index];
+  const GltfAccessor& a = d.accessors[index];
   const std::string where = str(ctx, " (accessor ", index, ")");
-  const int cs = component_size(a.componentType);
-  const int nc = type_components(a.type);
+  const int cs = component_size(a.component_type);
+  const int nc = a.components;
   VECSET_CHECK(cs > 0 && nc > 0, ErrorCode::kCorrupt, where, ": unsupported component type ",
-               a.componentType, " or type ", a.type);
-  *components = nc;
+               a.component_type, " or element type");
   VECSET_CHECK(a.count <= (size_t(1) << 28), ErrorCode::kCorrupt, where, ": implausible count ",
                a.count);
+  *components = nc;
   std::vector<double> out(a.count * nc, 0.0);
-  if (a.bufferView >= 0) {
-    const size_t elem = size_t(cs) * nc;
-    VECSET_CHECK(size_t(a.bufferView) < m.bufferViews.size(), ErrorCode::kCorrupt, where,
-                 ": bufferView ", a.bufferView, " does not exist");
-    const size_t declared = m.bufferViews[a.bufferView].byteStride;
+  const size_t elem = size_t(cs) * nc;
+  if (a.buffer_view >= 0) {
+    VECSET_CHECK(size_t(a.buffer_view) < d.views.size(), ErrorCode::kCorrupt, where,
+                 ": bufferView ", a.buffer_view, " does not exist");
+    const size_t declared = d.views[a.buffer_view].byte_stride;
     VECSET_CHECK(declared == 0 || declared >= elem, ErrorCode::kCorrupt, where, ": byteStride ",
                  declared, " is smaller than an element (", elem, " bytes)");
     const size_t stride = declared ? declared : elem;
-    const unsigned char* base =
-        view_data(m, a.bufferView, a.byteOffset, a.count, elem, stride, where) + a.byteOffset;
+    const uint8_t* base = view_data(d, a.buffer_view, a.byte_offset, a.count, elem, stride, where);
     for (size_t i = 0; i < a.count; ++i)
       for (int c = 0; c < nc; ++c)
-        out[i * nc + c] = read_component(base + i * stride + c * cs, a.componentType, a.normalized);
+        out[i * nc + c] =
+            read_component(base + i * stride + c * cs, a.component_type, a.normalized);
   }
-  if (a.sparse.isSparse && a.sparse.count > 0) {
-    const int ics = component_size(a.sparse.indices.componentType);
+  if (a.sparse_count > 0) {
+    const int ics = component_size(a.sparse_indices_type);
     VECSET_CHECK(ics > 0, ErrorCode::kCorrupt, where, ": bad sparse index type");
-    const unsigned char* idx =
-        view_data(m, a.sparse.indices.bufferView, a.sparse.indices.byteOffset, a.sparse.count, ics,
-                  ics, where) +
-        a.sparse.indices.byteOffset;
-    const size_t elem = size_t(cs) * nc;
-    const unsigned char* val = view_data(m, a.sparse.values.bufferView, a.sparse.values.byteOffset,
-                                         a.sparse.count, elem, elem, where) +
-                               a.sparse.values.byteOffset;
-    for (int s = 0; s < a.sparse.count; ++s) {
-      const double t = read_component(idx + size_t(s) * ics, a.sparse.indices.componentType, false);
+    const uint8_t* idx = view_data(d, a.sparse_indices_view, a.sparse_indices_offset,
+                                   a.sparse_count, ics, ics, where);
+    const uint8_t* val = view_data(d, a.sparse_values_view, a.sparse_values_offset, a.sparse_count,
+                                   elem, elem, where);
+    for (int s = 0; s < a.sparse_count; ++s) {
+      const double t = read_component(idx + size_t(s) * ics, a.sparse_indices_type, false);
       VECSET_CHECK(t >= 0 && t < double(a.count), ErrorCode::kCorrupt, where, ": sparse index ", t,
                    " out of range");
       for (int c = 0; c < nc; ++c)
         out[size_t(t) * nc + c] =
-            read_component(val + s * elem + c * cs, a.componentType, a.normalized);
+            read_component(val + s * elem + c * cs, a.component_type, a.normalized);
     }
   }
   return out;
 }
 
-Eigen::Matrix4d node_matrix(const tinygltf::Node& n) {
-  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
-  if (n.matrix.size() == 16) {
-    for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r) M(r, c) = n.matrix[c * 4 + r];  // column-major
-    return M;
-  }
-  Eigen::Affine3d T = Eigen::Affine3d::Identity();
-  if (n.translation.size() == 3)
-    T.translate(Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]));
-  if (n.rotation.size() == 4)  // glTF quaternion order x, y, z, w
-    T.rotate(Eigen::Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2])
-                 .normalized());
-  if (n.scale.size() == 3) T.scale(Eigen::Vector3d(n.scale[0], n.scale[1], n.scale[2]));
-  return T.matrix();
-}
-
-double number(const tinygltf::Value& v, const char* key, double fallback) {
-  if (!v.Has(key) || !v.Get(key).IsNumber()) return fallback;
-  return v.Get(key).GetNumberAsDouble();
-}
-
 struct Reader {
-  const tinygltf::Model& m;
+  const GltfDoc& d;
   std::string what;
-  std::map<int, std::shared_ptr<Image> > images;  // decoded baseColor images by image index
+  std::map<int, std::shared_ptr<Image>> images;  // decoded baseColor images by image index
   std::vector<MeshPart> parts;
   int skipped_modes = 0;
 
   std::shared_ptr<Image> image(int texture_index) {
-    if (texture_index < 0 || size_t(texture_index) >= m.textures.size()) {
+    if (texture_index < 0 || size_t(texture_index) >= d.texture_sources.size()) {
       log::warn(what, ": texture ", texture_index, " does not exist; ignoring it");
       return nullptr;
     }
-    const int source = m.textures[texture_index].source;
-    if (source < 0 || size_t(source) >= m.images.size()) {
+    const int source = d.texture_sources[texture_index];
+    if (source < 0 || size_t(source) >= d.images.size()) {
       log::warn(what, ": texture ", texture_index,
                 " has no usable image source (extension "
                 "image formats such as KTX2/WebP are not supported); ignoring it");
@@ -250,29 +178,23 @@ struct Reader {
     }
     auto it = images.find(source);
     if (it != images.end()) return it->second;
-    const tinygltf::Image& im = m.images[source];
+    const GltfImage& im = d.images[source];
     std::shared_ptr<Image> decoded;
-    if (im.image.empty()) {
+    if (im.bytes.empty())
       log::warn(what, ": image ", source, " (", im.uri, ") could not be loaded; ignoring it");
-    } else if (im.as_is) {
-      decoded = decode_image(im.image.data(), im.image.size(), str(what, ": image ", source));
-    } else {  // decoded by tinygltf's own loader (not used by this reader, kept for safety)
-      VECSET_CHECK(im.bits == 8 && im.component >= 1 && im.component <= 4, ErrorCode::kCorrupt,
-                   what, ": image ", source, " has ", im.bits, " bits x ", im.component,
-                   " channels");
-      decoded = std::make_shared<Image>(im.width, im.height, im.component);
-      for (size_t i = 0; i < decoded->data.size(); ++i) decoded->data[i] = im.image[i] / 255.f;
-    }
+    else
+      decoded = decode_image(im.bytes.data(), im.bytes.size(), str(what, ": image ", source));
     images[source] = decoded;
     return decoded;
   }
 
-  void primitive(const tinygltf::Primitive& prim, const Eigen::Matrix4d& M, int mesh_index,
+  void primitive(const GltfPrimitive& prim, const Eigen::Matrix4d& M, int mesh_index,
                  int prim_index) {
     const std::string ctx = str(what, ": mesh ", mesh_index, " primitive ", prim_index);
-    const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
-    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
-        mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+    VECSET_CHECK(!prim.draco, ErrorCode::kUnsupported, ctx,
+                 ": KHR_draco_mesh_compression is not supported (re-export it uncompressed)");
+    const int mode = prim.mode;
+    if (mode != kTriangles && mode != kStrip && mode != kFan) {
       ++skipped_modes;
       return;
     }
@@ -280,7 +202,7 @@ struct Reader {
     VECSET_CHECK(pos_it != prim.attributes.end(), ErrorCode::kCorrupt, ctx,
                  ": no POSITION attribute");
     int nc = 0;
-    const std::vector<double> pos = read_accessor(m, pos_it->second, &nc, ctx + " POSITION");
+    const std::vector<double> pos = read_accessor(d, pos_it->second, &nc, ctx + " POSITION");
     VECSET_CHECK(nc == 3, ErrorCode::kCorrupt, ctx, ": POSITION must be VEC3, got ", nc,
                  " components");
     const size_t nv = pos.size() / 3;
@@ -295,7 +217,7 @@ struct Reader {
     // Corner list: indices or 0..nv-1.
     std::vector<uint32_t> corners;
     if (prim.indices >= 0) {
-      const std::vector<double> idx = read_accessor(m, prim.indices, &nc, ctx + " indices");
+      const std::vector<double> idx = read_accessor(d, prim.indices, &nc, ctx + " indices");
       VECSET_CHECK(nc == 1, ErrorCode::kCorrupt, ctx, ": indices must be SCALAR");
       corners.reserve(idx.size());
       for (double v : idx) {
@@ -307,69 +229,54 @@ struct Reader {
       corners.resize(nv);
       for (size_t i = 0; i < nv; ++i) corners[i] = static_cast<uint32_t>(i);
     }
+    // A mirroring node transform turns counter-clockwise faces clockwise: swap two corners.
     const bool flip = L.determinant() < 0;
-    auto add = [&](uint32_t a, uint32_t b, uint32_t c) {
-      if (a == b || b == c || a == c) return;  // degenerate strip/fan joints
+    auto add = [&](uint32_t a, uint32_t b, uint32_t c, bool skip_degenerate) {
+      if (skip_degenerate && (a == b || b == c || a == c)) return;  // strip/fan joints
       if (flip) std::swap(b, c);
       part.faces.emplace_back(int(a), int(b), int(c));
     };
-    if (mode == TINYGLTF_MODE_TRIANGLES) {
+    if (mode == kTriangles) {
       VECSET_CHECK(corners.size() % 3 == 0, ErrorCode::kCorrupt, ctx, ": ", corners.size(),
                    " triangle corners is not a multiple of 3");
-      for (size_t i = 0; i + 2 < corners.size(); i += 3) {
-        uint32_t a = corners[i], b = corners[i + 1], c = corners[i + 2];
-        if (flip) std::swap(b, c);
-        part.faces.emplace_back(int(a), int(b), int(c));
-      }
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+      for (size_t i = 0; i + 2 < corners.size(); i += 3)
+        add(corners[i], corners[i + 1], corners[i + 2], false);
+    } else if (mode == kStrip) {
       for (size_t i = 0; i + 2 < corners.size(); ++i) {
         if (i % 2 == 0)
-          add(corners[i], corners[i + 1], corners[i + 2]);
+          add(corners[i], corners[i + 1], corners[i + 2], true);
         else
-          add(corners[i + 1], corners[i], corners[i + 2]);
+          add(corners[i + 1], corners[i], corners[i + 2], true);
       }
     } else {
-      for (size_t i = 1; i + 1 < corners.size(); ++i) add(corners[0], corners[i], corners[i + 1]);
+      for (size_t i = 1; i + 1 < corners.size(); ++i)
+        add(corners[0], corners[i], corners[i + 1], true);
     }
 
-    // Material.
-    int tex_coord = 0;
-    tinygltf::Value tex_transform;
-    if (prim.material >= 0 && size_t(prim.material) < m.materials.size()) {
-      const auto& pbr = m.materials[prim.material].pbrMetallicRoughness;
-      if (pbr.baseColorFactor.size() == 4)
-        for (int k = 0; k < 4; ++k) part.factor[k] = float(pbr.baseColorFactor[k]);
-      if (pbr.baseColorTexture.index >= 0) {
-        part.texture = image(pbr.baseColorTexture.index);
-        tex_coord = pbr.baseColorTexture.texCoord;
-        auto ext = pbr.baseColorTexture.extensions.find("KHR_texture_transform");
-        if (ext != pbr.baseColorTexture.extensions.end()) {
-          tex_transform = ext->second;
-          if (tex_transform.Has("texCoord")) tex_coord = int(number(tex_transform, "texCoord", 0));
-        }
-      }
+    // Material: baseColorFactor, baseColorTexture with its texCoord set and transform.
+    const GltfMaterial* mat = nullptr;
+    if (prim.material >= 0 && size_t(prim.material) < d.materials.size())
+      mat = &d.materials[prim.material];
+    else if (prim.material >= 0)
+      log::warn(ctx, ": material ", prim.material, " does not exist; using white");
+    if (mat) {
+      part.factor = mat->base_color;
+      if (mat->base_color_texture >= 0) part.texture = image(mat->base_color_texture);
     }
     if (part.texture) {
-      auto uv_it = prim.attributes.find("TEXCOORD_" + std::to_string(tex_coord));
+      auto uv_it = prim.attributes.find("TEXCOORD_" + std::to_string(mat->tex_coord));
       if (uv_it != prim.attributes.end()) {
-        const std::vector<double> uv = read_accessor(m, uv_it->second, &nc, ctx + " TEXCOORD");
+        const std::vector<double> uv = read_accessor(d, uv_it->second, &nc, ctx + " TEXCOORD");
         VECSET_CHECK(nc == 2 && uv.size() / 2 == nv, ErrorCode::kCorrupt, ctx,
                      ": TEXCOORD must be VEC2 with one entry per vertex");
         // KHR_texture_transform: uv' = T * R * S * uv.
         Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
-        if (tex_transform.IsObject()) {
-          double off[2] = {0, 0}, sc[2] = {1, 1};
-          const double rot = number(tex_transform, "rotation", 0.0);
-          if (tex_transform.Has("offset") && tex_transform.Get("offset").ArrayLen() == 2)
-            for (int k = 0; k < 2; ++k)
-              off[k] = tex_transform.Get("offset").Get(k).GetNumberAsDouble();
-          if (tex_transform.Has("scale") && tex_transform.Get("scale").ArrayLen() == 2)
-            for (int k = 0; k < 2; ++k)
-              sc[k] = tex_transform.Get("scale").Get(k).GetNumberAsDouble();
+        if (mat->has_transform) {
+          const double c = std::cos(mat->rotation), s = std::sin(mat->rotation);
           Eigen::Matrix3d T, R, S;
-          T << 1, 0, off[0], 0, 1, off[1], 0, 0, 1;
-          R << std::cos(rot), std::sin(rot), 0, -std::sin(rot), std::cos(rot), 0, 0, 0, 1;
-          S << sc[0], 0, 0, 0, sc[1], 0, 0, 0, 1;
+          T << 1, 0, mat->offset[0], 0, 1, mat->offset[1], 0, 0, 1;
+          R << c, s, 0, -s, c, 0, 0, 0, 1;
+          S << mat->scale[0], 0, 0, 0, mat->scale[1], 0, 0, 0, 1;
           K = T * R * S;
         }
         part.uvs.resize(nv);
@@ -381,7 +288,7 @@ struct Reader {
     }
     auto col_it = prim.attributes.find("COLOR_0");
     if (col_it != prim.attributes.end()) {
-      const std::vector<double> col = read_accessor(m, col_it->second, &nc, ctx + " COLOR_0");
+      const std::vector<double> col = read_accessor(d, col_it->second, &nc, ctx + " COLOR_0");
       VECSET_CHECK((nc == 3 || nc == 4) && col.size() / nc == nv, ErrorCode::kCorrupt, ctx,
                    ": COLOR_0 must be VEC3 or VEC4 with one entry per vertex");
       part.colors.resize(nv);
@@ -392,39 +299,41 @@ struct Reader {
   }
 
   void node(int index, const Eigen::Matrix4d& parent, int depth) {
-    VECSET_CHECK(index >= 0 && size_t(index) < m.nodes.size(), ErrorCode::kCorrupt, what, ": node ",
+    VECSET_CHECK(index >= 0 && size_t(index) < d.nodes.size(), ErrorCode::kCorrupt, what, ": node ",
                  index, " does not exist");
     VECSET_CHECK(depth < 256, ErrorCode::kCorrupt, what,
-                 ": the node hierarchy is cyclic or deeper "
-                 "than 256 levels");
-    const tinygltf::Node& n = m.nodes[index];
-    const Eigen::Matrix4d M = parent * node_matrix(n);
+                 ": the node hierarchy is cyclic or deeper than 256 levels");
+    const GltfNode& n = d.nodes[index];
+    const Eigen::Matrix4d M = parent * n.local;
     if (n.mesh >= 0) {
-      VECSET_CHECK(size_t(n.mesh) < m.meshes.size(), ErrorCode::kCorrupt, what, ": node ", index,
+      VECSET_CHECK(size_t(n.mesh) < d.meshes.size(), ErrorCode::kCorrupt, what, ": node ", index,
                    " refers to mesh ", n.mesh, " which does not exist");
-      const auto& prims = m.meshes[n.mesh].primitives;
+      const auto& prims = d.meshes[n.mesh];
       for (size_t p = 0; p < prims.size(); ++p) primitive(prims[p], M, n.mesh, int(p));
     }
     for (int c : n.children) node(c, M, depth + 1);
   }
 
   Mesh run() {
+    for (const auto& ext : d.extensions_required)
+      if (ext == "KHR_draco_mesh_compression" || ext == "EXT_meshopt_compression")
+        fail(ErrorCode::kUnsupported, what, ": the file requires ", ext,
+             ", which this reader does not decode (re-export it uncompressed)");
     const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
-    if (!m.scenes.empty()) {
-      const int s =
-          (m.defaultScene >= 0 && size_t(m.defaultScene) < m.scenes.size()) ? m.defaultScene : 0;
-      for (int n : m.scenes[s].nodes) node(n, I, 0);
-    } else if (!m.nodes.empty()) {
-      std::vector<bool> is_child(m.nodes.size(), false);
-      for (const auto& n : m.nodes)
+    if (!d.scenes.empty()) {
+      const int s = (d.scene >= 0 && size_t(d.scene) < d.scenes.size()) ? d.scene : 0;
+      for (int n : d.scenes[s]) node(n, I, 0);
+    } else if (!d.nodes.empty()) {
+      std::vector<bool> is_child(d.nodes.size(), false);
+      for (const auto& n : d.nodes)
         for (int c : n.children)
-          if (c >= 0 && size_t(c) < m.nodes.size()) is_child[c] = true;
-      for (size_t n = 0; n < m.nodes.size(); ++n)
+          if (c >= 0 && size_t(c) < d.nodes.size()) is_child[c] = true;
+      for (size_t n = 0; n < d.nodes.size(); ++n)
         if (!is_child[n]) node(int(n), I, 0);
     } else {  // meshes without a node graph
-      for (size_t k = 0; k < m.meshes.size(); ++k)
-        for (size_t p = 0; p < m.meshes[k].primitives.size(); ++p)
-          primitive(m.meshes[k].primitives[p], I, int(k), int(p));
+      for (size_t k = 0; k < d.meshes.size(); ++k)
+        for (size_t p = 0; p < d.meshes[k].size(); ++p)
+          primitive(d.meshes[k][p], I, int(k), int(p));
     }
     if (skipped_modes)
       log::warn(what, ": skipped ", skipped_modes, " point or line primitives (not triangles)");
@@ -432,40 +341,33 @@ struct Reader {
   }
 };
 
-Mesh interpret(const tinygltf::Model& model, bool ok, const std::string& err,
-               const std::string& warn, const std::string& what) {
-  if (!ok)
-    fail(ErrorCode::kCorrupt, what, ": not a readable glTF 2.0 file (",
-         err.empty() ? std::string("unknown error") : err, ")");
-  if (!warn.empty()) log::debug(what, ": tinygltf: ", warn);
-  Reader r{model, what, {}, {}, 0};
+}  // namespace
+
+Mesh gltf_to_mesh(const GltfDoc& doc, const std::string& what) {
+  Reader r{doc, what, {}, {}, 0};
   return r.run();
 }
 
-}  // namespace
+Mesh read_gltf_with(GltfReader reader, const std::string& path, const std::string& what) {
+  GltfDoc doc;
+  if (reader != GltfReader::kNative && load_with_tinygltf(path, &doc, what))
+    return gltf_to_mesh(doc, what);
+  VECSET_CHECK(reader != GltfReader::kTinygltf, ErrorCode::kUnsupported, what,
+               ": this build has no tinygltf");
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  doc = parse_gltf(fs::read_bytes(path, what), dir.empty() ? "." : dir, what);
+  return gltf_to_mesh(doc, what);
+}
 
 Mesh read_gltf_file(const std::string& path, const std::string& what) {
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&keep_encoded, nullptr);
-  tinygltf::Model model;
-  std::string err, warn;
-  const bool binary = fs::extension_lower(path) == ".glb";
-  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
-  return interpret(model, ok, err, warn, str(what, " (", path, ")"));
+  return read_gltf_with(GltfReader::kAuto, path, str(what, " (", path, ")"));
 }
 
 Mesh read_gltf_memory(const std::vector<uint8_t>& bytes, const std::string& what) {
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&keep_encoded, nullptr);
-  tinygltf::Model model;
-  std::string err, warn;
-  const bool ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
-                                              static_cast<unsigned int>(bytes.size()));
-  return interpret(model, ok, err, warn, what);
+  GltfDoc doc;
+  if (!load_with_tinygltf(bytes, &doc, what)) doc = parse_gltf(bytes, "", what);
+  return gltf_to_mesh(doc, what);
 }
-
-#endif  // VECSET_HAVE_TINYGLTF
 
 }  // namespace detail
 }  // namespace vecset::io

@@ -295,7 +295,15 @@ Mesh read_mesh(const std::string& path, const std::string& what) {
     fail(ErrorCode::kUnsupported, what, ": unsupported mesh format '", ext, "' of ", path,
          " (supported: ", supported_list(), ")");
   fs::require_file(path, what);
-  Mesh mesh = gltf ? detail::read_gltf_file(path, what) : detail::read_assimp_file(path, what);
+  Mesh mesh;
+  if (gltf)
+    mesh = detail::read_gltf_file(path, what);
+  else if (assimp_supported() || (ext != ".obj" && ext != ".ply"))
+    mesh = detail::read_assimp_file(path, what);
+  else if (ext == ".obj")
+    mesh = detail::read_obj_native(path, str(what, " (", path, ")"));
+  else
+    mesh = detail::read_ply_native(path, str(what, " (", path, ")"));
   geometry::validate(mesh, str(what, " (", path, ")"));
   return mesh;
 }

@@ -2,18 +2,22 @@
 //
 // Reading flattens a whole file into one geometry::Mesh in the file's own frame (glTF: +Y up,
 // metres, no re-centring):
-//   * glTF: every node of the default scene (or of all root nodes when there is no scene) is
-//     visited with its accumulated transform (matrix or T*R*S); every triangle primitive of every
-//     mesh instance is appended (mode TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN; points and lines
-//     are skipped with a warning). Indexed and non-indexed primitives, sparse accessors, float
-//     and normalized integer attributes are read. Per primitive: TEXCOORD_n (the set named by the
-//     material's baseColorTexture.texCoord, KHR_texture_transform applied), COLOR_0 (VEC3/VEC4;
-//     float, normalized ubyte or ushort), baseColorFactor and the baseColor image (PNG/JPEG,
-//     embedded or external, decoded with stb). A node with a mirroring transform (negative
-//     determinant) has its faces flipped so that they stay counter-clockwise seen from outside.
+//   * glTF (parsed by tinygltf when the build has it, else by a reader of our own on
+//     nlohmann::json; both give the same mesh): every node of the default scene (or of all root
+//     nodes when there is no scene) is visited with its accumulated transform (matrix or T*R*S);
+//     every triangle primitive of every mesh instance is appended (mode TRIANGLES, TRIANGLE_STRIP
+//     and TRIANGLE_FAN; points and lines are skipped with a warning). Indexed and non-indexed
+//     primitives, sparse accessors, float and normalized integer attributes are read. Per
+//     primitive: TEXCOORD_n (the set named by the material's baseColorTexture.texCoord,
+//     KHR_texture_transform applied), COLOR_0 (VEC3/VEC4; float, normalized ubyte or ushort),
+//     baseColorFactor and the baseColor image (PNG/JPEG, embedded or external, decoded with stb). A
+//     node with a mirroring transform (negative determinant) has its faces flipped so that they
+//     stay counter-clockwise seen from outside.
 //   * OBJ/PLY/STL/OFF through assimp (when built with it): node transforms applied, polygons
 //     triangulated, identical vertices joined, UVs flipped to the glTF convention (v down),
-//     vertex colours and the diffuse texture of OBJ materials (map_Kd) read.
+//     vertex colours and the diffuse texture of OBJ materials (map_Kd) read. Without assimp,
+//     OBJ and PLY are read by readers of our own (same rules; PLY ascii and binary, OBJ with
+//     mtllib Kd/map_Kd); STL/OFF then need assimp.
 //
 // Colours when parts are merged (one Mesh holds one texture or one colour per vertex):
 //   1. No part is textured: when every part has the same baseColorFactor and no vertex colours,
@@ -75,7 +79,7 @@ void write_obj(const std::string& path, const geometry::Mesh& mesh);
 // Dispatches by extension: .glb, .ply or .obj.
 void write_mesh(const std::string& path, const geometry::Mesh& mesh);
 
-// What this build can read.
+// What this build can read: glTF always; OBJ/PLY/STL/OFF only with assimp.
 bool gltf_supported();
 bool assimp_supported();
 

@@ -31,5 +31,8 @@ std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std:
 geometry::Mesh read_gltf_file(const std::string& path, const std::string& what);
 geometry::Mesh read_gltf_memory(const std::vector<uint8_t>& bytes, const std::string& what);
 geometry::Mesh read_assimp_file(const std::string& path, const std::string& what);
+// Readers of our own for builds without assimp (io/obj_ply_read.cpp).
+geometry::Mesh read_obj_native(const std::string& path, const std::string& what);
+geometry::Mesh read_ply_native(const std::string& path, const std::string& what);
 
 }  // namespace vecset::io::detail

@@ -14,6 +14,8 @@
 #include "core/fs.h"
 #include "geometry/primitives.h"
 #include "geometry/sample.h"
+#include "io/gltf_doc.h"
+#include "io/mesh_io_parts.h"
 
 namespace {
 using vecset::Error;
@@ -115,6 +117,29 @@ std::shared_ptr<Image> checker(float r, float g) {
   return im;
 }
 
+void expect_same(const Mesh& a, const Mesh& b) {
+  EXPECT_EQ(a.vertices, b.vertices);
+  EXPECT_EQ(a.faces, b.faces);
+  EXPECT_EQ(a.colors, b.colors);
+  EXPECT_EQ(a.uvs, b.uvs);
+  EXPECT_EQ(a.base_color, b.base_color);
+  ASSERT_EQ(bool(a.texture), bool(b.texture));
+  if (a.texture) {
+    EXPECT_EQ(a.texture->width, b.texture->width);
+    EXPECT_EQ(a.texture->channels, b.texture->channels);
+    EXPECT_EQ(a.texture->data, b.texture->data);
+  }
+}
+
+// Reads a .glb with the default reader and with our own glTF reader; both must agree.
+Mesh read_both(const std::vector<uint8_t>& bytes) {
+  namespace d = vecset::io::detail;
+  const Mesh native = d::gltf_to_mesh(d::parse_gltf(bytes, "", "glb"), "glb");
+  const Mesh m = io::read_glb_bytes(bytes);
+  expect_same(m, native);
+  return m;
+}
+
 TEST(UnitMeshIo, GlbRoundTripWithColoursIsExact) {
   Mesh m = make_icosphere(2, 0.37f, Vec3(0.1f, -0.2f, 0.3f));
   for (size_t i = 0; i < m.vertices.size(); ++i)
@@ -122,6 +147,7 @@ TEST(UnitMeshIo, GlbRoundTripWithColoursIsExact) {
   const std::string p = tmp_path("colors.glb");
   io::write_glb(p, m);
   const Mesh r = io::read_mesh(p);
+  expect_same(r, read_both(vecset::fs::read_bytes(p, "glb")));
   EXPECT_EQ(r.vertices, m.vertices);
   EXPECT_EQ(r.faces, m.faces);
   EXPECT_EQ(r.colors, m.colors);
@@ -137,6 +163,7 @@ TEST(UnitMeshIo, GlbRoundTripWithTextureIsExact) {
   const std::string p = tmp_path("textured.glb");
   io::write_glb(p, m);
   const Mesh r = io::read_mesh(p);
+  expect_same(r, read_both(vecset::fs::read_bytes(p, "glb")));
   EXPECT_EQ(r.vertices, m.vertices);
   EXPECT_EQ(r.faces, m.faces);
   EXPECT_EQ(r.uvs, m.uvs);
@@ -196,7 +223,7 @@ TEST(UnitMeshIo, SceneGraphTransformsStripsAndAttributeTypes) {
             mesh_of(primitive(json::object({{"POSITION", pos1}, {"COLOR_0", col1}}), idx1, 5))})},
       {"bufferViews", views},
       {"accessors", accessors}};
-  const Mesh m = io::read_glb_bytes(make_glb(gltf, bin));
+  const Mesh m = read_both(make_glb(gltf, bin));
   ASSERT_EQ(m.vertices.size(), 7u);
   ASSERT_EQ(m.faces.size(), 3u);
   // Node 1 world transform: T(1,2,3) * Rz(90) * S(2): (1,0,0) -> (1,4,3), (0,1,0) -> (-1,2,3).
@@ -258,7 +285,7 @@ TEST(UnitMeshIo, DifferentTexturesArePackedIntoAnAtlasWithColoursKept) {
       {"images", images},
       {"bufferViews", views},
       {"accessors", accessors}};
-  const Mesh m = io::read_glb_bytes(make_glb(gltf, bin));
+  const Mesh m = read_both(make_glb(gltf, bin));
   ASSERT_TRUE(m.has_texture());
   EXPECT_EQ(m.base_color, Eigen::Vector4f(1, 1, 1, 1));
   // Reference colours from each part alone (texture x factor), at many barycentric points.
@@ -303,7 +330,7 @@ TEST(UnitMeshIo, RepeatingUvsFallBackToVertexColours) {
       {"images", {{{"bufferView", 0}, {"mimeType", "image/png"}}}},
       {"bufferViews", views},
       {"accessors", accessors}};
-  const Mesh m = io::read_glb_bytes(make_glb(gltf, bin));
+  const Mesh m = read_both(make_glb(gltf, bin));
   EXPECT_FALSE(m.has_texture());
   ASSERT_TRUE(m.has_colors());
   const float v = std::round(0.6f * 255) / 255;
@@ -330,6 +357,8 @@ TEST(UnitMeshIo, AsciiGltfWithExternalBuffer) {
   write_file(tmp_path("tri.gltf"), gltf.dump());
   const Mesh m = io::read_mesh(tmp_path("tri.gltf"));
   ASSERT_EQ(m.faces.size(), 1u);
+  namespace d = vecset::io::detail;
+  expect_same(m, d::read_gltf_with(d::GltfReader::kNative, tmp_path("tri.gltf"), "tri"));
   EXPECT_EQ(m.vertices[1], Vec3(1, 0, 0));
 }
 
@@ -342,6 +371,14 @@ TEST(UnitMeshIo, ClearErrors) {
   auto bytes = io::encode_glb(make_box(Vec3(0, 0, 0), Vec3(1, 1, 1)));
   bytes.resize(bytes.size() / 2);
   EXPECT_EQ(code_of([&] { io::read_glb_bytes(bytes); }), ErrorCode::kCorrupt);
+  namespace d = vecset::io::detail;
+  EXPECT_EQ(code_of([&] { d::parse_gltf(bytes, "", "cut"); }), ErrorCode::kCorrupt);
+  // A GLB header declaring 1000 bytes over a 28-byte file.
+  const std::vector<uint8_t> junk = {'g', 'l', 'T', 'F', 2,   0,   0,   0,   0xe8, 3,
+                                     0,   0,   8,   0,   0,   0,   'J', 'S', 'O',  'N',
+                                     '{', '}', ' ', ' ', ' ', ' ', ' ', ' '};
+  EXPECT_EQ(code_of([&] { d::parse_gltf(junk, "", "junk"); }), ErrorCode::kCorrupt);
+  EXPECT_EQ(code_of([&] { d::parse_gltf({'{', '}', '}'}, "", "json"); }), ErrorCode::kCorrupt);
   // NaN vertex.
   Mesh bad = make_box(Vec3(0, 0, 0), Vec3(1, 1, 1));
   std::vector<uint8_t> bin;
@@ -365,6 +402,13 @@ TEST(UnitMeshIo, ClearErrors) {
       {{"bufferView", 1}, {"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}});
   bad_idx["meshes"][0]["primitives"][0]["indices"] = 1;
   EXPECT_EQ(code_of([&] { io::read_glb_bytes(make_glb(bad_idx, bin2)); }), ErrorCode::kCorrupt);
+  // Compressed geometry is refused rather than read as zeros.
+  json draco = gltf;
+  draco["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  draco["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  EXPECT_EQ(code_of([&] { io::read_glb_bytes(make_glb(draco, bin)); }), ErrorCode::kUnsupported);
+  EXPECT_EQ(code_of([&] { d::gltf_to_mesh(d::parse_gltf(make_glb(draco, bin), "", "x"), "x"); }),
+            ErrorCode::kUnsupported);
   // No triangles at all (a point primitive only).
   json points = gltf;
   points["meshes"][0]["primitives"][0]["mode"] = 0;
@@ -407,10 +451,73 @@ TEST(UnitMeshIo, ObjAndPlyThroughAssimp) {
   EXPECT_NEAR(surface_area(o), surface_area(m), 1e-5f);
 }
 
+TEST(UnitMeshIo, OwnObjAndPlyReaders) {
+  namespace d = vecset::io::detail;
+  // PLY written by us: exact positions and faces, 8-bit colours.
+  Mesh m = make_icosphere(1, 0.5f);
+  for (size_t i = 0; i < m.vertices.size(); ++i) m.colors.push_back(Vec3(i % 2, 0.2f, 1));
+  io::write_ply(tmp_path("own.ply"), m);
+  const Mesh p = d::read_ply_native(tmp_path("own.ply"), "ply");
+  EXPECT_EQ(p.vertices, m.vertices);
+  EXPECT_EQ(p.faces, m.faces);
+  ASSERT_TRUE(p.has_colors());
+  for (size_t i = 0; i < m.colors.size(); ++i)
+    EXPECT_LT((p.colors[i] - m.colors[i]).cwiseAbs().maxCoeff(), 0.5f / 255 + 1e-6f);
+  // ASCII PLY with a quad, an extra element and an extra property.
+  write_file(tmp_path("quad.ply"),
+             "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+             "property float z\nproperty float confidence\nelement face 1\n"
+             "property list uchar int vertex_indices\nelement edge 1\nproperty int a\n"
+             "property int b\nend_header\n0 0 0 1\n2 0 0 1\n2 1 0 1\n0 1 0 1\n4 0 1 2 3\n0 1\n");
+  const Mesh q = d::read_ply_native(tmp_path("quad.ply"), "quad");
+  EXPECT_EQ(q.faces.size(), 2u);
+  EXPECT_NEAR(surface_area(q), 2.f, 1e-6f);
+  // OBJ written by us, and one with a material, a quad and negative indices.
+  io::write_obj(tmp_path("own.obj"), m);
+  const Mesh o = d::read_obj_native(tmp_path("own.obj"), "obj");
+  EXPECT_EQ(o.faces, m.faces);
+  for (size_t i = 0; i < m.vertices.size(); ++i)
+    EXPECT_LT((o.vertices[i] - m.vertices[i]).norm(), 1e-6f);
+  write_file(tmp_path("mat.mtl"), "newmtl red\nKd 1 0 0\nnewmtl blue\nKd 0 0 1\n");
+  write_file(tmp_path("mat.obj"),
+             "mtllib mat.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl red\nf -4 -3 -2 -1\n"
+             "v 0 0 1\nv 1 0 1\nv 0 1 1\nusemtl blue\nf 5 6 7\n");
+  const Mesh c = d::read_obj_native(tmp_path("mat.obj"), "mat");
+  ASSERT_EQ(c.faces.size(), 3u);
+  ASSERT_TRUE(c.has_colors());
+  EXPECT_TRUE(surface_color(c, 0, 0.2f, 0.2f).isApprox(Vec3(1, 0, 0)));
+  EXPECT_TRUE(surface_color(c, 2, 0.2f, 0.2f).isApprox(Vec3(0, 0, 1)));
+  EXPECT_EQ(code_of([&] {
+              write_file(tmp_path("bad.obj"), "v 0 0 0\nf 1 2 3\n");
+              d::read_obj_native(tmp_path("bad.obj"), "bad");
+            }),
+            ErrorCode::kCorrupt);
+  EXPECT_EQ(code_of([&] {
+              write_file(tmp_path("cut.ply"),
+                         "ply\nformat binary_little_endian 1.0\nelement vertex 9\n"
+                         "property float x\nproperty float y\nproperty float z\nend_header\n");
+              d::read_ply_native(tmp_path("cut.ply"), "cut");
+            }),
+            ErrorCode::kCorrupt);
+  // The same files through assimp agree.
+  if (!io::assimp_supported()) return;
+  for (const char* f : {"own.ply", "quad.ply", "own.obj", "mat.obj"}) {
+    const Mesh a = d::read_assimp_file(tmp_path(f), f);
+    const Mesh b = std::string(f).find(".ply") != std::string::npos
+                       ? d::read_ply_native(tmp_path(f), f)
+                       : d::read_obj_native(tmp_path(f), f);
+    EXPECT_EQ(a.faces.size(), b.faces.size()) << f;
+    EXPECT_NEAR(surface_area(a), surface_area(b), 1e-5f) << f;
+    EXPECT_NEAR(signed_volume(a), signed_volume(b), 1e-6) << f;
+  }
+}
+
 TEST(UnitMeshIo, ChickenRacerExample) {
   const std::string dir = std::string(VECSET_SHARED_DIR) + "/data/chicken_racer";
   if (!vecset::fs::exists(dir + "/model.glb")) GTEST_SKIP() << "no " << dir;
   const Mesh m = io::read_mesh(dir + "/model.glb");
+  namespace d = vecset::io::detail;
+  expect_same(m, d::read_gltf_with(d::GltfReader::kNative, dir + "/model.glb", "model"));
   EXPECT_EQ(m.vertices.size(), 10064u);
   EXPECT_EQ(m.faces.size(), 16788u);
   const Bounds b = bounds(m);
@@ -432,6 +539,7 @@ TEST(UnitMeshIo, ChickenRacerExample) {
   EXPECT_GT((hi - lo).maxCoeff(), 0.5f);
 
   const Mesh region = io::read_mesh(dir + "/3d_edit_region.glb");
+  expect_same(region, d::read_gltf_with(d::GltfReader::kNative, dir + "/3d_edit_region.glb", "r"));
   EXPECT_EQ(region.faces.size(), 960u);
   const Bounds rb = bounds(region);
   // UV sphere of radius ~0.347 (node scale) around (-0.0038, 0.2052, -0.1026) (node translation).

@@ -1,0 +1,180 @@
+// glTF through tinygltf (JSON, buffers, data URIs and external files), converted to GltfDoc.
+// Images are kept encoded (decoded with stb only when used as baseColor).
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "io/gltf_doc.h"
+
+#ifdef VECSET_HAVE_TINYGLTF
+#ifdef VECSET_TINYGLTF_IMPLEMENTATION
+// No shared libtinygltf: compile its implementation here, without its own stb copy.
+#define TINYGLTF_IMPLEMENTATION
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#endif
+#include <tiny_gltf.h>
+#endif
+
+namespace vecset::io::detail {
+
+#ifndef VECSET_HAVE_TINYGLTF
+
+bool load_with_tinygltf(const std::string&, GltfDoc*, const std::string&) {
+  return false;
+}
+bool load_with_tinygltf(const std::vector<uint8_t>&, GltfDoc*, const std::string&) {
+  return false;
+}
+
+#else
+
+namespace {
+
+bool keep_encoded(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                  const unsigned char* bytes, int size, void*) {
+  image->image.assign(bytes, bytes + size);
+  image->as_is = true;
+  return true;
+}
+
+int components_of(int type) {
+  switch (type) {
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    default:
+      return 0;
+  }
+}
+
+double number(const tinygltf::Value& v, const char* key, double fallback) {
+  if (!v.Has(key) || !v.Get(key).IsNumber()) return fallback;
+  return v.Get(key).GetNumberAsDouble();
+}
+
+void pair(const tinygltf::Value& v, const char* key, double out[2]) {
+  if (!v.Has(key) || v.Get(key).ArrayLen() != 2) return;
+  for (int k = 0; k < 2; ++k)
+    if (v.Get(key).Get(k).IsNumber()) out[k] = v.Get(key).Get(k).GetNumberAsDouble();
+}
+
+GltfDoc convert(tinygltf::Model& m, const std::string& what) {
+  GltfDoc d;
+  for (auto& b : m.buffers) d.buffers.push_back(std::move(b.data));
+  for (const auto& v : m.bufferViews)
+    d.views.push_back({v.buffer, v.byteOffset, v.byteLength, v.byteStride});
+  for (const auto& a : m.accessors) {
+    GltfAccessor g;
+    g.buffer_view = a.bufferView;
+    g.byte_offset = a.byteOffset;
+    g.component_type = a.componentType;
+    g.normalized = a.normalized;
+    g.count = a.count;
+    g.components = components_of(a.type);
+    if (a.sparse.isSparse) {
+      g.sparse_count = a.sparse.count;
+      g.sparse_indices_view = a.sparse.indices.bufferView;
+      g.sparse_indices_offset = size_t(a.sparse.indices.byteOffset);
+      g.sparse_indices_type = a.sparse.indices.componentType;
+      g.sparse_values_view = a.sparse.values.bufferView;
+      g.sparse_values_offset = size_t(a.sparse.values.byteOffset);
+    }
+    d.accessors.push_back(g);
+  }
+  for (const auto& mesh : m.meshes) {
+    std::vector<GltfPrimitive> prims;
+    for (const auto& p : mesh.primitives) {
+      GltfPrimitive g;
+      g.attributes = p.attributes;
+      g.indices = p.indices;
+      g.material = p.material;
+      g.mode = p.mode < 0 ? 4 : p.mode;
+      g.draco = p.extensions.count("KHR_draco_mesh_compression") > 0;
+      prims.push_back(g);
+    }
+    d.meshes.push_back(prims);
+  }
+  for (const auto& mat : m.materials) {
+    GltfMaterial g;
+    const auto& pbr = mat.pbrMetallicRoughness;
+    if (pbr.baseColorFactor.size() == 4)
+      for (int k = 0; k < 4; ++k) g.base_color[k] = float(pbr.baseColorFactor[k]);
+    g.base_color_texture = pbr.baseColorTexture.index;
+    g.tex_coord = pbr.baseColorTexture.texCoord;
+    auto ext = pbr.baseColorTexture.extensions.find("KHR_texture_transform");
+    if (ext != pbr.baseColorTexture.extensions.end() && ext->second.IsObject()) {
+      const tinygltf::Value& t = ext->second;
+      g.has_transform = true;
+      pair(t, "offset", g.offset);
+      pair(t, "scale", g.scale);
+      g.rotation = number(t, "rotation", 0.0);
+      if (t.Has("texCoord")) g.tex_coord = int(number(t, "texCoord", g.tex_coord));
+    }
+    d.materials.push_back(g);
+  }
+  for (const auto& t : m.textures) d.texture_sources.push_back(t.source);
+  for (auto& im : m.images) {
+    GltfImage g;
+    g.uri = im.uri;
+    if (im.as_is) {
+      g.bytes = std::move(im.image);
+    } else if (!im.image.empty()) {
+      log::warn(what, ": image ", im.uri, " was decoded by tinygltf; ignoring it");
+    }
+    d.images.push_back(std::move(g));
+  }
+  for (const auto& n : m.nodes) {
+    GltfNode g;
+    g.local = node_transform(n.matrix, n.translation, n.rotation, n.scale);
+    g.mesh = n.mesh;
+    g.children = n.children;
+    d.nodes.push_back(g);
+  }
+  for (const auto& s : m.scenes) d.scenes.push_back(s.nodes);
+  d.scene = m.defaultScene;
+  d.extensions_required = m.extensionsRequired;
+  return d;
+}
+
+void check(bool ok, const std::string& err, const std::string& warn, const std::string& what) {
+  if (!ok)
+    fail(ErrorCode::kCorrupt, what, ": not a readable glTF 2.0 file (",
+         err.empty() ? std::string("unknown error") : err, ")");
+  if (!warn.empty()) log::debug(what, ": tinygltf: ", warn);
+}
+
+}  // namespace
+
+bool load_with_tinygltf(const std::string& path, GltfDoc* doc, const std::string& what) {
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&keep_encoded, nullptr);
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool binary = fs::extension_lower(path) == ".glb";
+  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  check(ok, err, warn, what);
+  *doc = convert(model, what);
+  return true;
+}
+
+bool load_with_tinygltf(const std::vector<uint8_t>& bytes, GltfDoc* doc, const std::string& what) {
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&keep_encoded, nullptr);
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
+                                              static_cast<unsigned int>(bytes.size()));
+  check(ok, err, warn, what);
+  *doc = convert(model, what);
+  return true;
+}
+
+#endif  // VECSET_HAVE_TINYGLTF
+
+}  // namespace vecset::io::detail
