@@ -1,0 +1,48 @@
+// vecset bench runtime [--json FILE] [--tokens N] [--quick]: SGEMM yardstick, released-size DiT
+// forward, VAE encoder/decoder throughput and peak memory on this machine.
+#include <cstdio>
+#include <string>
+
+#include "cli.h"
+#include "core/fs.h"
+#include "sampling/runtime_bench.h"
+
+namespace {
+
+CLI::App* bench_group(CLI::App& root) {
+  // `bench` may be shared with other benchmark commands: reuse it when it exists.
+  for (auto* sub : root.get_subcommands([](CLI::App*) { return true; })) {
+    if (sub->get_name() == "bench") return sub;
+  }
+  auto* b = root.add_subcommand("bench", "measure performance on this machine");
+  b->require_subcommand(1);
+  return b;
+}
+
+vecset::cli::Registrar reg("bench_runtime", [](CLI::App& root) {
+  auto* cmd = bench_group(root)->add_subcommand(
+      "runtime",
+      "SGEMM GFLOP/s, one released-size DiT forward, VAE encoder/decoder speed, peak RSS");
+  struct Args {
+    std::string json;
+    vecset::sampling::RuntimeBenchOptions opts;
+  };
+  auto args = std::make_shared<Args>();
+  cmd->add_option("--json", args->json, "write the results to this JSON file");
+  cmd->add_option("--tokens", args->opts.tokens, "DiT latent tokens (default 2048)")
+      ->check(CLI::Range(int64_t(1), int64_t(1) << 20));
+  cmd->add_flag("--quick", args->opts.quick, "reduced model sizes (seconds, not minutes)");
+  cmd->add_option("--vae-points", args->opts.vae_points, "VAE encoder surface points")
+      ->check(CLI::Range(int64_t(1), int64_t(1) << 26));
+  cmd->add_option("--vae-queries", args->opts.vae_queries, "VAE decoder query points timed")
+      ->check(CLI::Range(int64_t(1), int64_t(1) << 26));
+  cmd->add_flag("--skip-dit", args->opts.skip_dit, "leave out the DiT forward");
+  cmd->add_flag("--skip-vae", args->opts.skip_vae, "leave out the VAE");
+  cmd->callback([args] {
+    const auto j = vecset::sampling::run_runtime_bench(args->opts);
+    if (!args->json.empty()) vecset::fs::write_json_atomic(args->json, j);
+    std::printf("%s\n", j.dump(2).c_str());
+  });
+});
+
+}  // namespace

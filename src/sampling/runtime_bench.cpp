@@ -1,0 +1,266 @@
+#include "sampling/runtime_bench.h"
+
+#include <sys/resource.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "model/attention.h"
+#include "model/dit.h"
+#include "model/vae.h"
+
+namespace vecset::sampling {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+double status_field_mb(const char* field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  const std::string key = std::string(field) + ":";
+  while (std::getline(in, line)) {
+    if (line.rfind(key, 0) == 0) {
+      long kb = 0;
+      std::sscanf(line.c_str() + key.size(), "%ld", &kb);
+      return kb / 1024.0;
+    }
+  }
+  return 0.0;
+}
+
+// CPU time of this process (all threads, user + system), in seconds.
+double process_cpu_seconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+         1e-6 * double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
+// Wall and process CPU seconds of the fastest (by wall time) of `reps` runs of f, after one
+// warm-up when `warm`. CPU time tells the work done when other processes share the cores.
+struct Timing {
+  double wall = 1e300;
+  double cpu = 0.0;
+};
+
+template <typename F>
+Timing best_time(int reps, bool warm, F&& f) {
+  if (warm) f();
+  Timing best;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = Clock::now();
+    const double c0 = process_cpu_seconds();
+    f();
+    const double wall = seconds_since(t0);
+    if (wall < best.wall) best = {wall, process_cpu_seconds() - c0};
+  }
+  return best;
+}
+
+Timing sgemm_time(int64_t n, int reps) {
+  torch::NoGradGuard ng;
+  auto a = torch::randn({n, n});
+  auto b = torch::randn({n, n});
+  auto c = torch::empty({n, n});
+  return best_time(reps, true, [&] { torch::mm_out(c, a, b); });
+}
+
+}  // namespace
+
+double peak_rss_mb() {
+  return status_field_mb("VmHWM");
+}
+double current_rss_mb() {
+  return status_field_mb("VmRSS");
+}
+
+bool reset_peak_rss() {
+  std::ofstream out("/proc/self/clear_refs");
+  if (!out) return false;
+  out << "5";
+  out.flush();
+  return static_cast<bool>(out);
+}
+
+double dit_forward_flops(int64_t batch, int64_t tokens, int64_t cond_tokens, int64_t width,
+                         int64_t layers, int64_t in_channels, int64_t cond_dim) {
+  const double L = double(tokens) + 1.0, D = double(width), M = double(cond_tokens);
+  const double Dc = double(cond_dim), N = double(tokens), C = double(in_channels);
+  const double per_block = 8 * L * D * D      // self-attention q, k, v, out projections
+                           + 4 * L * L * D    // self-attention q k^T and p v
+                           + 4 * L * D * D    // cross-attention q and out
+                           + 4 * M * Dc * D   // cross-attention k and v from the condition
+                           + 4 * L * M * D    // cross-attention core
+                           + 16 * L * D * D;  // feed-forward (4x inner)
+  const double skips = double(layers / 2) * 2 * L * (2 * D) * D;
+  const double io = 2 * N * C * D + 2 * N * D * C + 2 * (D * 4 * D + 4 * D * D);
+  return double(batch) * (double(layers) * per_block + skips + io);
+}
+
+nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
+  torch::NoGradGuard ng;
+  nlohmann::json j;
+  const bool reset_ok = reset_peak_rss();
+  j["threads"] = torch::get_num_threads();
+  j["interop_threads"] = torch::get_num_interop_threads();
+  j["hardware_concurrency"] = static_cast<int>(std::thread::hardware_concurrency());
+  j["torch_version"] = TORCH_VERSION;
+  j["quick"] = o.quick;
+  j["peak_rss_per_stage"] = reset_ok;
+
+  // --- SGEMM yardstick -------------------------------------------------------------------------
+  const int64_t n = o.quick ? std::min<int64_t>(o.sgemm_n, 1024) : o.sgemm_n;
+  log::info("bench: SGEMM ", n, "x", n, " (", torch::get_num_threads(), " threads)");
+  j["sgemm_n"] = n;
+  const Timing ts = sgemm_time(n, 3);
+  const double sgemm_flops = 2.0 * double(n) * n * n;
+  j["sgemm_gflops"] = sgemm_flops / ts.wall / 1e9;
+  j["sgemm_gflops_per_cpu_second"] = sgemm_flops / ts.cpu / 1e9;
+  log::info("bench: SGEMM ", j["sgemm_gflops"].get<double>(), " GFLOP/s");
+
+  // --- DiT forward ----------------------------------------------------------------------------
+  if (!o.skip_dit) {
+    reset_peak_rss();
+    model::TripoSGDiTConfig dc;  // released: 16 heads, width 2048, 64 ch, 21 layers, cond 1024
+    int64_t tokens = o.tokens;
+    int64_t cond_tokens = o.cond_tokens;
+    if (o.quick) {
+      dc.num_attention_heads = 8;
+      dc.width = 512;
+      dc.num_layers = 5;
+      dc.cross_attention_dim = 256;
+      tokens = std::min<int64_t>(tokens, 512);
+    }
+    auto t0 = Clock::now();
+    torch::manual_seed(0);
+    model::TripoSGDiT dit(dc);
+    dit->eval();
+    j["dit_build_seconds"] = seconds_since(t0);
+    j["dit_config"] = dc.to_json();
+    j["dit_tokens"] = tokens;
+    j["dit_batch"] = o.batch;
+    j["dit_cond_tokens"] = cond_tokens;
+    int64_t params = 0;
+    for (const auto& p : dit->parameters()) params += p.numel();
+    j["dit_parameters"] = params;
+    auto x = torch::randn({o.batch, tokens, dc.in_channels});
+    auto t = torch::full({o.batch}, 980.f);
+    auto cond = torch::randn({o.batch, cond_tokens, dc.cross_attention_dim});
+    const double flops = dit_forward_flops(o.batch, tokens, cond_tokens, dc.width, dc.num_layers,
+                                           dc.in_channels, dc.cross_attention_dim);
+    log::info("bench: DiT forward, ", params, " parameters, batch ", o.batch, " x ", tokens,
+              " tokens, ", flops / 1e12, " TFLOP");
+    const Timing td = best_time(o.quick ? 3 : 1, o.quick, [&] { dit->forward(x, t, cond); });
+    const double secs = td.wall;
+    j["dit_forward_flops"] = flops;
+    j["dit_forward_seconds"] = secs;
+    j["dit_forward_cpu_seconds"] = td.cpu;
+    j["dit_gflops"] = flops / secs / 1e9;
+    j["dit_gflops_per_cpu_second"] = flops / td.cpu / 1e9;
+    j["dit_fraction_of_sgemm"] = j["dit_gflops"].get<double>() / j["sgemm_gflops"].get<double>();
+    j["dit_fraction_of_sgemm_cpu"] = j["dit_gflops_per_cpu_second"].get<double>() /
+                                     j["sgemm_gflops_per_cpu_second"].get<double>();
+    log::info("bench: DiT forward ", secs, " s, ", j["dit_gflops"].get<double>(), " GFLOP/s");
+
+    // Where the time goes: the pieces of block 0 at the same sizes (GFLOP per CPU second, so
+    // that other load on the machine does not distort the comparison).
+    {
+      auto& blk = dit->blocks[0];
+      const int64_t L = tokens + 1, D = dc.width, H = dc.num_attention_heads, d = D / H;
+      const double B = double(o.batch), M = double(cond_tokens),
+                   Dc = double(dc.cross_attention_dim);
+      auto h = torch::randn({o.batch, L, D});
+      auto q = torch::randn({o.batch, H, L, d});
+      auto k = torch::randn({o.batch, H, L, d});
+      auto v = torch::randn({o.batch, H, L, d});
+      auto w = torch::randn({D, D});
+      const int reps = o.quick ? 3 : 1;
+      nlohmann::json bd;
+      auto record = [&](const char* name, double part_flops, const Timing& tm) {
+        bd[std::string(name) + "_seconds"] = tm.wall;
+        bd[std::string(name) + "_gflops_per_cpu_second"] = part_flops / tm.cpu / 1e9;
+      };
+      record("self_attention", B * (8.0 * L * D * D + 4.0 * L * L * D),
+             best_time(reps, o.quick, [&] { blk->attn1->forward(blk->norm1(h)); }));
+      record("cross_attention", B * (4.0 * L * D * D + 4.0 * M * Dc * D + 4.0 * L * M * D),
+             best_time(reps, o.quick, [&] { blk->attn2->forward(blk->norm2(h), cond); }));
+      record("feed_forward", B * 16.0 * L * D * D,
+             best_time(reps, o.quick, [&] { blk->ff(blk->norm3(h)); }));
+      record("attention_core", B * 4.0 * L * L * D, best_time(reps, o.quick, [&] {
+               model::scaled_dot_product(q, k, v, 1.0 / std::sqrt(double(d)));
+             }));
+      record("linear_DxD", B * 2.0 * L * D * D,
+             best_time(reps, o.quick, [&] { torch::linear(h, w); }));
+      j["dit_block0_breakdown"] = bd;
+    }
+    j["dit_peak_rss_mb"] = peak_rss_mb();
+  }
+
+  // --- VAE ------------------------------------------------------------------------------------
+  if (!o.skip_vae) {
+    reset_peak_rss();
+    model::TripoSGVAEConfig vc;  // released: 8 heads, 512/1024 wide, 8/16 layers, 64 ch
+    int64_t points = o.vae_points, queries = o.vae_queries, num_tokens = 2048;
+    if (o.quick) {
+      vc.width_encoder = 128;
+      vc.width_decoder = 256;
+      vc.num_layers_encoder = 2;
+      vc.num_layers_decoder = 4;
+      vc.num_attention_heads = 4;
+      points = std::min<int64_t>(points, 20000);
+      queries = std::min<int64_t>(queries, 8192);
+      num_tokens = 512;
+    }
+    auto t0 = Clock::now();
+    torch::manual_seed(1);
+    model::TripoSGVAE vae(vc);
+    vae->eval();
+    j["vae_build_seconds"] = seconds_since(t0);
+    j["vae_config"] = vc.to_json();
+    j["vae_tokens"] = num_tokens;
+    j["vae_points"] = points;
+    j["vae_queries"] = queries;
+    // A unit sphere's surface with its normals.
+    auto xyz = torch::randn({1, points, 3});
+    xyz = xyz / xyz.norm(2, -1, true);
+    auto surface = torch::cat({xyz, xyz}, -1);
+    torch::Tensor idx;
+    j["vae_select_queries_seconds"] =
+        best_time(1, false, [&] { idx = vae->select_queries(surface, num_tokens, 42); }).wall;
+    model::Posterior post;
+    const Timing te = best_time(1, false, [&] { post = vae->encode(surface, idx); });
+    j["vae_encoder_seconds"] = te.wall;
+    j["vae_encoder_cpu_seconds"] = te.cpu;
+    log::info("bench: VAE encoder ", j["vae_encoder_seconds"].get<double>(), " s for ", points,
+              " points");
+    auto latent = post.mode();
+    model::DecoderCache cache;
+    j["vae_decoder_prepare_seconds"] =
+        best_time(1, false, [&] { cache = vae->prepare(latent); }).wall;
+    auto pts = torch::rand({1, queries, 3}) * 2.01f - 1.005f;
+    const Timing tq = best_time(1, o.quick, [&] { vae->query(cache, pts, queries); });
+    j["vae_decoder_query_seconds"] = tq.wall;
+    j["vae_decoder_queries_per_second"] = double(queries) / tq.wall;
+    j["vae_decoder_queries_per_cpu_second"] = double(queries) / tq.cpu;
+    log::info("bench: VAE decoder ", j["vae_decoder_queries_per_second"].get<double>(),
+              " queries/s (KV cached)");
+    j["vae_peak_rss_mb"] = peak_rss_mb();
+  }
+  j["peak_rss_mb"] = peak_rss_mb();
+  j["current_rss_mb"] = current_rss_mb();
+  return j;
+}
+
+}  // namespace vecset::sampling
