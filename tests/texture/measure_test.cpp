@@ -84,7 +84,7 @@ TEST(E2EBake, ChickenRoundTripPsnr) {
   if (!vecset::fs::exists(path)) GTEST_SKIP() << "no " << path;
   const auto t0 = std::chrono::steady_clock::now();
   const Mesh src = vecset::io::read_mesh(path, "chicken");
-  const Mesh remeshed = tx::remesh_signed_distance(src, 256);
+  const Mesh remeshed = tx::remesh_signed_distance(src, 192);
   const auto cam = tx::edit_camera(0, 15, 1.8f, 49.13f, 64, 64);
   vecset::Image grey(64, 64, 3, 0.5f);
   const auto baked = tx::bake_texture(src, remeshed, grey, cam);
