@@ -2,7 +2,7 @@
 // Edit3D-Bench recipe of geometry::masked_psnr / masked_ssim) between renders of the baked mesh
 // and of the source over the 16 benchmark views, on the pixels outside the edit masks (all pixels
 // when no masks are given). Both meshes are rendered with the same renderer and lighting,
-// composited on grey 127/255 at `size` x `size`. Also a re-meshing helper for round-trip figures:
+// composited on grey 127/255 at `size` x `size`. Also a re-meshing function for round-trip figures:
 // marching cubes of a mesh's own signed distance.
 #pragma once
 
