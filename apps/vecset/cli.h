@@ -11,7 +11,7 @@ namespace vecset::cli {
 
 // Options every command shares (set on the root command).
 struct Globals {
-  int threads = 0;  // 0: LibTorch default
+  int threads = 0;  // 0: all cores
   bool verbose = false;
   bool quiet = false;
 };
