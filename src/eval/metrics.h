@@ -1,0 +1,63 @@
+// Per-case geometry metrics of the toy benchmark (docs/benchmarks.md). All meshes are in the
+// benchmark frame (toy cases: model frame / 2), the edit region is a closed volume mesh.
+//
+// * unedited_chamfer: the Edit3D-Bench CD recipe (geometry/metrics.h): area-uniform surface samples
+//   of both meshes, samples inside the edit-region volume removed, voxel downsampling, symmetric
+//   mean nearest-neighbour distance (not squared). Both meshes are sampled with the SAME seed
+//   (the reference is unseeded), so identical meshes score exactly 0.
+// * edited_chamfer_to_target: the same recipe restricted to the samples INSIDE the edit region,
+//   between a method's result and the true edited mesh.
+// * selection precision / recall: a method's selected tokens against the relevant tokens (those
+//   whose query points lie in the edit region or the changed part).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "geometry/mesh.h"
+
+namespace vecset::eval {
+
+using geometry::Mesh;
+using geometry::Vec3;
+
+struct ChamferOptions {
+  int64_t samples = 20480;  // surface samples per mesh, before region filtering
+  float voxel = 0.01f;      // voxel downsampling size; <= 0 skips it
+  uint64_t seed = 0;        // one seed for both meshes
+};
+
+struct RegionChamfer {
+  double chamfer = 0;                 // NaN when either side keeps no point
+  size_t a_points = 0, b_points = 0;  // kept points after filtering and downsampling
+};
+
+// Samples of `mesh` kept by the region filter: keep_inside false keeps the points outside
+// `region` (null region: all points), true the points inside it.
+std::vector<Vec3> region_samples(const Mesh& mesh, const Mesh* region, bool keep_inside,
+                                 const ChamferOptions& options);
+
+// Chamfer between `source` and `result` outside the edit region (null: no removal).
+RegionChamfer unedited_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
+                               const ChamferOptions& options = {});
+// Chamfer between `result` and `target` inside the edit region.
+RegionChamfer edited_chamfer_to_target(const Mesh& result, const Mesh& target, const Mesh& region,
+                                       const ChamferOptions& options = {});
+
+struct SelectionScore {
+  double precision = 0;  // |S and R| / |S|; NaN when nothing is selected
+  double recall = 0;     // |S and R| / |R|; NaN when nothing is relevant
+  size_t selected = 0, relevant = 0, hits = 0;
+};
+
+// `selected` and `relevant` are token indices (any order, duplicates ignored).
+SelectionScore selection_score(const std::vector<int64_t>& selected,
+                               const std::vector<int64_t>& relevant);
+
+// Indices of the query points that lie inside the closed `region` mesh (winding number), sorted.
+// `scale` maps the points into the region's frame first (toy cases: 1 / kModelScale for
+// model-frame query points).
+std::vector<int64_t> tokens_inside(const Mesh& region, const std::vector<Vec3>& points,
+                                   float scale = 1.f);
+
+}  // namespace vecset::eval

@@ -1,0 +1,101 @@
+// Toy benchmark metrics on synthetic meshes with analytic answers.
+#include "eval/metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "geometry/primitives.h"
+
+namespace {
+
+using vecset::eval::Mesh;
+using vecset::eval::Vec3;
+
+// Axis-aligned square in the plane z = z0 covering [x0, x0 + size] x [y0, y0 + size].
+Mesh square(float x0, float y0, float size, float z0) {
+  Mesh m;
+  m.vertices = {Vec3(x0, y0, z0), Vec3(x0 + size, y0, z0), Vec3(x0 + size, y0 + size, z0),
+                Vec3(x0, y0 + size, z0)};
+  m.faces = {vecset::geometry::Tri(0, 1, 2), vecset::geometry::Tri(0, 2, 3)};
+  return m;
+}
+
+Mesh merge(const Mesh& a, const Mesh& b) {
+  Mesh m = a;
+  const int off = int(a.vertices.size());
+  m.vertices.insert(m.vertices.end(), b.vertices.begin(), b.vertices.end());
+  for (const auto& f : b.faces) m.faces.push_back(f + vecset::geometry::Tri(off, off, off));
+  return m;
+}
+
+vecset::eval::ChamferOptions small() {
+  vecset::eval::ChamferOptions o;
+  o.samples = 4000;
+  return o;
+}
+
+// Part A (kept) at x in [-0.4, -0.1]; part B (edited) at x in [0.1, 0.3], z = 0; the edit region
+// box covers x > 0 and |z| <= 0.2.
+const Mesh kPartA = square(-0.4f, -0.15f, 0.3f, 0.f);
+const Mesh kRegion = vecset::geometry::make_box(Vec3(0.f, -0.3f, -0.2f), Vec3(0.4f, 0.3f, 0.2f));
+
+TEST(UnitEvalChamfer, IdenticalMeshesScoreZero) {
+  const Mesh src = merge(kPartA, square(0.1f, -0.1f, 0.2f, 0.f));
+  const auto u = vecset::eval::unedited_chamfer(src, src, &kRegion, small());
+  EXPECT_EQ(u.chamfer, 0.0);
+  EXPECT_GT(u.a_points, 100u);
+  const auto e = vecset::eval::edited_chamfer_to_target(src, src, kRegion, small());
+  EXPECT_EQ(e.chamfer, 0.0);
+  EXPECT_GT(e.a_points, 10u);
+}
+
+TEST(UnitEvalChamfer, MovedPartGivesItsOffsetInsideTheRegion) {
+  // Moving the square B along its normal by d: every point's nearest neighbour on the moved
+  // square is its projection, at distance d, so the Chamfer is d exactly.
+  const float d = 0.07f;
+  const Mesh src = merge(kPartA, square(0.1f, -0.1f, 0.2f, 0.f));
+  const Mesh tgt = merge(kPartA, square(0.1f, -0.1f, 0.2f, d));
+  const auto e = vecset::eval::edited_chamfer_to_target(src, tgt, kRegion, small());
+  EXPECT_NEAR(e.chamfer, d, 1e-5);
+  // The unedited part is untouched (same face areas, same seed: the same samples of A).
+  const auto u = vecset::eval::unedited_chamfer(src, tgt, &kRegion, small());
+  EXPECT_NEAR(u.chamfer, 0.0, 1e-7);
+  // Without the region removal the moved part counts.
+  const auto all = vecset::eval::unedited_chamfer(src, tgt, nullptr, small());
+  EXPECT_GT(all.chamfer, 0.01);
+}
+
+TEST(UnitEvalChamfer, MovedUneditedPartGivesItsOffset) {
+  const float e = 0.03f;
+  const Mesh b = square(0.1f, -0.1f, 0.2f, 0.f);
+  const Mesh src = merge(kPartA, b);
+  const Mesh res = merge(square(-0.4f, -0.15f, 0.3f, e), b);
+  const auto u = vecset::eval::unedited_chamfer(src, res, &kRegion, small());
+  EXPECT_NEAR(u.chamfer, e, 1e-5);
+  // Nothing of the result left outside an all-covering region: NaN, not a number.
+  const Mesh everything = vecset::geometry::make_box(Vec3(-1, -1, -1), Vec3(1, 1, 1));
+  EXPECT_TRUE(std::isnan(vecset::eval::unedited_chamfer(src, res, &everything, small()).chamfer));
+}
+
+TEST(UnitEvalSelection, PrecisionRecallOfAKnownSelection) {
+  const auto s = vecset::eval::selection_score({4, 1, 2, 3, 3}, {5, 3, 4});
+  EXPECT_EQ(s.selected, 4u);
+  EXPECT_EQ(s.relevant, 3u);
+  EXPECT_EQ(s.hits, 2u);
+  EXPECT_DOUBLE_EQ(s.precision, 0.5);
+  EXPECT_DOUBLE_EQ(s.recall, 2.0 / 3.0);
+  const auto none = vecset::eval::selection_score({}, {1});
+  EXPECT_TRUE(std::isnan(none.precision));
+  EXPECT_DOUBLE_EQ(none.recall, 0.0);
+}
+
+TEST(UnitEvalSelection, TokensInsideTheRegionBox) {
+  // Model-frame points scaled by 1/2 into the benchmark frame of the region (x in [0, 0.4]).
+  const std::vector<Vec3> pts = {Vec3(0.2f, 0, 0), Vec3(-0.2f, 0, 0), Vec3(0.7f, 0.1f, 0.1f),
+                                 Vec3(0.9f, 0, 0), Vec3(0.5f, 0.5f, 0.3f)};
+  const auto in = vecset::eval::tokens_inside(kRegion, pts, 0.5f);
+  EXPECT_EQ(in, (std::vector<int64_t>{0, 2, 4}));
+}
+
+}  // namespace
