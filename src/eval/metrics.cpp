@@ -87,4 +87,12 @@ std::vector<int64_t> tokens_inside(const Mesh& region, const std::vector<Vec3>& 
   return out;
 }
 
+CaseGeometryScore score_toy_case(const toy::ToyCase& c, const Mesh& result,
+                                 const ChamferOptions& options) {
+  CaseGeometryScore s;
+  s.unedited = unedited_chamfer(c.source_mesh, result, &c.region_mesh, options);
+  s.edited = edited_chamfer_to_target(result, c.target_mesh, c.region_mesh, options);
+  return s;
+}
+
 }  // namespace vecset::eval

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "geometry/mesh.h"
+#include "toy/cases.h"
 
 namespace vecset::eval {
 
@@ -59,5 +60,14 @@ SelectionScore selection_score(const std::vector<int64_t>& selected,
 // model-frame query points).
 std::vector<int64_t> tokens_inside(const Mesh& region, const std::vector<Vec3>& points,
                                    float scale = 1.f);
+
+// Geometry scores of one toy case for one method's result mesh (benchmark frame): the unedited
+// Chamfer against the case's source and the edited Chamfer against its true target, both with the
+// case's edit-region volume.
+struct CaseGeometryScore {
+  RegionChamfer unedited, edited;
+};
+CaseGeometryScore score_toy_case(const toy::ToyCase& c, const Mesh& result,
+                                 const ChamferOptions& options = {});
 
 }  // namespace vecset::eval

@@ -78,6 +78,22 @@ TEST(UnitEvalChamfer, MovedUneditedPartGivesItsOffset) {
   EXPECT_TRUE(std::isnan(vecset::eval::unedited_chamfer(src, res, &everything, small()).chamfer));
 }
 
+TEST(UnitEvalChamfer, ToyCaseScoresOfTheNoEditAndOracleResults) {
+  const float d = 0.05f;
+  vecset::toy::ToyCase c;
+  c.source_mesh = merge(kPartA, square(0.1f, -0.1f, 0.2f, 0.f));
+  c.target_mesh = merge(kPartA, square(0.1f, -0.1f, 0.2f, -d));
+  c.region_mesh = kRegion;
+  // Returning the source unchanged: perfect preservation, the whole edit missed.
+  const auto keep = vecset::eval::score_toy_case(c, c.source_mesh, small());
+  EXPECT_NEAR(keep.unedited.chamfer, 0.0, 1e-7);
+  EXPECT_NEAR(keep.edited.chamfer, d, 1e-5);
+  // Returning the true target: both scores vanish.
+  const auto oracle = vecset::eval::score_toy_case(c, c.target_mesh, small());
+  EXPECT_NEAR(oracle.unedited.chamfer, 0.0, 1e-7);
+  EXPECT_EQ(oracle.edited.chamfer, 0.0);
+}
+
 TEST(UnitEvalSelection, PrecisionRecallOfAKnownSelection) {
   const auto s = vecset::eval::selection_score({4, 1, 2, 3, 3}, {5, 3, 4});
   EXPECT_EQ(s.selected, 4u);
