@@ -87,6 +87,15 @@ std::vector<int64_t> tokens_inside(const Mesh& region, const std::vector<Vec3>& 
   return out;
 }
 
+double psnr_masked_capped(const Image& a, const Image& b, const Image* mask, double cap) {
+  const auto p = geometry::masked_psnr(a, b, mask);
+  if (p) return *p;
+  bool any = mask == nullptr ? !a.empty() : false;
+  if (mask != nullptr)
+    for (float v : mask->data) any = any || v < 0.5f / 255.f;
+  return any ? cap : std::numeric_limits<double>::quiet_NaN();
+}
+
 CaseGeometryScore score_toy_case(const toy::ToyCase& c, const Mesh& result,
                                  const ChamferOptions& options) {
   CaseGeometryScore s;

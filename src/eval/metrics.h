@@ -21,6 +21,7 @@ namespace vecset::eval {
 
 using geometry::Mesh;
 using geometry::Vec3;
+using vecset::Image;
 
 struct ChamferOptions {
   int64_t samples = 20480;  // surface samples per mesh, before region filtering
@@ -60,6 +61,11 @@ SelectionScore selection_score(const std::vector<int64_t>& selected,
 // model-frame query points).
 std::vector<int64_t> tokens_inside(const Mesh& region, const std::vector<Vec3>& points,
                                    float scale = 1.f);
+
+// psnr_masked of the benchmark (geometry::masked_psnr, unedited pixels: mask == 0) with identical
+// included pixels scored as `cap` dB instead of being skipped; NaN when no pixel is included.
+constexpr double kPsnrCap = 100.0;
+double psnr_masked_capped(const Image& a, const Image& b, const Image* mask, double cap = kPsnrCap);
 
 // Geometry scores of one toy case for one method's result mesh (benchmark frame): the unedited
 // Chamfer against the case's source and the edited Chamfer against its true target, both with the

@@ -94,6 +94,24 @@ TEST(UnitEvalChamfer, ToyCaseScoresOfTheNoEditAndOracleResults) {
   EXPECT_EQ(oracle.edited.chamfer, 0.0);
 }
 
+TEST(UnitEvalImage, CappedMaskedPsnr) {
+  const vecset::Image black(8, 8, 3, 0.f), grey(8, 8, 3, 0.5f);
+  EXPECT_EQ(vecset::eval::psnr_masked_capped(black, black, nullptr), vecset::eval::kPsnrCap);
+  // MSE = 127.5^2: PSNR = 20 log10(255 / 127.5) = 20 log10 2.
+  EXPECT_NEAR(vecset::eval::psnr_masked_capped(black, grey, nullptr), 20.0 * std::log10(2.0), 1e-4);
+  // Differing pixels under the mask are not counted; an all-masked image has no score.
+  vecset::Image half = black, mask(8, 8, 1, 0.f);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 4; ++x) {
+      mask.at(x, y, 0) = 1.f;
+      for (int c = 0; c < 3; ++c) half.at(x, y, c) = 0.5f;
+    }
+  EXPECT_EQ(vecset::eval::psnr_masked_capped(black, half, &mask), vecset::eval::kPsnrCap);
+  EXPECT_LT(vecset::eval::psnr_masked_capped(black, half, nullptr), 20.0);
+  const vecset::Image all(8, 8, 1, 1.f);
+  EXPECT_TRUE(std::isnan(vecset::eval::psnr_masked_capped(black, half, &all)));
+}
+
 TEST(UnitEvalSelection, PrecisionRecallOfAKnownSelection) {
   const auto s = vecset::eval::selection_score({4, 1, 2, 3, 3}, {5, 3, 4});
   EXPECT_EQ(s.selected, 4u);
