@@ -1,1 +1,1 @@
-vecset_library(NAME sampling DEPS vecset_model)
+vecset_library(NAME sampling DEPS vecset_model vecset_geometry)
