@@ -84,6 +84,9 @@ vecset::cli::Registrar reg("edit", [](CLI::App& root) {
   c->add_option("--elevation", a->in.elevation_deg, "camera elevation in degrees");
   c->add_option("--distance", a->in.distance, "camera distance (benchmark: 1.8)");
   c->add_option("--fov", a->in.fov_deg, "vertical field of view in degrees (benchmark: 49.13)");
+  c->add_flag("--ortho", a->in.orthographic, "the views are orthographic (see --ortho-half)");
+  c->add_option("--ortho-half", a->in.ortho_half,
+                "half height of an orthographic view at the origin");
   c->add_option("-o,--output", a->output, "edited mesh (.glb)")->required();
   c->add_option("--report", a->report,
                 "JSON report (token counts, thresholds, timings, parameters)");

@@ -38,11 +38,6 @@ Image resize_bilinear(const Image& in, int w, int h) {
   return out;
 }
 
-render::Camera view_camera(const EditInputs& in, int w, int h, float scale = 1.f) {
-  return render::orbit_camera(in.azimuth_deg, in.elevation_deg, in.distance * scale, in.fov_deg, w,
-                              h);
-}
-
 Image shaded_view(const geometry::Mesh& mesh, const render::Camera& cam) {
   render::RenderOptions ro;
   ro.background = geometry::Vec3(1, 1, 1);
@@ -72,6 +67,14 @@ void draw_disc(Image& im, float cx, float cy, float r, const float rgb[3]) {
 }
 
 }  // namespace
+
+render::Camera view_camera(const EditInputs& in, int w, int h, float scale) {
+  if (in.orthographic)
+    return render::ortho_camera(in.azimuth_deg, in.elevation_deg, in.distance * scale,
+                                in.ortho_half * scale, w, h);
+  return render::orbit_camera(in.azimuth_deg, in.elevation_deg, in.distance * scale, in.fov_deg, w,
+                              h);
+}
 
 EditJob load_edit_job(const EditInputs& in, int render_size) {
   EditJob job;
@@ -219,7 +222,9 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
 
   if (options.diagnostics) {
     const float s = frame.to_model.scale;
-    auto front = render::orbit_camera(0.f, 0.f, in.distance * s, in.fov_deg, 512, 512);
+    EditInputs front_in = in;
+    front_in.azimuth_deg = front_in.elevation_deg = 0.f;
+    auto front = view_camera(front_in, 512, 512, s);
     out.token_overlay = draw_tokens(shaded_view(with_grey(model_mesh), front), front,
                                     enc.query_points, out.result.seeds, out.result.editable);
     auto decode_part = [&](const TokenSet& set) {
@@ -244,7 +249,9 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
         {"azimuth_deg", in.azimuth_deg},
         {"elevation_deg", in.elevation_deg},
         {"distance", in.distance},
-        {"fov_deg", in.fov_deg}}},
+        {"fov_deg", in.fov_deg},
+        {"orthographic", in.orthographic},
+        {"ortho_half", in.ortho_half}}},
       {"frame", frame.to_json()},
       {"mask_patches", pm.count()},
       {"mask_mapping",

@@ -36,7 +36,12 @@ struct EditInputs {
   // Camera of the views (the benchmark's by default: distance 1.8, fov 49.13 degrees).
   float distance = 1.8f;
   float fov_deg = 49.13f;
+  bool orthographic = false;  // orthographic views (toy cases): ortho_half = half view height
+  float ortho_half = 0.5f;
 };
+
+// The camera of the views in the user's frame, of a scene scaled by `scale` about the origin.
+render::Camera view_camera(const EditInputs& in, int width, int height, float scale = 1.f);
 
 struct EditJob {
   EditInputs inputs;
