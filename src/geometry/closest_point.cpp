@@ -1,6 +1,7 @@
 #include "geometry/closest_point.h"
 
 #include <ATen/Parallel.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -167,6 +168,64 @@ ClosestPoint SurfaceLocator::closest(const Vec3& p) const {
   }
   best.distance = std::sqrt(best_sq);
   return best;
+}
+
+int SurfaceLocator::ray_crossings(const Vec3& origin, const Vec3& dir, bool* ambiguous) const {
+  const Eigen::Vector3d o = origin.cast<double>(), d = dir.cast<double>();
+  const Eigen::Vector3d inv(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());  // +-inf for 0 components
+  *ambiguous = false;
+  int hits = 0;
+  int stack[128];
+  int top = 0;
+  stack[top++] = 0;
+  constexpr double kEdge = 1e-7;
+  while (top > 0) {
+    const Node& n = nodes_[stack[--top]];
+    // Slab test against the node box (t >= 0).
+    double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+    bool miss = false;
+    for (int k = 0; k < 3 && !miss; ++k) {
+      double a = (double(n.lo[k]) - o[k]) * inv[k], b = (double(n.hi[k]) - o[k]) * inv[k];
+      if (std::isnan(a) || std::isnan(b)) {  // ray parallel to and on a slab plane
+        if (o[k] < n.lo[k] || o[k] > n.hi[k]) miss = true;
+        continue;
+      }
+      if (a > b) std::swap(a, b);
+      t0 = std::max(t0, a);
+      t1 = std::min(t1, b);
+      miss = t0 > t1;
+    }
+    if (miss) continue;
+    if (n.left >= 0) {
+      stack[top++] = n.left;
+      stack[top++] = n.right;
+      continue;
+    }
+    for (int i = n.first; i < n.first + n.count; ++i) {
+      const Tri& t = faces_[order_[i]];
+      const Eigen::Vector3d a = vertices_[t[0]].cast<double>();
+      const Eigen::Vector3d e1 = vertices_[t[1]].cast<double>() - a;
+      const Eigen::Vector3d e2 = vertices_[t[2]].cast<double>() - a;
+      const Eigen::Vector3d pv = d.cross(e2);
+      const double det = e1.dot(pv);
+      const double scale = e1.norm() * e2.norm() * d.norm();
+      if (std::abs(det) <= 1e-12 * scale) continue;  // parallel (or degenerate face): no crossing
+      const Eigen::Vector3d tv = o - a;
+      const double u = tv.dot(pv) / det;
+      const Eigen::Vector3d qv = tv.cross(e1);
+      const double v = d.dot(qv) / det;
+      const double w = e2.dot(qv) / det;  // ray parameter
+      if (u < -kEdge || v < -kEdge || u + v > 1 + kEdge) continue;
+      const double reach = std::max(e1.norm(), e2.norm()) / d.norm();
+      if (w < -kEdge * reach) continue;
+      if (u < kEdge || v < kEdge || u + v > 1 - kEdge || std::abs(w) <= kEdge * reach) {
+        *ambiguous = true;
+        return hits;
+      }
+      ++hits;
+    }
+  }
+  return hits;
 }
 
 std::vector<ClosestPoint> SurfaceLocator::closest(const std::vector<Vec3>& points) const {

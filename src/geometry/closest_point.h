@@ -33,6 +33,10 @@ class SurfaceLocator {
   std::vector<ClosestPoint> closest(const std::vector<Vec3>& points) const;
   // Distances only.
   std::vector<float> distances(const std::vector<Vec3>& points) const;
+  // Number of faces the ray origin + t * dir (t > 0) crosses (Moller-Trumbore in double).
+  // `ambiguous` is set when a crossing lies within a relative 1e-7 of an edge or vertex, or the
+  // origin on a face, where counting may be wrong; callers then use another test.
+  int ray_crossings(const Vec3& origin, const Vec3& dir, bool* ambiguous) const;
 
  private:
   struct Node {

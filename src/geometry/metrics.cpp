@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <memory>
 #include <tuple>
 
 #include "core/error.h"
@@ -135,15 +137,50 @@ double winding_number(const Mesh& volume, const Vec3& p) {
   return w / (4.0 * M_PI);
 }
 
+bool is_closed(const Mesh& mesh) {
+  // Weld by exact position (exporters split vertices at UV and normal seams), then require every
+  // undirected edge to be used by an even, non-zero number of faces.
+  std::map<std::tuple<float, float, float>, int> ids;
+  std::vector<int> weld(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Vec3& v = mesh.vertices[i];
+    weld[i] = ids.emplace(std::make_tuple(v.x(), v.y(), v.z()), int(ids.size())).first->second;
+  }
+  std::map<std::pair<int, int>, int> edges;
+  for (const auto& f : mesh.faces)
+    for (int k = 0; k < 3; ++k) {
+      const int a = weld[f[k]], b = weld[f[(k + 1) % 3]];
+      if (a == b) continue;
+      ++edges[std::minmax(a, b)];
+    }
+  if (edges.empty()) return false;
+  for (const auto& e : edges)
+    if (e.second % 2) return false;
+  return true;
+}
+
 std::vector<uint8_t> inside_volume(const Mesh& volume, const std::vector<Vec3>& points) {
   VECSET_CHECK(!volume.faces.empty(), ErrorCode::kInvalidInput,
                "inside test: the volume mesh has no faces");
   const Bounds b = bounds(volume);
+  const bool closed = is_closed(volume);
+  std::unique_ptr<SurfaceLocator> bvh;
+  if (closed) bvh = std::make_unique<SurfaceLocator>(volume);
+  // A fixed direction along no axis or diagonal, so that axis-aligned edges are rarely grazed.
+  const Vec3 dir = Vec3(0.5404f, 0.7191f, 0.4367f).normalized();
   std::vector<uint8_t> out(points.size(), 0);
   at::parallel_for(0, static_cast<int64_t>(points.size()), 64, [&](int64_t s, int64_t e) {
     for (int64_t i = s; i < e; ++i) {
       const Vec3& p = points[i];
       if ((p.array() < b.min.array()).any() || (p.array() > b.max.array()).any()) continue;
+      if (bvh) {
+        bool ambiguous = false;
+        const int crossings = bvh->ray_crossings(p, dir, &ambiguous);
+        if (!ambiguous) {
+          out[i] = crossings % 2;
+          continue;
+        }
+      }
       out[i] = std::abs(winding_number(volume, p)) >= 0.5 ? 1 : 0;
     }
   });

@@ -102,6 +102,45 @@ TEST(UnitInside, CubeAndSphere) {
   EXPECT_EQ(inside_volume(flipped, {Vec3(0.1f, 0.1f, 0.1f)})[0], 1);
 }
 
+TEST(UnitInside, RayParityFastPathAgreesWithTheWindingNumber) {
+  // A box whose faces do not share vertices (as exporters split them at seams) is still closed.
+  Mesh soup;
+  const Mesh box = make_box(Vec3(-0.5f, -0.25f, -0.75f), Vec3(0.5f, 0.25f, 0.75f));
+  for (const auto& f : box.faces) {
+    const int base = static_cast<int>(soup.vertices.size());
+    for (int k = 0; k < 3; ++k) soup.vertices.push_back(box.vertices[f[k]]);
+    soup.faces.emplace_back(base, base + 1, base + 2);
+  }
+  EXPECT_TRUE(is_closed(soup));
+  EXPECT_TRUE(is_closed(make_icosphere(2)));
+  Mesh open = box;
+  open.faces.pop_back();
+  EXPECT_FALSE(is_closed(open));
+  // Random points and grid points (rays from these graze edges and vertices more often).
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  std::vector<Vec3> pts;
+  for (int i = 0; i < 3000; ++i) pts.emplace_back(u(rng), u(rng), u(rng));
+  for (int x = -4; x <= 4; ++x)
+    for (int y = -4; y <= 4; ++y)
+      for (int z = -4; z <= 4; ++z) pts.emplace_back(0.125f * x, 0.0625f * y + 0.01f, 0.125f * z);
+  for (const Mesh* m : std::vector<const Mesh*>{&soup, &box}) {
+    const auto fast = inside_volume(*m, pts);
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const double w = winding_number(*m, pts[i]);
+      if (std::abs(std::abs(w) - 0.5) < 0.25) continue;  // on the surface
+      EXPECT_EQ(fast[i], std::abs(w) >= 0.5 ? 1 : 0) << pts[i].transpose();
+    }
+  }
+  const Mesh sphere = make_icosphere(3, 0.6f);
+  const auto fast = inside_volume(sphere, pts);
+  for (size_t i = 0; i < pts.size(); ++i)
+    if (std::abs(pts[i].norm() - 0.6f) > 0.01f)
+      EXPECT_EQ(fast[i], std::abs(winding_number(sphere, pts[i])) >= 0.5 ? 1 : 0);
+  // An open box (one triangle missing) uses the winding number: the centre is still inside.
+  EXPECT_EQ(inside_volume(open, {Vec3(0, 0, 0)})[0], 1);
+}
+
 TEST(UnitBenchChamfer, EditRegionRemovesTheEditedPart) {
   const Mesh source = make_box(Vec3(-0.4f, -0.4f, -0.4f), Vec3(0.4f, 0.0f, 0.4f));
   Mesh edited = source;

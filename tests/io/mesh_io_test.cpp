@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "geometry/metrics.h"
 #include "geometry/primitives.h"
 #include "geometry/sample.h"
 #include "io/gltf_doc.h"
@@ -546,6 +547,19 @@ TEST(UnitMeshIo, ChickenRacerExample) {
   EXPECT_NEAR(rb.extent().maxCoeff() / 2, 0.3467f, 0.003f);
   EXPECT_LT((rb.center() - Vec3(-0.0038f, 0.2052f, -0.1026f)).norm(), 0.005f);
   EXPECT_GT(signed_volume(region), 0.0);
+  // Closed once seam vertices are welded, so inside tests take the ray-parity path; it agrees
+  // with the winding number around the region.
+  EXPECT_TRUE(is_closed(region));
+  const auto around = sample_surface(m, 3000, 2).points;
+  const auto inside = inside_volume(region, around);
+  int n_inside = 0;
+  for (size_t i = 0; i < around.size(); ++i) {
+    const double w = winding_number(region, around[i]);
+    if (std::abs(std::abs(w) - 0.5) > 0.25) EXPECT_EQ(inside[i], std::abs(w) >= 0.5 ? 1 : 0);
+    n_inside += inside[i];
+  }
+  EXPECT_GT(n_inside, 100);  // the head
+  EXPECT_LT(n_inside, 2000);
 }
 
 }  // namespace
