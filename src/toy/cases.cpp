@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "io/mesh_io.h"
 #include "toy/mesher.h"
 #include "toy/rng.h"
 
@@ -20,9 +21,9 @@ namespace vecset::toy {
 namespace {
 
 const char* const kFiles[][2] = {
-    {"source_mesh", "source.ply"},
-    {"target_mesh", "target.ply"},
-    {"edit_region_mesh", "edit_region.ply"},
+    {"source_mesh", "source.glb"},
+    {"target_mesh", "target.glb"},
+    {"edit_region_mesh", "edit_region.glb"},
     {"source_view", "source_view.png"},
     {"edited_view", "edited_view.png"},
     {"mask", "mask.png"},
@@ -202,9 +203,9 @@ void write_toy_case(const ToyCase& c, const std::string& dir) {
       if (std::strcmp(f[0], role) == 0) return fs::join(dir, f[1]);
     fail(ErrorCode::kRuntime, "toy case: unknown file role ", role);
   };
-  write_ply_mesh(file("source_mesh"), c.source_mesh);
-  write_ply_mesh(file("target_mesh"), c.target_mesh);
-  write_ply_mesh(file("edit_region_mesh"), c.region_mesh);
+  io::write_glb(file("source_mesh"), c.source_mesh);
+  io::write_glb(file("target_mesh"), c.target_mesh);
+  io::write_glb(file("edit_region_mesh"), c.region_mesh);
   write_png(file("source_view"), c.source_view);
   write_png(file("edited_view"), c.edited_view);
   write_png(file("mask"), c.mask);
@@ -297,9 +298,9 @@ ToyCase read_toy_case(const std::string& dir) {
     VECSET_CHECK(files.contains(role), ErrorCode::kCorrupt, path, ": files has no '", role, "'");
     return fs::join(dir, files.at(role).get<std::string>());
   };
-  c.source_mesh = read_ply_mesh(file("source_mesh"), "toy case source mesh");
-  c.target_mesh = read_ply_mesh(file("target_mesh"), "toy case target mesh");
-  c.region_mesh = read_ply_mesh(file("edit_region_mesh"), "toy case edit region");
+  c.source_mesh = io::read_mesh(file("source_mesh"), "toy case source mesh");
+  c.target_mesh = io::read_mesh(file("target_mesh"), "toy case target mesh");
+  c.region_mesh = io::read_mesh(file("edit_region_mesh"), "toy case edit region");
   c.source_view = to_rgb(read_image(file("source_view"), "toy case source view"));
   c.edited_view = to_rgb(read_image(file("edited_view"), "toy case edited view"));
   c.mask = to_grey(read_image(file("mask"), "toy case mask"));
@@ -360,236 +361,6 @@ std::vector<std::string> list_toy_cases(const std::string& dir) {
   } catch (const nlohmann::json::exception& ex) {
     fail(ErrorCode::kCorrupt, path, ": ", ex.what());
   }
-}
-
-// --- PLY ---
-
-void write_ply_mesh(const std::string& path, const geometry::Mesh& mesh) {
-  const bool colors = mesh.has_colors();
-  std::ostringstream head;
-  head << "ply\nformat binary_little_endian 1.0\ncomment vecset toy\nelement vertex "
-       << mesh.vertices.size() << "\nproperty float x\nproperty float y\nproperty float z\n";
-  if (colors) head << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  head << "element face " << mesh.faces.size()
-       << "\nproperty list uchar int vertex_indices\nend_header\n";
-  std::string out = head.str();
-  auto put = [&out](const void* p, size_t n) { out.append(static_cast<const char*>(p), n); };
-  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
-    const float xyz[3] = {mesh.vertices[i].x(), mesh.vertices[i].y(), mesh.vertices[i].z()};
-    put(xyz, sizeof(xyz));
-    if (colors) {
-      uint8_t rgb[3];
-      for (int k = 0; k < 3; ++k)
-        rgb[k] = static_cast<uint8_t>(std::lround(std::clamp(mesh.colors[i][k], 0.f, 1.f) * 255.f));
-      put(rgb, 3);
-    }
-  }
-  for (const auto& f : mesh.faces) {
-    const uint8_t n = 3;
-    const int32_t idx[3] = {f[0], f[1], f[2]};
-    put(&n, 1);
-    put(idx, sizeof(idx));
-  }
-  fs::write_bytes_atomic(path, out.data(), out.size());
-}
-
-namespace {
-
-enum class PlyType { kI8, kU8, kI16, kU16, kI32, kU32, kF32, kF64 };
-
-PlyType ply_type(const std::string& t, const std::string& path) {
-  if (t == "char" || t == "int8") return PlyType::kI8;
-  if (t == "uchar" || t == "uint8") return PlyType::kU8;
-  if (t == "short" || t == "int16") return PlyType::kI16;
-  if (t == "ushort" || t == "uint16") return PlyType::kU16;
-  if (t == "int" || t == "int32") return PlyType::kI32;
-  if (t == "uint" || t == "uint32") return PlyType::kU32;
-  if (t == "float" || t == "float32") return PlyType::kF32;
-  if (t == "double" || t == "float64") return PlyType::kF64;
-  fail(ErrorCode::kCorrupt, path, ": unknown PLY property type '", t, "'");
-}
-
-int ply_size(PlyType t) {
-  switch (t) {
-    case PlyType::kI8:
-    case PlyType::kU8:
-      return 1;
-    case PlyType::kI16:
-    case PlyType::kU16:
-      return 2;
-    case PlyType::kI32:
-    case PlyType::kU32:
-    case PlyType::kF32:
-      return 4;
-    case PlyType::kF64:
-      return 8;
-  }
-  return 1;
-}
-
-struct PlyProperty {
-  std::string name;
-  bool list = false;
-  PlyType count_type = PlyType::kU8, type = PlyType::kF32;
-};
-struct PlyElement {
-  std::string name;
-  size_t count = 0;
-  std::vector<PlyProperty> props;
-};
-
-class PlyReader {
- public:
-  PlyReader(const std::vector<uint8_t>& bytes, size_t pos, bool ascii, const std::string& path)
-      : b_(bytes), pos_(pos), ascii_(ascii), path_(path) {
-    if (ascii_) text_.str(std::string(bytes.begin() + static_cast<long>(pos), bytes.end()));
-  }
-  double read(PlyType t) {
-    if (ascii_) {
-      double v;
-      if (!(text_ >> v)) fail(ErrorCode::kCorrupt, path_, ": truncated PLY (ASCII) data");
-      return v;
-    }
-    const int n = ply_size(t);
-    if (pos_ + n > b_.size()) fail(ErrorCode::kCorrupt, path_, ": truncated PLY data");
-    const uint8_t* p = b_.data() + pos_;
-    pos_ += n;
-    switch (t) {
-      case PlyType::kI8:
-        return static_cast<int8_t>(*p);
-      case PlyType::kU8:
-        return *p;
-      case PlyType::kI16: {
-        int16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-      }
-      case PlyType::kU16: {
-        uint16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-      }
-      case PlyType::kI32: {
-        int32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      case PlyType::kU32: {
-        uint32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      case PlyType::kF32: {
-        float v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      case PlyType::kF64: {
-        double v;
-        std::memcpy(&v, p, 8);
-        return v;
-      }
-    }
-    return 0;
-  }
-
- private:
-  const std::vector<uint8_t>& b_;
-  size_t pos_;
-  bool ascii_;
-  std::string path_;
-  std::istringstream text_;
-};
-
-}  // namespace
-
-geometry::Mesh read_ply_mesh(const std::string& path, const std::string& what) {
-  const std::vector<uint8_t> bytes = fs::read_bytes(path, what);
-  const std::string marker = "end_header";
-  const std::string head_probe(
-      bytes.begin(), bytes.begin() + static_cast<long>(std::min<size_t>(bytes.size(), 65536)));
-  const size_t end = head_probe.find(marker);
-  VECSET_CHECK(head_probe.rfind("ply", 0) == 0 && end != std::string::npos, ErrorCode::kCorrupt,
-               what, ": ", path, " is not a PLY file");
-  size_t data = end + marker.size();
-  if (data < bytes.size() && bytes[data] == '\r') ++data;
-  if (data < bytes.size() && bytes[data] == '\n') ++data;
-  std::istringstream head(head_probe.substr(0, end));
-  std::string line, format;
-  std::vector<PlyElement> elements;
-  while (std::getline(head, line)) {
-    std::istringstream ls(line);
-    std::string kw;
-    ls >> kw;
-    if (kw == "format") {
-      ls >> format;
-    } else if (kw == "element") {
-      PlyElement e;
-      ls >> e.name >> e.count;
-      elements.push_back(e);
-    } else if (kw == "property") {
-      VECSET_CHECK(!elements.empty(), ErrorCode::kCorrupt, path,
-                   ": PLY property before any element");
-      PlyProperty p;
-      std::string t;
-      ls >> t;
-      if (t == "list") {
-        std::string ct, it;
-        ls >> ct >> it;
-        p.list = true;
-        p.count_type = ply_type(ct, path);
-        p.type = ply_type(it, path);
-      } else {
-        p.type = ply_type(t, path);
-      }
-      ls >> p.name;
-      elements.back().props.push_back(p);
-    }
-  }
-  VECSET_CHECK(format == "binary_little_endian" || format == "ascii", ErrorCode::kUnsupported, path,
-               ": PLY format '", format, "' is not supported (binary_little_endian or ascii)");
-  PlyReader rd(bytes, data, format == "ascii", path);
-  geometry::Mesh mesh;
-  bool has_color = false;
-  for (const auto& e : elements) {
-    const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
-    if (is_vertex) {
-      mesh.vertices.resize(e.count);
-      for (const auto& p : e.props) has_color |= p.name == "red";
-      if (has_color) mesh.colors.resize(e.count, Vec3(1, 1, 1));
-    }
-    for (size_t i = 0; i < e.count; ++i) {
-      for (const auto& p : e.props) {
-        if (p.list) {
-          const int n = static_cast<int>(rd.read(p.count_type));
-          std::vector<int> idx(std::max(n, 0));
-          for (int k = 0; k < n; ++k) idx[k] = static_cast<int>(rd.read(p.type));
-          if (is_face && p.name.rfind("vertex_ind", 0) == 0)
-            for (int k = 1; k + 1 < n; ++k) mesh.faces.emplace_back(idx[0], idx[k], idx[k + 1]);
-          continue;
-        }
-        const double v = rd.read(p.type);
-        if (!is_vertex) continue;
-        const float scale = (p.type == PlyType::kU8)
-                                ? 1.f / 255.f
-                                : (p.type == PlyType::kU16 ? 1.f / 65535.f : 1.f);
-        if (p.name == "x")
-          mesh.vertices[i].x() = float(v);
-        else if (p.name == "y")
-          mesh.vertices[i].y() = float(v);
-        else if (p.name == "z")
-          mesh.vertices[i].z() = float(v);
-        else if (p.name == "red")
-          mesh.colors[i].x() = float(v) * scale;
-        else if (p.name == "green")
-          mesh.colors[i].y() = float(v) * scale;
-        else if (p.name == "blue")
-          mesh.colors[i].z() = float(v) * scale;
-      }
-    }
-  }
-  geometry::validate(mesh, what + " (" + path + ")");
-  return mesh;
 }
 
 }  // namespace vecset::toy

@@ -2,14 +2,14 @@
 // method and its evaluation need, written as a versioned folder (docs/toy-cases.md):
 //   case.json            "format": "vecset-toy-case/1", the file names, camera, part table, edit,
 //                        edit region (box), analytic source/target shapes
-//   source.ply           source mesh with vertex colours (benchmark frame, see below)
-//   target.ply           the true edited mesh
-//   edit_region.ply      closed box mesh of the edit region
+//   source.glb           source mesh with vertex colours (benchmark frame, see below)
+//   target.glb           the true edited mesh
+//   edit_region.glb      closed box mesh of the edit region
 //   source_view.png      I_S: the source rendered from the case camera
 //   edited_view.png      I_E: the target rendered from the SAME camera
 //   mask.png             2-D edit mask: pixels where I_S and I_E differ, dilated
 //   region_mask.png      silhouette of the edit-region box from the camera
-//   labels.json          per-vertex part ids of source.ply and target.ply (ids of the part table)
+//   labels.json          per-vertex part ids of source.glb and target.glb (ids of the part table)
 //   visual.png           I_S | I_E | mask overlay, for inspection
 //
 // Frames: meshes, the edit region box and the camera are in the BENCHMARK frame (like
@@ -88,10 +88,5 @@ std::vector<std::string> make_toy_cases(uint64_t seed_base, int count, const std
                                         const CaseOptions& options = {});
 // Case folder names listed in dir/cases.json.
 std::vector<std::string> list_toy_cases(const std::string& dir);
-
-// Minimal PLY I/O for the case meshes: binary little-endian x y z (float) red green blue (uchar)
-// and triangle faces; the reader also takes ASCII files and double/int properties.
-void write_ply_mesh(const std::string& path, const geometry::Mesh& mesh);
-geometry::Mesh read_ply_mesh(const std::string& path, const std::string& what = "mesh");
 
 }  // namespace vecset::toy

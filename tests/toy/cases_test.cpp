@@ -169,32 +169,6 @@ TEST(UnitToyCases, DifferenceMaskDilates) {
   EXPECT_EQ(m.at(2, 4, 0), 0.f);
 }
 
-TEST(UnitToyCases, PlyRoundTrip) {
-  vecset::geometry::Mesh m;
-  m.vertices = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
-  m.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
-  m.colors = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(0.2f, 0.4f, 0.6f)};
-  const std::string p = vecset::fs::join(tmp_dir("ply"), "t.ply");
-  write_ply_mesh(p, m);
-  const auto r = read_ply_mesh(p);
-  ASSERT_EQ(r.vertices.size(), 4u);
-  ASSERT_EQ(r.faces.size(), 4u);
-  EXPECT_EQ(r.vertices[3], m.vertices[3]);
-  EXPECT_EQ(r.faces[1], m.faces[1]);
-  EXPECT_NEAR(r.colors[3].y(), 0.4f, 0.5f / 255.f);
-  // ASCII with a quad and an extra property.
-  std::ofstream(p)
-      << "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\n"
-         "property double z\nproperty float confidence\nelement face 1\n"
-         "property list uchar uint vertex_indices\nend_header\n"
-         "0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n4 0 1 2 3\n";
-  const auto q = read_ply_mesh(p);
-  EXPECT_EQ(q.faces.size(), 2u);
-  EXPECT_EQ(q.vertices[2], Vec3(1, 1, 0));
-  std::ofstream(p) << "not a ply";
-  EXPECT_THROW(read_ply_mesh(p), vecset::Error);
-}
-
 TEST(UnitToyCases, CasesAreDeterministicAndIndexed) {
   CaseOptions o = fast();
   o.mesh_resolution = 48;
