@@ -56,7 +56,7 @@ struct PipelineOptions {
   torch::Device device = torch::kCPU;
   torch::ScalarType dtype = torch::kFloat32;  // kFloat32, kFloat16 (CUDA only), kBFloat16
   bool preload = false;                       // load every component in the constructor
-  int64_t decode_chunk = 65536;               // query points per VAE decoder call
+  int64_t decode_chunk = 50000;               // query points per VAE decoder call (reference)
 };
 
 // "cpu", "cuda", "cuda:1". Throws kUsage for a malformed name and kUnsupported when CUDA is asked
