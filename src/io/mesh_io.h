@@ -38,7 +38,7 @@
 //
 // Errors: kNotFound for a missing file, kCorrupt for an unreadable or inconsistent file,
 // kInvalidInput for an empty mesh or non-finite vertices (geometry::validate), kUnsupported for an
-// unknown extension or a format this build was compiled without.
+// unknown extension, a format this build was compiled without, or Draco/meshopt compression.
 #pragma once
 
 #include <cstdint>
