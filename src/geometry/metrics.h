@@ -41,8 +41,8 @@ double chamfer_distance(const std::vector<Vec3>& a, const std::vector<Vec3>& b);
 // 2013): w(p) = sum over faces of the signed solid angle / 4 pi; inside when |w| >= 0.5 (either
 // face orientation). Robust to holes and self-intersections. Points outside the volume's bounding
 // box are outside. Fast path for closed meshes (is_closed): the parity of the crossings of one
-// ray (BVH, O(log F)), which equals the winding test there unless the mesh intersects itself; rays that graze an edge or vertex
-// fall back to the winding number (O(F)). Parallel over points.
+// ray (BVH, O(log F)), equal to the winding test unless the mesh intersects itself; rays that
+// graze an edge or vertex fall back to the winding number (O(F)). Parallel over points.
 std::vector<uint8_t> inside_volume(const Mesh& volume, const std::vector<Vec3>& points);
 double winding_number(const Mesh& volume, const Vec3& p);
 // Every edge (vertices welded by exact position) shared by an even, non-zero number of faces.
