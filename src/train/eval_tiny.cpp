@@ -1,0 +1,364 @@
+#include "train/eval_tiny.h"
+
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "edit/attention_stats.h"
+#include "geometry/extract.h"
+#include "geometry/frame.h"
+#include "geometry/metrics.h"
+#include "model/checkpoint.h"
+#include "model/image_processor.h"
+#include "sampling/sampler.h"
+#include "sampling/scheduler.h"
+#include "toy/mesher.h"
+#include "toy/rng.h"
+#include "toy/samples.h"
+#include "toy/view.h"
+#include "toy/world.h"
+#include "train/toy_data.h"
+#include "train/vae_train.h"
+
+namespace vecset::train {
+
+nlohmann::json TinyEvalOptions::to_json() const {
+  return {{"seed_base", seed_base},
+          {"count", count},
+          {"steps", steps},
+          {"guidance", guidance},
+          {"sample_seed", sample_seed},
+          {"ladder", ladder},
+          {"truth_resolution", truth_resolution},
+          {"num_tokens", num_tokens},
+          {"surface_points", surface_points},
+          {"floor_truncation", floor_truncation},
+          {"locality_sigmas", locality_sigmas}};
+}
+
+namespace {
+
+geometry::ExtractOptions extract_options(const std::vector<int>& ladder) {
+  geometry::ExtractOptions eo;
+  eo.resolutions = ladder;
+  eo.band = 0.95f;
+  eo.batch = 32768;
+  return eo;
+}
+
+geometry::Mesh to_bench(const geometry::Mesh& m) {
+  return geometry::transformed(m, geometry::bench_to_canonical().inverse());
+}
+
+double chamfer_or_nan(const geometry::Mesh& truth_b, const geometry::Mesh& pred_b, uint64_t seed) {
+  if (pred_b.faces.empty() || truth_b.faces.empty()) return NAN;
+  geometry::BenchChamferOptions co;
+  co.seed = seed;
+  return geometry::bench_chamfer(truth_b, pred_b, nullptr, co).chamfer;
+}
+
+struct Summary {
+  double mean = NAN, median = NAN;
+  int valid = 0, failed = 0;
+  nlohmann::json to_json() const {
+    return {{"mean", mean}, {"median", median}, {"valid", valid}, {"failed", failed}};
+  }
+};
+
+Summary summarise(const std::vector<double>& v) {
+  Summary s;
+  std::vector<double> ok;
+  for (double x : v)
+    if (std::isfinite(x)) ok.push_back(x);
+  s.valid = static_cast<int>(ok.size());
+  s.failed = static_cast<int>(v.size() - ok.size());
+  if (ok.empty()) return s;
+  s.mean = std::accumulate(ok.begin(), ok.end(), 0.0) / double(ok.size());
+  std::sort(ok.begin(), ok.end());
+  const size_t n = ok.size();
+  s.median = n % 2 ? ok[n / 2] : 0.5 * (ok[n / 2 - 1] + ok[n / 2]);
+  return s;
+}
+
+// Collects the argmax image patch per latent token for every cross-attention tap.
+class TopPatchObserver : public model::AttentionObserver {
+ public:
+  TopPatchObserver() { cond_batch_index = -1; }
+  void observe(const model::AttentionTap& tap) override {
+    if (tap.kind != model::AttentionKind::kCross || tap.site != model::AttentionSite::kTransformer)
+      return;
+    auto A = edit::cross_probs_mean(tap);  // [N, P]
+    top[tap.block] = A.argmax(1);
+  }
+  std::map<int, torch::Tensor> top;
+};
+
+}  // namespace
+
+geometry::Mesh decode_mesh(model::TripoSGVAEImpl& vae, const torch::Tensor& latent,
+                           const std::vector<int>& ladder) {
+  torch::NoGradGuard no_grad;
+  auto cache = vae.prepare(latent);
+  geometry::FieldFn field = [&](const float* xyz, int64_t n, float* out) {
+    auto pts = torch::from_blob(const_cast<float*>(xyz), {1, n, 3}, torch::kFloat32);
+    auto v = vae.query(cache, pts, 32768).reshape({n}).contiguous();
+    std::memcpy(out, v.data_ptr<float>(), sizeof(float) * n);
+  };
+  return geometry::extract_mesh(field, extract_options(ladder)).mesh;
+}
+
+nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions& o, Image* sheet) {
+  torch::NoGradGuard no_grad;
+  VECSET_CHECK(o.count >= 2, ErrorCode::kUsage, "eval tiny: --count must be at least 2");
+  if (o.seed_base < toy::kEvalSeedBase)
+    log::warn("eval tiny: seed base ", o.seed_base,
+              " is below the held-out range (>= ", toy::kEvalSeedBase,
+              "): these shapes may have been trained on");
+  const auto t_start = std::chrono::steady_clock::now();
+  model::ModelFolder folder(model_dir);
+  auto vae = model::load_vae(folder);
+  const bool gen = o.generation && folder.has(model::kTransformer);
+  model::TripoSGDiT dit{nullptr};
+  model::Dinov2Model encoder{nullptr};
+  model::BitImageProcessorConfig proc_config;
+  sampling::SchedulerConfig sched_config;
+  int image_size = 64;
+  if (gen) {
+    dit = model::load_transformer(folder);
+    encoder = model::load_image_encoder(folder);
+    proc_config =
+        model::BitImageProcessorConfig::load(folder.config_path(model::kFeatureExtractor));
+    sched_config = sampling::SchedulerConfig::load(folder.config_path(model::kScheduler));
+    image_size = static_cast<int>(encoder->config().image_size);
+  }
+  model::BitImageProcessor processor(proc_config);
+  const int64_t C = vae->config().latent_channels;
+
+  ToyDataOptions dopt;
+  dopt.surface_points = 4096;
+  dopt.near_points = 0;
+  dopt.uniform_points = 0;
+  dopt.image_size = image_size;
+
+  nlohmann::json per_shape = nlohmann::json::array();
+  std::vector<double> vae_cd, gen_cd, floor_cd;
+  std::vector<geometry::Mesh> truth_b(o.count), gen_b(o.count);
+  std::vector<Image> cells;
+  // Locality accumulators: per sigma, per block.
+  std::map<double, std::map<int, std::array<double, 3>>> loc;  // hits, shuffled hits, tokens
+  double chance_sum = 0, chance_n = 0;
+  toy::View front, side;
+  front.width = front.height = o.sheet_cell;
+  side = front;
+  side.azimuth_deg = 35.f;
+  side.elevation_deg = 20.f;
+  side.ortho_half = 1.15f;
+  log::Progress progress("eval tiny", o.count, 0.0);
+  for (int i = 0; i < o.count; ++i) {
+    const uint64_t seed = o.seed_base + static_cast<uint64_t>(i);
+    const toy::Shape shape = toy::generate_shape(seed);
+    ToyData d = sample_toy_shapes(seed, 1, dopt);
+    toy::MeshOptions mo;
+    mo.resolution = o.truth_resolution;
+    const geometry::Mesh truth = toy::mesh_shape(shape, mo);
+    truth_b[i] = to_bench(truth);
+    nlohmann::json entry{{"seed", seed}, {"family", shape.family}};
+
+    // VAE round trip.
+    torch::Tensor qpts;
+    auto post = encode_shapes(*vae, d, {0}, o.surface_points, o.num_tokens, seed, &qpts);
+    const geometry::Mesh recon = decode_mesh(*vae, post.mean, o.ladder);
+    const double cd_vae = chamfer_or_nan(truth_b[i], to_bench(recon), seed);
+    vae_cd.push_back(cd_vae);
+    entry["vae_roundtrip_chamfer"] = cd_vae;
+
+    // Extraction floor: the analytic truncated field.
+    {
+      geometry::FieldFn field = [&](const float* xyz, int64_t n, float* out) {
+        for (int64_t k = 0; k < n; ++k) {
+          const float s = shape.sdf(toy::Vec3(xyz[3 * k], xyz[3 * k + 1], xyz[3 * k + 2]));
+          out[k] = std::clamp(-s / float(o.floor_truncation), -1.f, 1.f);
+        }
+      };
+      const auto m = geometry::extract_mesh(field, extract_options(o.ladder)).mesh;
+      const double cd = chamfer_or_nan(truth_b[i], to_bench(m), seed);
+      floor_cd.push_back(cd);
+      entry["extraction_floor_chamfer"] = cd;
+    }
+
+    geometry::Mesh generated;
+    if (gen) {
+      Image img(image_size, image_size, 3);
+      auto u8 = d.images[0].to(torch::kFloat32).div(255.f).contiguous();
+      std::memcpy(img.data.data(), u8.data_ptr<float>(), img.data.size() * sizeof(float));
+      auto pix = processor.preprocess(img);  // [1, 3, h, w]
+      auto cond = encoder->forward(pix);     // [1, 1 + P, D]
+      sampling::VelocityFn fn = [&](const torch::Tensor& x, const torch::Tensor& t,
+                                    const torch::Tensor& c) { return dit->forward(x, t, c); };
+      sampling::FlowSampler sampler(fn, sampling::RectifiedFlowScheduler(sched_config));
+      sampling::SamplerOptions so;
+      so.num_steps = o.steps;
+      so.guidance_scale = o.guidance;
+      so.seed = toy::mix_seed(o.sample_seed, seed);
+      so.num_tokens = o.num_tokens;
+      so.channels = C;
+      auto latents = sampler.sample(cond, so);
+      generated = decode_mesh(*vae, latents, o.ladder);
+      gen_b[i] = to_bench(generated);
+      const double cd = chamfer_or_nan(truth_b[i], gen_b[i], seed);
+      gen_cd.push_back(cd);
+      entry["image_to_3d_chamfer"] = cd;
+
+      if (o.locality) {
+        // Projections of the tokens' query points onto the processed image's patch grid.
+        const auto geo = processor.geometry(image_size, image_size);
+        const int p = static_cast<int>(encoder->config().patch_size);
+        const int gw = geo.out_w / p, gh = geo.out_h / p;
+        const int64_t T = qpts.size(1);
+        std::vector<int> prow(T), pcol(T);
+        auto q = qpts[0].contiguous();
+        const float* qp = q.data_ptr<float>();
+        for (int64_t k = 0; k < T; ++k) {
+          const double u = (qp[3 * k] + 1.0) * 0.5 * image_size;      // image x = world +X
+          const double v = (1.0 - qp[3 * k + 1]) * 0.5 * image_size;  // image y down = world -Y
+          const double ru = u * geo.resized_w / geo.in_w - geo.crop_left;
+          const double rv = v * geo.resized_h / geo.in_h - geo.crop_top;
+          pcol[k] = std::clamp(static_cast<int>(std::floor(ru / p)), 0, gw - 1);
+          prow[k] = std::clamp(static_cast<int>(std::floor(rv / p)), 0, gh - 1);
+          int cells_near = 0;
+          for (int dr = -1; dr <= 1; ++dr)
+            for (int dc = -1; dc <= 1; ++dc) {
+              const int r = prow[k] + dr, c = pcol[k] + dc;
+              cells_near += r >= 0 && r < gh && c >= 0 && c < gw;
+            }
+          chance_sum += double(cells_near) / double(gw * gh);
+          chance_n += 1;
+        }
+        toy::Rng rng(toy::mix_seed(seed, 31));
+        std::vector<int> perm(T);
+        std::iota(perm.begin(), perm.end(), 0);
+        for (int64_t k = T - 1; k > 0; --k) std::swap(perm[k], perm[rng.index(int(k + 1))]);
+        for (double sigma : o.locality_sigmas) {
+          auto g = at::detail::createCPUGenerator(toy::mix_seed(seed, uint64_t(sigma * 1000)));
+          auto eps = torch::randn(post.mean.sizes(), g);
+          auto xt = (1 - sigma) * post.mean + sigma * eps;
+          TopPatchObserver obs;
+          dit->forward(xt, torch::full({1}, sigma * 1000.0), cond, &obs);
+          for (auto& [block, top] : obs.top) {
+            auto t = top.contiguous();
+            const int64_t* tp = t.data_ptr<int64_t>();
+            auto& a = loc[sigma][block];
+            for (int64_t k = 0; k < T; ++k) {
+              const int r = int(tp[k] / gw), c = int(tp[k] % gw);
+              a[0] += std::max(std::abs(r - prow[k]), std::abs(c - pcol[k])) <= 1;
+              a[1] += std::max(std::abs(r - prow[perm[k]]), std::abs(c - pcol[perm[k]])) <= 1;
+              a[2] += 1;
+            }
+          }
+        }
+      }
+    }
+    per_shape.push_back(entry);
+
+    if (sheet && i < o.sheet_count) {
+      auto paint = [](geometry::Mesh m) {
+        m.colors.clear();
+        m.base_color = Eigen::Vector4f(0.55f, 0.7f, 0.9f, 1.f);
+        return m;
+      };
+      Image input(image_size, image_size, 3);
+      {
+        auto u8 = d.images[0].to(torch::kFloat32).div(255.f).contiguous();
+        std::memcpy(input.data.data(), u8.data_ptr<float>(), input.data.size() * sizeof(float));
+      }
+      const int up = std::max(1, o.sheet_cell / image_size);
+      std::vector<Image> row{toy::upscale_nearest(input, up), toy::render_view(truth, side)};
+      Image blank(o.sheet_cell, o.sheet_cell, 3, 0.92f);
+      row.push_back(recon.faces.empty() ? blank : toy::render_view(paint(recon), side));
+      if (gen) {
+        row.push_back(generated.faces.empty() ? blank : toy::render_view(paint(generated), front));
+        row.push_back(generated.faces.empty() ? blank : toy::render_view(paint(generated), side));
+      }
+      cells.push_back(hstack(row, 1.f));
+    }
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "%s vae %.4f gen %.4f", shape.family.c_str(), cd_vae,
+                  gen_cd.empty() ? NAN : gen_cd.back());
+    progress.step(i + 1, buf);
+  }
+
+  nlohmann::json out;
+  out["model"] = model_dir;
+  out["options"] = o.to_json();
+  const Summary sv = summarise(vae_cd), sf = summarise(floor_cd);
+  out["vae_roundtrip_chamfer"] = sv.mean;
+  out["vae_roundtrip"] = sv.to_json();
+  out["extraction_floor_chamfer"] = sf.mean;
+  std::vector<double> truth_pair;
+  for (int i = 0; i < o.count; ++i)
+    truth_pair.push_back(chamfer_or_nan(truth_b[i], truth_b[(i + 1) % o.count], 7000 + i));
+  out["truth_pair_chamfer"] = summarise(truth_pair).mean;
+  nlohmann::json bars;
+  bars["vae_roundtrip_goal_0.008"] = sv.mean <= 0.008;
+  bars["vae_roundtrip_must_0.02"] = sv.mean <= 0.02 && sv.failed == 0;
+  if (gen) {
+    std::vector<double> shuffled;
+    for (int i = 0; i < o.count; ++i)
+      shuffled.push_back(chamfer_or_nan(truth_b[(i + 1) % o.count], gen_b[i], 9000 + i));
+    const Summary sg = summarise(gen_cd), ss = summarise(shuffled);
+    out["image_to_3d_chamfer"] = sg.mean;
+    out["image_to_3d"] = sg.to_json();
+    out["shuffled_pair_chamfer"] = ss.mean;
+    out["image_to_3d_over_shuffled"] = sg.mean / ss.mean;
+    bars["image_to_3d_goal_0.02"] = sg.mean <= 0.02;
+    bars["image_to_3d_must_0.04"] = sg.mean <= 0.04 && sg.failed == 0;
+    bars["image_to_3d_under_half_shuffled"] = sg.mean < 0.5 * ss.mean;
+    if (o.locality && chance_n > 0) {
+      nlohmann::json lj;
+      lj["chance"] = chance_sum / chance_n;
+      lj["radius_patches"] = 1;
+      nlohmann::json per = nlohmann::json::object();
+      double best = 0, mean_all = 0, shuf_all = 0;
+      int n_all = 0;
+      for (auto& [sigma, blocks] : loc) {
+        nlohmann::json bj = nlohmann::json::object();
+        for (auto& [block, a] : blocks) {
+          const double hit = a[0] / a[2], sh = a[1] / a[2];
+          bj[std::to_string(block)] = {{"hit", hit}, {"shuffled", sh}};
+          best = std::max(best, hit);
+          mean_all += hit;
+          shuf_all += sh;
+          ++n_all;
+        }
+        char key[32];
+        std::snprintf(key, sizeof(key), "sigma_%.2f", sigma);
+        per[key] = bj;
+      }
+      lj["per_sigma_block"] = per;
+      lj["mean_hit"] = n_all ? mean_all / n_all : NAN;
+      lj["mean_shuffled"] = n_all ? shuf_all / n_all : NAN;
+      lj["best_block_hit"] = best;
+      out["token_locality"] = lj;
+    }
+  }
+  out["bars"] = bars;
+  out["shapes"] = per_shape;
+  out["seconds"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  if (sheet && !cells.empty()) {
+    std::vector<Image> rows, row;
+    for (size_t k = 0; k < cells.size(); ++k) {
+      row.push_back(cells[k]);
+      if (row.size() == 2 || k + 1 == cells.size()) {
+        rows.push_back(hstack(row, 0.8f));
+        row.clear();
+      }
+    }
+    *sheet = vstack(rows, 0.8f);
+  }
+  return out;
+}
+
+}  // namespace vecset::train

@@ -1,0 +1,63 @@
+// Evaluation of a small TripoSG-layout model (vecset-tiny) on held-out toy shapes, in the
+// benchmark frame (model frame x 0.5, objects in [-0.45, 0.45]^3) with the benchmark's Chamfer
+// recipe (geometry::bench_chamfer: 20,480 area-weighted samples per mesh, voxel downsampling at
+// 0.01, 0.5 (mean NN a->b + mean NN b->a), no edit region).
+//
+// Per held-out shape (seeds seed_base .. seed_base + count - 1, never trained on):
+//   truth       toy mesher at truth_resolution (exact surface, Newton-projected vertices)
+//   vae         encode surface points (mode), decode, extract (coarse-to-fine ladder, band 0.95)
+//   image_to_3d the front condition image -> image encoder -> rectified-flow sampling with CFG ->
+//               decode -> extract
+//   floor       the analytic truncated SDF through the same extraction (the protocol's floor)
+// Figures: vae_roundtrip_chamfer, image_to_3d_chamfer, shuffled_pair_chamfer (generated i vs
+// truth i+1), truth_pair_chamfer (truth i vs truth i+1), extraction_floor_chamfer, and token
+// locality: for encoded latents noised at each of locality_sigmas, the share of tokens whose
+// top cross-attention patch (head mean, CLS excluded) lies within one patch (Chebyshev) of the
+// patch containing the projection of the token's query point; alongside the chance level (a
+// uniformly random patch) and the same figure with query points shuffled among tokens.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/image.h"
+#include "geometry/mesh.h"
+#include "model/vae.h"
+
+namespace vecset::train {
+
+struct TinyEvalOptions {
+  uint64_t seed_base = 1000000000;  // toy::kEvalSeedBase
+  int count = 16;
+  int steps = 50;  // sampler steps
+  double guidance = 3.0;
+  uint64_t sample_seed = 0;
+  std::vector<int> ladder{64};  // extraction cells per level (one entry: dense)
+  int truth_resolution = 128;
+  int64_t num_tokens = 256;
+  int64_t surface_points = 2048;
+  double floor_truncation = 0.05;
+  bool generation = true;
+  bool locality = true;
+  std::vector<double> locality_sigmas{0.2, 0.5, 0.8};
+  int sheet_count = 16;
+  int sheet_cell = 80;
+
+  nlohmann::json to_json() const;
+};
+
+// Marching-cubes mesh of a latent [1, T, C] (model frame).
+geometry::Mesh decode_mesh(model::TripoSGVAEImpl& vae, const torch::Tensor& latent,
+                           const std::vector<int>& ladder);
+
+// Runs the evaluation on the model folder; fills `sheet` (when non-null) with the first
+// sheet_count shapes: input image | truth | VAE round trip | generated (front) | generated.
+nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions& options,
+                             Image* sheet = nullptr);
+
+}  // namespace vecset::train

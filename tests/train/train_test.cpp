@@ -1,0 +1,268 @@
+// Training on micro configs: loss decreases on a fixed batch (overfit checks), the latent
+// normalisation fold is an exact reparametrisation, resumed runs equal uninterrupted ones, and
+// exported folders load strictly through the model-folder reader.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "io/safetensors.h"
+#include "model/checkpoint.h"
+#include "train/dit_train.h"
+#include "train/export.h"
+#include "train/run.h"
+#include "train/toy_data.h"
+#include "train/vae_train.h"
+
+namespace {
+
+namespace stdfs = std::filesystem;
+using namespace vecset;
+using namespace vecset::train;
+
+std::string tmp_dir(const std::string& name) {
+  auto d = stdfs::temp_directory_path() / ("vecset_train_" + name);
+  stdfs::remove_all(d);
+  stdfs::create_directories(d);
+  return d.string();
+}
+
+const ToyData& micro_data() {
+  static const ToyData d = [] {
+    ToyDataOptions o;
+    o.seed_begin = 100;
+    o.count = 3;
+    o.surface_points = 512;
+    o.near_points = 384;
+    o.uniform_points = 256;
+    o.image_size = 32;
+    o.mesh_resolution = 32;
+    return generate_toy_data(o);
+  }();
+  return d;
+}
+
+VaeTrainOptions micro_vae() {
+  VaeTrainOptions o;
+  o.config.latent_channels = 4;
+  o.config.num_attention_heads = 2;
+  o.config.width_encoder = 32;
+  o.config.width_decoder = 32;
+  o.config.num_layers_encoder = 0;
+  o.config.num_layers_decoder = 1;
+  o.config.embed_frequency = 4;
+  o.num_tokens = 16;
+  o.surface_points = 128;
+  o.queries = 256;
+  o.batch = 2;
+  o.lr = 3e-3;
+  o.warmup = 2;
+  o.val_shapes = 2;
+  o.stats_shapes = 3;
+  o.log_every = 1;
+  return o;
+}
+
+DitTrainOptions micro_dit() {
+  DitTrainOptions o;
+  o.dit.width = 32;
+  o.dit.num_layers = 3;
+  o.dit.num_attention_heads = 2;
+  o.encoder.hidden_size = 16;
+  o.encoder.num_hidden_layers = 1;
+  o.encoder.num_attention_heads = 2;
+  o.encoder.patch_size = 8;
+  o.encoder.image_size = 32;
+  o.dit.cross_attention_dim = 16;
+  o.dit.in_channels = 4;
+  o.image_size = 32;
+  o.num_tokens = 16;
+  o.surface_points = 128;
+  o.latent_draws = 1;
+  o.batch = 3;
+  o.lr = 3e-3;
+  o.warmup = 2;
+  o.val_shapes = 2;
+  o.log_every = 1;
+  return o;
+}
+
+TEST(UnitToyData, ShapesComeFromTheTrainingRangeAndCacheRoundTrips) {
+  const ToyData& d = micro_data();
+  ASSERT_EQ(d.size(), 3);
+  EXPECT_EQ(d.seeds[0], 100u);
+  EXPECT_EQ(d.surface.sizes(), (std::vector<int64_t>{3, 512, 6}));
+  EXPECT_EQ(d.images.sizes(), (std::vector<int64_t>{3, 32, 32, 3}));
+  // Normals are unit, surface points lie in the fitted frame.
+  auto s = d.surface.to(torch::kFloat32);
+  auto n = s.narrow(2, 3, 3).norm(2, 2);
+  EXPECT_LT((n - 1).abs().max().item<float>(), 2e-3f);
+  EXPECT_LE(s.narrow(2, 0, 3).abs().max().item<float>(), 0.91f);
+  // Evaluation seeds are refused for training data.
+  ToyDataOptions bad;
+  bad.seed_begin = 1000000000;
+  bad.count = 1;
+  EXPECT_THROW(generate_toy_data(bad), Error);
+  // A cache folder holds the same values.
+  ToyDataOptions o;
+  o.seed_begin = 100;
+  o.count = 2;
+  o.surface_points = 512;
+  o.near_points = 384;
+  o.uniform_points = 256;
+  o.image_size = 32;
+  o.mesh_resolution = 32;
+  o.shard_size = 1;
+  const std::string dir = tmp_dir("cache");
+  write_toy_data(dir, o);
+  ToyData back = read_toy_data(dir);
+  ASSERT_EQ(back.size(), 2);
+  EXPECT_TRUE(torch::equal(back.surface, d.surface.narrow(0, 0, 2)));
+  EXPECT_TRUE(torch::equal(back.images, d.images.narrow(0, 0, 2)));
+  EXPECT_EQ(back.families[1], d.families[1]);
+}
+
+TEST(UnitVaeTrain, BatchTargetsAreTheTruncatedFieldPositiveInside) {
+  auto o = micro_vae();
+  auto b = make_vae_batch(micro_data(), o, 5);
+  EXPECT_EQ(b.surface.sizes(), (std::vector<int64_t>{2, 128, 6}));
+  EXPECT_EQ(b.query_idx.sizes(), (std::vector<int64_t>{2, 16}));
+  EXPECT_EQ(b.points.sizes(), (std::vector<int64_t>{2, 256, 3}));
+  EXPECT_LE(b.target.abs().max().item<float>(), 1.f);
+  // Uniform queries are mostly outside (target -1), near ones straddle the surface.
+  auto near = b.target.squeeze(-1).masked_select(b.near);
+  EXPECT_GT((near > 0).to(torch::kFloat32).mean().item<float>(), 0.2f);
+  EXPECT_LT((near > 0).to(torch::kFloat32).mean().item<float>(), 0.8f);
+  auto again = make_vae_batch(micro_data(), o, 5);
+  EXPECT_TRUE(torch::equal(b.points, again.points));
+  EXPECT_TRUE(torch::equal(b.query_idx, again.query_idx));
+}
+
+TEST(UnitVaeTrain, OverfitsAFixedBatch) {
+  auto o = micro_vae();
+  auto vae = make_vae(o);
+  vae->train();
+  const std::vector<int64_t> shapes{0, 1};
+  auto batch = make_vae_batch(micro_data(), o, 11, &shapes);
+  auto params = named_parameters(*vae);
+  AdamW opt(params);
+  double first = 0, last = 0;
+  for (int s = 0; s < 80; ++s) {
+    opt.zero_grad();
+    auto L = vae_loss(*vae, batch, o, step_generator(0, s, 2), true);
+    L.loss.backward();
+    clip_grad_norm(params, 1.0);
+    opt.step(3e-3);
+    if (s == 0) first = L.l1;
+    last = L.l1;
+  }
+  // The trivial "all outside" predictor has L1 ~ 0.5 on this mix; the model must beat it clearly.
+  EXPECT_LT(last, 0.6 * first) << "first " << first << " last " << last;
+  EXPECT_LT(last, 0.3);
+}
+
+TEST(UnitLatentFold, IsAnExactReparametrisation) {
+  auto o = micro_vae();
+  auto vae = make_vae(o);
+  vae->eval();
+  torch::NoGradGuard ng;
+  auto st = latent_stats(*vae, micro_data(), o, 3);
+  auto folded = clone_vae(*vae);
+  fold_latent_normalisation(*folded, st);
+  auto b = make_vae_batch(micro_data(), o, 3);
+  auto p0 = vae->encode(b.surface, b.query_idx);
+  auto p1 = folded->encode(b.surface, b.query_idx);
+  // z' = (z - m) / s and logvar' = logvar - 2 log s.
+  EXPECT_TRUE(torch::allclose(p1.mean, (p0.mean - st.mean) / st.std, 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(p1.logvar, p0.logvar - 2 * st.std.log(), 1e-4, 1e-5));
+  // Decoding the folded latent gives the original field.
+  auto f0 = vae->decode(p0.mean, b.points);
+  auto f1 = folded->decode(p1.mean, b.points);
+  EXPECT_TRUE(torch::allclose(f0, f1, 1e-4, 1e-5)) << (f0 - f1).abs().max().item<float>();
+  // Over the statistics shapes the folded latents are standardised per channel.
+  auto st1 = latent_stats(*folded, micro_data(), o, 3);
+  EXPECT_LT(st1.mean.abs().max().item<float>(), 1e-3f);
+  EXPECT_LT((st1.std - 1).abs().max().item<float>(), 1e-3f);
+}
+
+TEST(UnitVaeTrain, ResumedRunEqualsUninterruptedRunAndExportLoadsStrictly) {
+  auto o = micro_vae();
+  o.steps = 4;
+  o.checkpoint_every = 2;
+  const std::string a = tmp_dir("vae_a"), b = tmp_dir("vae_b");
+  train_vae(a, micro_data(), o, false);
+  auto half = o;
+  half.steps = 2;
+  train_vae(b, micro_data(), half, false);
+  EXPECT_THROW(train_vae(b, micro_data(), o, false), Error);  // refuses to overwrite
+  train_vae(b, micro_data(), o, true);
+  io::SafeTensors ca(fs::join(a, "checkpoint.safetensors")),
+      cb(fs::join(b, "checkpoint.safetensors"));
+  ASSERT_EQ(ca.names(), cb.names());
+  for (const auto& n : ca.names()) EXPECT_TRUE(torch::equal(ca.load(n), cb.load(n))) << n;
+  EXPECT_EQ(read_checkpoint_meta(fs::join(b, "checkpoint.safetensors")).step, 4);
+  EXPECT_TRUE(fs::exists(fs::join(b, "loss.png")));
+  // loss.csv: header + 4 rows (the resumed run kept rows 1-2 and added 3-4).
+  auto csv = fs::read_text(fs::join(b, "loss.csv"), "csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);
+  model::ModelFolder folder(fs::join(a, "model"));
+  auto vae = model::load_vae(folder);
+  EXPECT_EQ(vae->config().latent_channels, 4);
+}
+
+TEST(UnitDitTrain, OverfitsAFixedBatchAndExportsAFullModelFolder) {
+  auto vo = micro_vae();
+  vo.steps = 2;
+  vo.checkpoint_every = 2;
+  const std::string vrun = tmp_dir("dit_vae");
+  train_vae(vrun, micro_data(), vo, false);
+  auto o = micro_dit();
+  // Overfit: a fixed batch (fixed noise, t and condition) must be fitted.
+  model::TripoSGDiT dit{nullptr};
+  model::Dinov2Model enc{nullptr};
+  make_dit_modules(o, &dit, &enc);
+  model::ModelFolder vf(fs::join(vrun, "model"));
+  auto vae = model::load_vae(vf);
+  model::BitImageProcessor proc(tiny_processor_config(32));
+  auto set = encode_latent_set(*vae, micro_data(), proc, 1, o.surface_points, o.num_tokens, 0);
+  EXPECT_EQ(set.mean.sizes(), (std::vector<int64_t>{3, 1, 16, 4}));
+  EXPECT_EQ(set.pixels.sizes(), (std::vector<int64_t>{3, 3, 32, 32}));
+  auto batch = make_dit_batch(set, o, 4);
+  auto params = named_parameters(*dit, "t.");
+  for (auto& p : named_parameters(*enc, "e.")) params.push_back(p);
+  AdamW opt(params);
+  double first = 0, last = 0;
+  for (int s = 0; s < 60; ++s) {
+    opt.zero_grad();
+    auto loss = dit_loss(*dit, *enc, batch);
+    loss.backward();
+    clip_grad_norm(params, 1.0);
+    opt.step(3e-3);
+    if (s == 0) first = loss.item<double>();
+    last = loss.item<double>();
+  }
+  EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
+
+  // The trainer end to end: 2 updates, then a strict load of every component.
+  o.steps = 2;
+  o.checkpoint_every = 2;
+  const std::string run = tmp_dir("dit_run");
+  train_dit(run, fs::join(vrun, "model"), micro_data(), o, false);
+  model::ModelFolder folder(fs::join(run, "model"));
+  EXPECT_TRUE(folder.missing_files(model::kTransformer).empty());
+  auto t = model::load_transformer(folder);
+  auto e = model::load_image_encoder(folder);
+  auto v = model::load_vae(folder);
+  auto pc = model::BitImageProcessorConfig::load(folder.config_path(model::kFeatureExtractor));
+  EXPECT_EQ(pc.crop_h, 32);
+  EXPECT_EQ(t->config().in_channels, 4);
+  torch::NoGradGuard ng;
+  auto cond = e->forward(set.pixels.narrow(0, 0, 1));
+  EXPECT_EQ(cond.sizes(), (std::vector<int64_t>{1, 1 + 16, 16}));
+  auto out = t->forward(torch::randn({1, 16, 4}), torch::full({1}, 500.0), cond);
+  EXPECT_EQ(out.sizes(), (std::vector<int64_t>{1, 16, 4}));
+  EXPECT_TRUE(torch::isfinite(out).all().item<bool>());
+}
+
+}  // namespace
