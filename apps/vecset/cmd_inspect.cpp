@@ -86,7 +86,8 @@ void run(const InspectArgs& a) {
   }
 
   std::printf("model folder %s\n", a.model.c_str());
-  for (const auto& [name, c] : comps.items()) {
+  for (const auto& name : model::component_names()) {
+    const auto& c = comps.at(name);
     if (!c.at("present").get<bool>()) {
       std::printf("  %-26s absent\n", name.c_str());
       continue;

@@ -35,10 +35,10 @@ std::vector<float> to_vec(const torch::Tensor& t) {
 
 TEST(UnitFps, MatchesTensorRestatementOfTheKernel) {
   torch::manual_seed(7);
-  auto y = torch::rand({1000, 3}) * 2 - 1;
+  auto y = torch::rand({1003, 3}) * 2 - 1;  // not a multiple of the vector width
   auto xyz = to_vec(y);
-  for (int64_t start : {0, 17, 999}) {
-    auto got = farthest_point_sampling(xyz.data(), 1000, 200, start);
+  for (int64_t start : {0, 17, 1002}) {
+    auto got = farthest_point_sampling(xyz.data(), 1003, 200, start);
     EXPECT_EQ(got, fps_with_tensor_ops(y, 200, start)) << "start " << start;
   }
 }
