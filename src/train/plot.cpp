@@ -170,10 +170,10 @@ Image line_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
   if (o.log_y) {
     for (double d = std::floor(ylo); d <= yhi; d += 1)
       if (d >= ylo) yt.push_back(d);
-    if (yt.size() < 2) {  // less than a decade: 1-2-5 steps
+    if (yt.size() < 3) {  // about a decade or less: 1-2-3-5 steps
       yt.clear();
       for (double d = std::floor(ylo); d <= std::ceil(yhi); d += 1)
-        for (double m : {1.0, 2.0, 5.0}) {
+        for (double m : {1.0, 2.0, 3.0, 5.0}) {
           const double v = d + std::log10(m);
           if (v >= ylo && v <= yhi) yt.push_back(v);
         }
@@ -208,7 +208,8 @@ Image line_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
       if (have)
         line(im, lx, ly, x, y, se.color, 2);
       else
-        put(im, x, y, se.color);
+        for (int a = -1; a <= 1; ++a)
+          for (int b = -1; b <= 1; ++b) put(im, x + a, y + b, se.color);  // a marker
       lx = x;
       ly = y;
       have = true;

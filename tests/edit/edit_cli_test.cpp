@@ -26,12 +26,12 @@ geometry::Mesh cube(float h) {
   return m;
 }
 
-struct Run {
+struct CliRun {
   int code;
   std::string out;
 };
 
-Run run(const std::string& args) {
+CliRun run(const std::string& args) {
   const std::string log = (stdfs::temp_directory_path() / "vecset_edit_cli.log").string();
   const std::string cmd = std::string(VECSET_BINARY) + " edit " + args + " > " + log + " 2>&1";
   int rc = std::system(cmd.c_str());
@@ -70,7 +70,7 @@ class E2EEditCli : public ::testing::Test {
     return "--model " + path("no_model") + " --mesh " + path(mesh) + " --edited-view " +
            path("view.png") + " --mask " + path(mask) + " -o " + path("out.glb") + " " + extra;
   }
-  void expect_failure(const Run& r, int code, const std::string& needle) {
+  void expect_failure(const CliRun& r, int code, const std::string& needle) {
     EXPECT_EQ(r.code, code) << r.out;
     EXPECT_NE(r.out.find(needle), std::string::npos) << r.out;
     EXPECT_FALSE(stdfs::exists(path("out.glb"))) << "an output was written for bad input";

@@ -20,15 +20,15 @@ namespace stdfs = std::filesystem;
 using vecset::testing::golden_dir;
 using vecset::testing::have_golden;
 
-struct Run {
+struct CliRun {
   int code = -1;
   std::string out;
 };
 
-Run run(const std::string& args) {
+CliRun run(const std::string& args) {
   const auto log = (stdfs::temp_directory_path() / "vecset_model_cli.log").string();
   const std::string cmd = std::string(VECSET_BINARY) + " " + args + " > " + log + " 2>&1";
-  Run r;
+  CliRun r;
   const int status = std::system(cmd.c_str());
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream in(log);

@@ -459,15 +459,15 @@ TEST_F(UnitPipeline, GenerateIsDeterministicPerSeed) {
 // ---------------------------------------------------------------------------------------------
 // The commands.
 
-struct Run {
+struct CliRun {
   int code = -1;
   std::string out;
 };
 
-Run run_cli(const std::string& args) {
+CliRun run_cli(const std::string& args) {
   const std::string log = temp_root() + "/cli.log";
   const std::string cmd = std::string(VECSET_BINARY) + " " + args + " > " + log + " 2>&1";
-  Run r;
+  CliRun r;
   const int status = std::system(cmd.c_str());
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream in(log);
