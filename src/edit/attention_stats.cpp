@@ -67,6 +67,7 @@ void CrossStatsObserver::observe(const AttentionTap& tap) {
   s.mask_mass = A.matmul(mask_);                   // eq. a_M
   s.mask_kl = kl_terms.matmul(mask_);              // official S(i)
   stats_.push_back(std::move(s));
+  explicit_bytes_ += tap.q.size(2) * tap.k.size(2) * 4;
 }
 
 int64_t CrossStatsObserver::bytes() const {
@@ -93,6 +94,7 @@ void SelfMassObserver::observe(const AttentionTap& tap) {
   s.block = tap.block;
   s.mass = self_mass_mean(tap, ref_cols_);  // eq. a_self (mean over the reference set)
   stats_.push_back(std::move(s));
+  explicit_bytes_ += tap.q.size(2) * tap.k.size(2) * 4;
 }
 
 int64_t SelfMassObserver::bytes() const {

@@ -54,12 +54,16 @@ class CrossStatsObserver : public model::AttentionObserver {
   const std::vector<CrossStats>& stats() const { return stats_; }
   // Bytes held by the statistics (for the memory report).
   int64_t bytes() const;
+  // Bytes that keeping the head-averaged fp32 probability maps [Lq, Lk] of the same observations
+  // would take (what explicit-map implementations store; method doc §2.1).
+  int64_t explicit_bytes() const { return explicit_bytes_; }
 
  private:
   torch::Tensor mask_;
   ObservePlan plan_;
   double eps_;
   int step_ = 0;
+  int64_t explicit_bytes_ = 0;
   std::vector<CrossStats> stats_;
 };
 
@@ -71,11 +75,13 @@ class SelfMassObserver : public model::AttentionObserver {
   void observe(const model::AttentionTap& tap) override;
   const std::vector<SelfStats>& stats() const { return stats_; }
   int64_t bytes() const;
+  int64_t explicit_bytes() const { return explicit_bytes_; }  // as CrossStatsObserver's
 
  private:
   torch::Tensor ref_cols_;  // reference + 1 (key columns including the time token)
   ObservePlan plan_;
   int step_ = 0;
+  int64_t explicit_bytes_ = 0;
   std::vector<SelfStats> stats_;
 };
 

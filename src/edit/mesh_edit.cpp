@@ -51,6 +51,14 @@ geometry::Mesh with_grey(geometry::Mesh m) {
   return m;
 }
 
+}  // namespace
+
+Image render_shaded(const geometry::Mesh& mesh, const render::Camera& camera) {
+  return shaded_view(with_grey(mesh), camera);
+}
+
+namespace {
+
 torch::Tensor select_tokens_of(const torch::Tensor& latents, const TokenSet& s) {
   return latents.index_select(
       1,
@@ -186,11 +194,15 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   auto cond_S = pipe.encode_image(job.source_view);
   auto cond_E = pipe.encode_image(job.edited_view);
   const int patch = static_cast<int>(pipe.image_encoder()->config().patch_size);
-  auto pm =
-      model::map_mask_to_patches(job.mask, pipe.image_processor(), patch, options.mask_mapping);
+  auto pm = model::map_mask_to_patches(job.mask, pipe.image_processor(), patch,
+                                       options.mask_mapping, options.mask_patch_threshold);
   VECSET_CHECK(pm.count() > 0, ErrorCode::kInvalidInput,
                "the mask covers no image patch after the resize and centre crop of the model (",
-               pm.grid_w, "x", pm.grid_h, " patches): enlarge the mask");
+               pm.grid_w, "x", pm.grid_h, " patches; the best-covered patch is ",
+               str(std::lround(100 * pm.weights.max().item<float>())),
+               "% masked, a patch counts from ",
+               str(std::lround(100 * options.mask_patch_threshold)),
+               "%): enlarge the mask or lower --mask-threshold");
   auto patch_mask = pm.selected.to(torch::kFloat32).to(cond_S.device());
   const double t_images = since(t0);
 
@@ -208,8 +220,11 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     if (b < nblocks) kept.push_back(b);
   params.observed_blocks = kept;
   sampling::RectifiedFlowScheduler sched(pipe.scheduler_config());
+  out.query_points = enc.query_points;
+  std::optional<TokenSet> override_set;
+  if (options.editable_override) override_set = options.editable_override(enc);
   out.result = edit_latents(dit, sched, enc.latents, cond_S, cond_E, patch_mask, patch_mask, params,
-                            std::nullopt, progress);
+                            override_set, progress);
 
   // Decode and return to the user's frame.
   t0 = Clock::now();
@@ -227,9 +242,12 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     auto front = view_camera(front_in, 512, 512, s);
     out.token_overlay = draw_tokens(shaded_view(with_grey(model_mesh), front), front,
                                     enc.query_points, out.result.seeds, out.result.editable);
+    // The part meshes are for looking at: the coarsest level of the ladder is enough.
+    geometry::ExtractOptions coarse = options.extract;
+    if (!coarse.resolutions.empty()) coarse.resolutions = {coarse.resolutions.front()};
     auto decode_part = [&](const TokenSet& set) {
       if (set.empty()) return geometry::Mesh{};
-      auto m = pipe.decode_to_mesh(select_tokens_of(enc.latents, set), options.extract).mesh;
+      auto m = pipe.decode_to_mesh(select_tokens_of(enc.latents, set), coarse).mesh;
       return geometry::transformed(m, to_user);
     };
     out.editable_only = decode_part(out.result.editable);
@@ -256,6 +274,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
       {"mask_patches", pm.count()},
       {"mask_mapping",
        options.mask_mapping == model::MaskMapping::kCropAligned ? "crop-aligned" : "full-frame"},
+      {"mask_patch_threshold", options.mask_patch_threshold},
       {"encode",
        {{"surface_points", options.encode.surface_points},
         {"tokens", enc.latents.size(1)},

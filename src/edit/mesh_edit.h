@@ -1,5 +1,5 @@
 // VecSet-Edit on meshes: the whole job from a mesh, its view, an edited view and a 2-D mask to the
-// edited mesh in the input's frame (issue-level API behind `vecset edit`).
+// edited mesh in the input's frame (the API behind `vecset edit`).
 //
 //   EditJob job = load_edit_job(inputs);     validates and loads every input (nothing written)
 //   EditOutput out = run_edit(pipeline, job, options, progress);
@@ -12,6 +12,7 @@
 // full-frame mapping is asked for.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -59,12 +60,17 @@ struct EditOptions {
   sampling::EncodeOptions encode;  // surface points, tokens, seed, mean/sample
   geometry::ExtractOptions extract;
   model::MaskMapping mask_mapping = model::MaskMapping::kCropAligned;
-  bool diagnostics = false;  // token overlay and V_E / V_P meshes
+  float mask_patch_threshold = 0.5f;  // a patch is masked when more than this share of it is
+  bool diagnostics = false;           // token overlay and V_E / V_P meshes
+  // When set, V_E comes from this function of the encoded source (model frame) instead of
+  // Token Seeding and Gating: baselines and ablations (all tokens, tokens in a known box).
+  std::function<TokenSet(const sampling::EncodedMesh&)> editable_override;
 };
 
 struct EditOutput {
   geometry::Mesh edited;  // user frame
   EditResult result;
+  torch::Tensor query_points;  // [1, T, 3] the source tokens' query points, the edit's model frame
   nlohmann::json report;
   // Diagnostics (when asked for).
   Image token_overlay;            // selected tokens over a render of the source mesh
@@ -85,6 +91,9 @@ EditOutput run_edit(sampling::Pipeline& pipeline, const EditJob& job, const Edit
 // diagnostics into `diagnostics_dir` when not empty. Refuses to overwrite any input.
 void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
                         const std::string& report_path, const std::string& diagnostics_dir);
+
+// A white-background shaded render of `mesh` (grey when it has no colours or texture).
+Image render_shaded(const geometry::Mesh& mesh, const render::Camera& camera);
 
 // Draws token query points (model frame, front view) over an image rendered with `camera` in
 // the same frame: seeds red, gated additions orange, preserved grey.

@@ -209,6 +209,7 @@ nlohmann::json EditResult::report() const {
           {"seeding_layers", seeding_layers},
           {"dit_forwards", dit_forwards},
           {"statistics_bytes_peak", stats_bytes_peak},
+          {"explicit_maps_bytes", explicit_maps_bytes},
           {"seconds", t}};
 }
 
@@ -229,6 +230,7 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
         [&](int s) { cross.set_step(s); }, "seeding", progress);
     sel.seeding = token_seeding(cross.stats(), p.seeding);
     sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, cross.bytes());
+    sel.explicit_maps_bytes += cross.explicit_bytes();
   }
   check_selection(sel.seeding.tokens, N, p.max_editable_fraction, "token seeding");
   // Attention-aligned Token Gating (eq. a_self, a~_self, V_A) with V_ref = V_I.
@@ -239,6 +241,7 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
         [&](int s) { self.set_step(s); }, "gating", progress);
     sel.gating = token_gating(self.stats(), sel.seeding.tokens, p.gating);
     sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, self.bytes());
+    sel.explicit_maps_bytes += self.explicit_bytes();
     sel.editable = sel.gating.tokens;
   } else {
     sel.editable = sel.seeding.tokens;
@@ -277,6 +280,7 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
     r.editable = sel.editable;
     r.dit_forwards += sel.dit_forwards;
     r.stats_bytes_peak = sel.stats_bytes_peak;
+    r.explicit_maps_bytes = sel.explicit_maps_bytes;
   }
   r.preserved = complement(r.editable, N);
   r.timings.push_back({"selection", seconds_since(t0)});
@@ -354,9 +358,11 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
         runner.observe_only(x_maps, t_maps, cond_E, &self_cond);
         cond_set = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating).tokens;
         r.stats_bytes_peak = std::max(r.stats_bytes_peak, self_cond.bytes());
+        r.explicit_maps_bytes += self_cond.explicit_bytes();
       }
       auto conflict = token_gating(self_fixed->stats(), fixed_pos, p.pruning_gating).tokens;
       r.stats_bytes_peak = std::max(r.stats_bytes_peak, cross->bytes() + self_fixed->bytes());
+      r.explicit_maps_bytes += cross->explicit_bytes() + self_fixed->explicit_bytes();
       TokenSet flex_pos(n_now - nP);
       std::iota(flex_pos.begin(), flex_pos.end(), nP);
       auto remove = set_intersection(flex_pos, set_difference(conflict, cond_set));

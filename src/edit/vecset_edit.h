@@ -83,8 +83,9 @@ struct EditResult {
   TokenSet pruning_condition;  // V_cond (positions)
   double seeding_threshold = 0, gating_threshold = 0;
   std::vector<std::vector<int>> seeding_layers;
-  int dit_forwards = 0;          // batched forward calls (a CFG pair counts once)
-  int64_t stats_bytes_peak = 0;  // statistics memory kept at once
+  int dit_forwards = 0;             // batched forward calls (a CFG pair counts once)
+  int64_t stats_bytes_peak = 0;     // statistics memory kept at once
+  int64_t explicit_maps_bytes = 0;  // what keeping the observed maps would take (all passes)
   std::vector<StageTiming> timings;
   nlohmann::json report() const;
 };
@@ -98,6 +99,7 @@ struct Selection {
   TokenSet editable;
   int dit_forwards = 0;
   int64_t stats_bytes_peak = 0;
+  int64_t explicit_maps_bytes = 0;
 };
 Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
                         const torch::Tensor& latents, const torch::Tensor& cond_source,

@@ -50,6 +50,9 @@ TEST(UnitAttentionStats, CrossStatisticsEqualExplicitMaps) {
             1e-5);
   // Rows lose the CLS column's share, so masses are below 1.
   EXPECT_LT(s.mask_mass.max().item<double>(), 1.0);
+  // Two values per token are kept; the explicit head-averaged map would be (N + 1) x (P + 1).
+  EXPECT_EQ(obs.bytes(), 2 * N * 4 + 16);
+  EXPECT_EQ(obs.explicit_bytes(), (N + 1) * (P + 1) * 4);
 }
 
 TEST(UnitAttentionStats, SelfMassEqualsExplicitMapsAndStreamsInChunks) {
@@ -71,6 +74,8 @@ TEST(UnitAttentionStats, SelfMassEqualsExplicitMapsAndStreamsInChunks) {
   ASSERT_EQ(obs.stats().size(), 1u);
   EXPECT_LT((obs.stats()[0].mass.to(torch::kFloat64) - expect).abs().max().item<double>(), 1e-6);
   EXPECT_EQ(obs.bytes(), N * 4 + 8);
+  // Kept: one value per token. An explicit map of the same observation: (N + 1)^2 floats.
+  EXPECT_EQ(obs.explicit_bytes(), (N + 1) * (N + 1) * 4);
 }
 
 TEST(UnitAttentionStats, ObservePlanSkipsUnwantedBlocks) {
