@@ -24,4 +24,8 @@ struct Registrar {
   Registrar(const char* name, Setup setup);
 };
 
+// The command group `name` (e.g. "bench") under root: created on first use, shared by the files
+// that add subcommands to it.
+CLI::App* group(CLI::App& root, const std::string& name, const std::string& description);
+
 }  // namespace vecset::cli

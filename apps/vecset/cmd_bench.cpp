@@ -17,15 +17,6 @@
 
 namespace {
 
-CLI::App* bench_group(CLI::App& root) {
-  // `bench` is shared with the other benchmark commands: reuse it when it exists.
-  for (auto* sub : root.get_subcommands([](CLI::App*) { return true; }))
-    if (sub->get_name() == "bench") return sub;
-  auto* b = root.add_subcommand("bench", "measure performance on this machine");
-  b->require_subcommand(1);
-  return b;
-}
-
 struct MakeToyArgs {
   uint64_t seed_base = 1000000000;  // held out from the training seeds [0, 1000000)
   int count = 8;
@@ -80,8 +71,9 @@ void run_score(const ScoreArgs& a) {
 
 vecset::cli::Registrar reg("bench_toy", [](CLI::App& root) {
   auto args = std::make_shared<MakeToyArgs>();
-  auto* cmd = bench_group(root)->add_subcommand(
-      "make-toy", "write held-out toy edit cases with ground truth into a folder");
+  auto* cmd = vecset::cli::group(root, "bench", "measure performance on this machine")
+                  ->add_subcommand("make-toy",
+                                   "write held-out toy edit cases with ground truth into a folder");
   cmd->add_option("--seed-base", args->seed_base,
                   "first seed (default 1000000000; training uses [0, 1000000))");
   cmd->add_option("--count", args->count, "number of cases")->check(CLI::Range(1, 100000));
@@ -100,8 +92,11 @@ vecset::cli::Registrar reg("bench_toy", [](CLI::App& root) {
   });
 
   auto score = std::make_shared<ScoreArgs>();
-  auto* sc = bench_group(root)->add_subcommand(
-      "score-toy", "score the no-edit and oracle results of toy cases (metric floor and ceiling)");
+  auto* sc =
+      vecset::cli::group(root, "bench", "measure performance on this machine")
+          ->add_subcommand(
+              "score-toy",
+              "score the no-edit and oracle results of toy cases (metric floor and ceiling)");
   sc->add_option("--cases", score->cases, "folder written by bench make-toy")->required();
   sc->add_option("--json", score->json, "output JSON")->required();
   sc->add_option("--samples", score->opt.samples, "surface samples per mesh")

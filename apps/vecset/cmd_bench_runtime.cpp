@@ -9,20 +9,12 @@
 
 namespace {
 
-CLI::App* bench_group(CLI::App& root) {
-  // `bench` may be shared with other benchmark commands: reuse it when it exists.
-  for (auto* sub : root.get_subcommands([](CLI::App*) { return true; })) {
-    if (sub->get_name() == "bench") return sub;
-  }
-  auto* b = root.add_subcommand("bench", "measure performance on this machine");
-  b->require_subcommand(1);
-  return b;
-}
-
 vecset::cli::Registrar reg("bench_runtime", [](CLI::App& root) {
-  auto* cmd = bench_group(root)->add_subcommand(
-      "runtime",
-      "SGEMM GFLOP/s, one released-size DiT forward, VAE encoder/decoder speed, peak RSS");
+  auto* cmd =
+      vecset::cli::group(root, "bench", "measure performance on this machine")
+          ->add_subcommand(
+              "runtime",
+              "SGEMM GFLOP/s, one released-size DiT forward, VAE encoder/decoder speed, peak RSS");
   struct Args {
     std::string json;
     vecset::sampling::RuntimeBenchOptions opts;

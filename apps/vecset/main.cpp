@@ -20,7 +20,17 @@ static std::map<std::string, Setup>& registry() {
   return r;
 }
 
-Registrar::Registrar(const char* name, Setup setup) { registry()[name] = std::move(setup); }
+Registrar::Registrar(const char* name, Setup setup) {
+  registry()[name] = std::move(setup);
+}
+
+CLI::App* group(CLI::App& root, const std::string& name, const std::string& description) {
+  for (auto* sub : root.get_subcommands([](CLI::App*) { return true; }))
+    if (sub->get_name() == name) return sub;
+  auto* g = root.add_subcommand(name, description);
+  g->require_subcommand(1);
+  return g;
+}
 
 }  // namespace vecset::cli
 

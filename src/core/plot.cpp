@@ -1,4 +1,4 @@
-#include "train/plot.h"
+#include "core/plot.h"
 
 #include <algorithm>
 #include <cctype>
@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 
-namespace vecset::train {
+namespace vecset {
 namespace {
 
 // 3 x 5 glyphs, rows top to bottom, '1' = ink.
@@ -228,4 +228,41 @@ Image line_plot(const std::vector<PlotSeries>& series, const PlotOptions& o) {
   return im;
 }
 
-}  // namespace vecset::train
+Image bar_plot(const std::vector<std::string>& labels, const std::vector<double>& values,
+               const BarOptions& o) {
+  VECSET_CHECK(labels.size() == values.size(), ErrorCode::kUsage, "bar_plot: ", labels.size(),
+               " labels for ", values.size(), " values");
+  const int s = o.font_scale;
+  size_t longest = 0;
+  for (const auto& l : labels) longest = std::max(longest, l.size());
+  const int left = static_cast<int>(longest) * 4 * s + 12, right = 9 * 4 * s + 8;
+  const int top = o.title.empty() ? 6 : 8 * s + 8;
+  const int h = top + static_cast<int>(labels.size()) * o.bar_height + 8;
+  VECSET_CHECK(o.width > left + right + 32, ErrorCode::kUsage, "bar_plot: image too narrow");
+  Image im(o.width, h, 3, 1.f);
+  const std::array<float, 3> ink{0.f, 0.f, 0.f};
+  if (!o.title.empty()) draw_text(im, 6, 4, o.title, ink, s);
+  double hi = 0;
+  for (double v : values)
+    if (std::isfinite(v)) hi = std::max(hi, v);
+  if (hi <= 0) hi = 1;
+  const int pw = o.width - left - right;
+  for (size_t i = 0; i < labels.size(); ++i) {
+    const int y0 = top + static_cast<int>(i) * o.bar_height;
+    const int ty = y0 + (o.bar_height - 5 * s) / 2;
+    draw_text(im, 6, ty, labels[i], ink, s);
+    const double v = values[i];
+    if (!std::isfinite(v)) {
+      draw_text(im, left + 4, ty, "N/A", ink, s);
+      continue;
+    }
+    const int len = static_cast<int>(std::lround(std::max(0.0, v) / hi * pw));
+    for (int y = y0 + 3; y < y0 + o.bar_height - 3; ++y)
+      for (int x = left; x < left + len; ++x) put(im, x, y, o.color);
+    draw_text(im, left + len + 6, ty, fmt_tick(v), ink, s);
+  }
+  for (int y = top; y < h - 8; ++y) put(im, left - 1, y, ink);  // the zero axis
+  return im;
+}
+
+}  // namespace vecset

@@ -9,10 +9,10 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/plot.h"
 #include "io/safetensors.h"
 #include "io/state_dict.h"
 #include "toy/rng.h"
-#include "train/plot.h"
 
 namespace vecset::train {
 

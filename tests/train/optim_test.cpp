@@ -7,7 +7,6 @@
 
 #include "core/error.h"
 #include "io/safetensors.h"
-#include "train/plot.h"
 #include "train/run.h"
 
 namespace {
@@ -81,33 +80,6 @@ TEST(UnitClipGradNorm, ScalesToTheLimit) {
   const double n = clip_grad_norm({{"p", p}}, 1.0);
   EXPECT_NEAR(n, 5.0, 1e-6);
   EXPECT_NEAR(p.grad().norm().item<double>(), 1.0, 1e-5);
-}
-
-TEST(UnitPlot, DrawsTheSeriesInItsColourAndTheText) {
-  PlotSeries s{"LOSS", {0, 1, 2, 3}, {1.0, 0.5, 0.25, 0.125}, {1.f, 0.f, 0.f}};
-  PlotOptions o;
-  o.width = 300;
-  o.height = 200;
-  vecset::Image im = line_plot({s}, o);
-  ASSERT_EQ(im.width, 300);
-  ASSERT_EQ(im.channels, 3);
-  int red = 0, black = 0;
-  for (int y = 0; y < im.height; ++y)
-    for (int x = 0; x < im.width; ++x) {
-      red += im.at(x, y, 0) == 1.f && im.at(x, y, 1) == 0.f;
-      black += im.at(x, y, 0) == 0.f && im.at(x, y, 1) == 0.f && im.at(x, y, 2) == 0.f;
-    }
-  EXPECT_GT(red, 200);    // a 2-px polyline across the plot plus the legend swatch
-  EXPECT_GT(black, 100);  // axes and labels
-  vecset::Image blank(40, 10, 3, 1.f);
-  EXPECT_EQ(draw_text(blank, 0, 0, "1E-3", {0, 0, 0}, 1), 16);
-}
-
-TEST(UnitEma, StartsAtTheFirstValue) {
-  auto e = ema({2.0, 4.0, 4.0}, 0.5);
-  EXPECT_DOUBLE_EQ(e[0], 2.0);
-  EXPECT_DOUBLE_EQ(e[1], 3.0);
-  EXPECT_DOUBLE_EQ(e[2], 3.5);
 }
 
 TEST(UnitLossLog, CsvRoundTripKeepsRowsUpToTheResumeStep) {
