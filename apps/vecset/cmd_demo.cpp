@@ -8,7 +8,7 @@
 #include "core/fs.h"
 #include "core/log.h"
 #include "edit/mesh_edit.h"
-#include "eval/metrics.h"
+#include "eval/toy_edit.h"
 #include "io/mesh_io.h"
 #include "toy/cases.h"
 
@@ -21,11 +21,10 @@ struct DemoArgs {
   uint64_t seed = 1000000007;  // held-out seed range (>= 1e9)
   std::string preset = "official";
   int image_size = 256;
+  // vecset-tiny sees the 64 px view as 8 x 8 patches, so a small edit covers no patch by half:
+  // a patch counts from a quarter masked.
+  float mask_threshold = 0.25f;
 };
-
-nlohmann::json chamfer_json(const eval::RegionChamfer& c) {
-  return std::isfinite(c.chamfer) ? nlohmann::json(c.chamfer) : nlohmann::json(nullptr);
-}
 
 void run(const DemoArgs& a) {
   log::Progress stages("demo", 4, 0.0);
@@ -38,25 +37,12 @@ void run(const DemoArgs& a) {
   io::write_glb(fs::join(a.out, "target.glb"), c.target_mesh);
   write_png(fs::join(a.out, "source_view.png"), c.source_view);
   write_png(fs::join(a.out, "edited_view.png"), c.edited_view);
-  write_png(fs::join(a.out, "mask.png"), c.mask);
+  // The mask is the projection of the edit region, as Edit3D-Bench's 2d_mask.png.
+  write_png(fs::join(a.out, "mask.png"), c.region_mask);
   stages.step(1, "toy case " + c.name);
 
   // The job comes from the case in memory (inputs made here, so no file checks are needed).
-  edit::EditJob job;
-  job.inputs.mesh_path = fs::join(a.out, "source.glb");
-  job.inputs.edited_view_path = fs::join(a.out, "edited_view.png");
-  job.inputs.source_view_path = fs::join(a.out, "source_view.png");
-  job.inputs.mask_path = fs::join(a.out, "mask.png");
-  job.inputs.azimuth_deg = c.view.azimuth_deg;
-  job.inputs.elevation_deg = c.view.elevation_deg;
-  job.inputs.orthographic = c.view.orthographic;
-  job.inputs.ortho_half = c.view.ortho_half;
-  job.inputs.distance = c.view.distance;
-  job.inputs.fov_deg = c.view.fov_deg;
-  job.mesh = c.source_mesh;
-  job.source_view = c.source_view;
-  job.edited_view = c.edited_view;
-  job.mask = c.mask;
+  const edit::EditJob job = eval::toy_edit_job(c, eval::ToyMask::kRegion, a.out);
 
   sampling::Pipeline pipe(a.model);
   edit::EditOptions opt;
@@ -64,7 +50,8 @@ void run(const DemoArgs& a) {
                                                static_cast<int>(pipe.transformer()->blocks.size()));
   opt.frame = sampling::FrameMode::kBench;
   opt.encode.surface_points = 20480;
-  opt.extract.resolutions = sampling::resolution_ladder(128);
+  opt.extract.resolutions = sampling::resolution_ladder(96);  // 48 -> 96 cells
+  opt.mask_patch_threshold = a.mask_threshold;
   opt.diagnostics = true;
   stages.step(2, "model loaded");
   auto out = edit::run_edit(pipe, job, opt);
@@ -73,21 +60,16 @@ void run(const DemoArgs& a) {
   edit::write_edit_outputs(out, job, fs::join(a.out, "edited.glb"), "", a.out);
   // How far the edit went: Chamfer outside the edit region against the source (preservation)
   // and inside it against the true target, in the benchmark frame.
-  eval::ChamferOptions ch;
-  auto kept = eval::unedited_chamfer(c.source_mesh, out.edited, &c.region_mesh, ch);
-  auto moved = eval::edited_chamfer_to_target(out.edited, c.target_mesh, c.region_mesh, ch);
-  auto untouched = eval::edited_chamfer_to_target(c.source_mesh, c.target_mesh, c.region_mesh, ch);
+  const auto fig = eval::score_toy_edit(c, out.edited);
   nlohmann::json report = out.report;
-  report["demo"] = {{"case", c.name},
-                    {"edit", c.edit.description},
-                    {"unedited_chamfer", chamfer_json(kept)},
-                    {"edited_chamfer_to_target", chamfer_json(moved)},
-                    {"source_chamfer_to_target_in_region", chamfer_json(untouched)}};
+  report["demo"] = fig.to_json();
+  report["demo"]["case"] = c.name;
+  report["demo"]["edit"] = c.edit.description;
   fs::write_json_atomic(fs::join(a.out, "report.json"), report);
   stages.step(4, "written to " + a.out);
-  log::info("demo: ", c.edit.description, "; unedited Chamfer ", kept.chamfer,
-            ", in-region Chamfer to the target ", moved.chamfer, " (source: ", untouched.chamfer,
-            "); see ", fs::join(a.out, "side_by_side.png"));
+  log::info("demo: ", c.edit.description, "; unedited Chamfer ", fig.kept.chamfer,
+            ", in-region Chamfer to the target ", fig.moved.chamfer,
+            " (source: ", fig.untouched.chamfer, "); see ", fs::join(a.out, "side_by_side.png"));
 }
 
 vecset::cli::Registrar reg("demo", [](CLI::App& root) {
@@ -98,6 +80,8 @@ vecset::cli::Registrar reg("demo", [](CLI::App& root) {
   c->add_option("--seed", a->seed, "toy case seed");
   c->add_option("--preset", a->preset, "paper | official");
   c->add_option("--size", a->image_size, "view size in pixels");
+  c->add_option("--mask-threshold", a->mask_threshold, "share of a patch the mask must cover")
+      ->check(CLI::Range(0.0f, 0.99f));
   c->callback([a] { run(*a); });
 });
 }  // namespace

@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "edit/mesh_edit.h"
+#include "texture/bake.h"
 
 namespace {
 using namespace vecset;
@@ -22,6 +23,8 @@ struct EditArgs {
          seed_alpha_scale = -1;
   int duplicate = -1, top_k = -1;
   bool no_gating = false, no_pruning = false, full_frame_mask = false, reference_scale = false;
+  float mask_threshold = 0.5f;
+  bool texture = false;
 };
 
 void run(const EditArgs& a) {
@@ -60,8 +63,19 @@ void run(const EditArgs& a) {
   opt.extract.reference_scale = a.reference_scale;
   opt.mask_mapping =
       a.full_frame_mask ? model::MaskMapping::kFullFrame : model::MaskMapping::kCropAligned;
+  opt.mask_patch_threshold = a.mask_threshold;
   opt.diagnostics = !a.diagnostics.empty();
   auto out = edit::run_edit(pipe, job, opt);
+  if (a.texture) {
+    // Detail-preserving baking: the source's colours where the geometry did not move, I_E's where
+    // it did and the view sees it, diffusion elsewhere (docs/texture.md).
+    texture::BakeOptions bo;
+    bo.frame_scale = out.report["frame"]["scale"].get<float>();
+    const auto cam = edit::view_camera(job.inputs, job.edited_view.width, job.edited_view.height);
+    auto baked = texture::bake_texture(job.mesh, out.edited, job.edited_view, cam, bo);
+    out.edited = std::move(baked.mesh);
+    out.report["texture"] = baked.stats.to_json();
+  }
   edit::write_edit_outputs(out, job, a.output, a.report, a.diagnostics);
   const auto& t = out.report["edit"]["tokens"];
   log::info("edited ", a.in.mesh_path, " -> ", a.output, ": ", t["editable"].get<int64_t>(), " of ",
@@ -105,8 +119,14 @@ vecset::cli::Registrar reg("edit", [](CLI::App& root) {
   c->add_option("--duplicate", a->duplicate, "copies of the editable tokens in the edit loop");
   c->add_option("--top-k-layers", a->top_k, "informative DiT blocks used for seeding");
   c->add_option("--pruning-step", a->pruning_step, "edit-loop step of the pruning (-1: never)");
+  c->add_flag("--texture", a->texture,
+              "bake colours onto the result: the source's where the geometry is unchanged, the "
+              "edited view's where it changed");
   c->add_flag("--no-gating", a->no_gating, "ablation: editable tokens = seeds");
   c->add_flag("--no-pruning", a->no_pruning, "ablation: skip drift-aware pruning");
+  c->add_option("--mask-threshold", a->mask_threshold,
+                "share of an image patch the mask must cover for the patch to count (0.5)")
+      ->check(CLI::Range(0.0f, 0.99f));
   c->add_flag("--full-frame-mask", a->full_frame_mask,
               "map the mask from the full frame as the reference does");
   c->add_option("--frame", a->frame, "auto | bench | normalize | model");

@@ -1,0 +1,169 @@
+// vecset bench run --cases DIR --methods LIST --json OUT [--report DIR] [--jobs N]: every method on
+// the same toy cases (docs/benchmarks.md). Results are kept per (case, method) in the work folder,
+// so a stopped run continues where it was; --jobs runs shards of the cases in child processes.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "eval/bench_run.h"
+
+extern char** environ;
+
+namespace {
+using namespace vecset;
+
+struct RunArgs {
+  eval::BenchRunOptions o;
+  std::string methods = "all";
+  std::string json, report, work, shard;
+  int jobs = 1;
+};
+
+std::string self_exe() {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  VECSET_CHECK(n > 0, ErrorCode::kRuntime, "bench run --jobs: cannot find the vecset program");
+  return std::string(buf, static_cast<size_t>(n));
+}
+
+// A progress line (stage, step, ETA) that learns the total at the first report.
+std::function<void(long, long, const std::string&)> progress_printer(const std::string& stage) {
+  auto p = std::make_shared<std::unique_ptr<log::Progress>>();
+  return [p, stage](long done, long total, const std::string& what) {
+    if (!*p) *p = std::make_unique<log::Progress>(stage, total, 0.0);
+    (*p)->step(done, what);
+  };
+}
+
+// Runs shards 0..jobs-1 as child processes of this program and waits for all of them.
+void run_children(const RunArgs& a) {
+  const std::string exe = self_exe();
+  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / a.jobs);
+  std::vector<pid_t> pids;
+  for (int k = 0; k < a.jobs; ++k) {
+    std::vector<std::string> args = {exe,
+                                     "--threads",
+                                     std::to_string(threads),
+                                     "--quiet",
+                                     "bench",
+                                     "run",
+                                     "--cases",
+                                     a.o.cases_dir,
+                                     "--model",
+                                     a.o.model_dir,
+                                     "--methods",
+                                     a.methods,
+                                     "--work",
+                                     a.o.work_dir,
+                                     "--seed",
+                                     std::to_string(a.o.seed),
+                                     "--resolution",
+                                     std::to_string(a.o.resolution),
+                                     "--mask-threshold",
+                                     std::to_string(a.o.mask_threshold),
+                                     "--surface-points",
+                                     std::to_string(a.o.surface_points),
+                                     "--texture-size",
+                                     std::to_string(a.o.texture_view_size),
+                                     "--shard",
+                                     std::to_string(k) + "/" + std::to_string(a.jobs)};
+    if (a.o.texture) args.insert(args.end() - 2, "--texture");
+    std::vector<char*> argv;
+    for (auto& s : args) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    const int rc = posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ);
+    VECSET_CHECK(rc == 0, ErrorCode::kRuntime, "bench run: could not start shard ", k, " (",
+                 std::strerror(rc), ")");
+    pids.push_back(pid);
+  }
+  int failed = 0;
+  for (size_t k = 0; k < pids.size(); ++k) {
+    int status = 0;
+    waitpid(pids[k], &status, 0);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) ++failed;
+  }
+  VECSET_CHECK(failed == 0, ErrorCode::kRuntime, "bench run: ", failed, " of ", a.jobs,
+               " shards failed (their messages are above); results so far are kept in ",
+               a.o.work_dir, ", rerun to continue");
+}
+
+void run(RunArgs a) {
+  a.o.methods = eval::parse_bench_methods(a.methods);
+  fs::require_dir(a.o.cases_dir, "--cases (a folder written by `vecset bench make-toy`)");
+  fs::require_dir(a.o.model_dir, "--model");
+  if (a.o.work_dir.empty()) {
+    VECSET_CHECK(!a.json.empty(), ErrorCode::kUsage, "bench run: give --json or --work");
+    a.o.work_dir = a.json + ".work";
+  }
+  if (!a.shard.empty()) {  // one shard of a parallel run: results only
+    int k = 0, n = 0;
+    VECSET_CHECK(std::sscanf(a.shard.c_str(), "%d/%d", &k, &n) == 2, ErrorCode::kUsage,
+                 "--shard must be K/N, got ", a.shard);
+    a.o.shard = k;
+    a.o.shards = n;
+    eval::run_bench(a.o, progress_printer("bench shard " + a.shard));
+    return;
+  }
+  VECSET_CHECK(!a.json.empty(), ErrorCode::kUsage, "bench run: --json is required");
+  if (a.jobs > 1) {
+    log::info("bench run: ", a.jobs, " shards in parallel; results in ", a.o.work_dir);
+    run_children(a);
+  } else {
+    const int n = eval::run_bench(a.o, progress_printer("bench run"));
+    if (n == 0) log::info("bench run: every result was already in ", a.o.work_dir);
+  }
+  const auto summary = eval::collect_bench(a.o);
+  fs::write_json_atomic(a.json, summary);
+  if (!a.report.empty()) eval::write_bench_report(summary, a.o, a.report);
+  std::printf("%s\n", summary["methods"].dump(2).c_str());
+  if (!summary["missing"].empty())
+    log::warn("bench run: ", summary["missing"].size(), " (case, method) pairs have no result");
+}
+
+vecset::cli::Registrar reg("bench_run", [](CLI::App& root) {
+  CLI::App* bench = vecset::cli::group(root, "bench", "measure performance on this machine");
+  auto a = std::make_shared<RunArgs>();
+  a->o.model_dir = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+  auto* c = bench->add_subcommand("run", "run edit methods on toy cases and score them");
+  c->add_option("--cases", a->o.cases_dir, "folder written by `vecset bench make-toy`")->required();
+  c->add_option("--model", a->o.model_dir, "model folder (default: the bundled vecset-tiny)");
+  c->add_option("--methods", a->methods,
+                "comma-separated: roundtrip, regenerate, repaint, oracle-box, seeding, "
+                "seeding-gating, full, full-official, or all");
+  c->add_option("--json", a->json, "summary JSON");
+  c->add_option("--report", a->report, "folder for report.md, plots and sheet.png");
+  c->add_option("--work", a->work, "per-case results (default: <json>.work); reused when rerun");
+  c->add_option("--jobs", a->jobs, "shards run in parallel processes")->check(CLI::Range(1, 64));
+  c->add_option("--shard", a->shard, "run only shard K/N (what --jobs starts)");
+  c->add_option("--seed", a->o.seed, "encode, sampling and RePaint seed");
+  c->add_option("--resolution", a->o.resolution, "finest extraction level (cells)")
+      ->check(CLI::Range(16, 1024));
+  c->add_option("--mask-threshold", a->o.mask_threshold, "share of a patch the mask must cover")
+      ->check(CLI::Range(0.0f, 0.99f));
+  c->add_option("--surface-points", a->o.surface_points, "surface samples encoded per mesh")
+      ->check(CLI::Range(int64_t(1024), int64_t(10000000)));
+  c->add_flag("--texture", a->o.texture,
+              "bake each result and score psnr_masked / ssim_masked on the unedited pixels");
+  c->add_option("--texture-size", a->o.texture_view_size, "pixels of the 16 scoring views")
+      ->check(CLI::Range(32, 2048));
+  c->callback([a] {
+    RunArgs args = *a;
+    args.o.work_dir = a->work;
+    run(args);
+  });
+});
+}  // namespace
