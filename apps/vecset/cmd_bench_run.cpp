@@ -1,11 +1,14 @@
 // vecset bench run --cases DIR --methods LIST --json OUT [--report DIR] [--jobs N]: every method on
 // the same toy cases (docs/benchmarks.md). Results are kept per (case, method) in the work folder,
 // so a stopped run continues where it was; --jobs runs shards of the cases in child processes.
+// vecset bench geometry-property --cases DIR --json OUT: the VecSet geometry property check.
+// vecset bench edit3d --data DIR --out EXP: predictions in the Edit3D-Bench layout.
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -19,6 +22,9 @@
 #include "core/fs.h"
 #include "core/log.h"
 #include "eval/bench_run.h"
+#include "eval/edit3d.h"
+#include "eval/toy_edit.h"
+#include "toy/cases.h"
 
 extern char** environ;
 
@@ -166,4 +172,113 @@ vecset::cli::Registrar reg("bench_run", [](CLI::App& root) {
     run(args);
   });
 });
+// vecset bench geometry-property: paper Table 1 on toy cases.
+struct PropertyArgs {
+  std::string cases, json;
+  std::string model = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+  std::vector<double> eps{0.005, 0.01, 0.02, 0.05};
+  int resolution = 96;
+  uint64_t seed = 0;
+};
+
+void run_property(const PropertyArgs& a) {
+  fs::require_dir(a.cases, "--cases (a folder written by `vecset bench make-toy`)");
+  fs::require_dir(a.model, "--model");
+  const auto names = toy::list_toy_cases(a.cases);
+  sampling::Pipeline pipe(a.model);
+  sampling::EncodeOptions enc;
+  enc.surface_points = 20480;
+  enc.seed = a.seed;
+  geometry::ExtractOptions ex;
+  ex.resolutions = sampling::resolution_ladder(a.resolution);
+  nlohmann::json out = {{"format", "vecset-geometry-property/1"},
+                        {"cases_dir", a.cases},
+                        {"model_dir", a.model},
+                        {"cases", nlohmann::json::object()}};
+  std::vector<double> values;
+  log::Progress p("bench geometry-property", static_cast<long>(names.size()), 0.0);
+  long done = 0;
+  for (const auto& n : names) {
+    const auto c = toy::read_toy_case(fs::join(a.cases, n));
+    const auto f = eval::geometry_property(pipe, c, enc, ex);
+    out["cases"][n] = f.to_json();
+    if (std::isfinite(f.chamfer.chamfer)) values.push_back(f.chamfer.chamfer);
+    p.step(++done, n);
+  }
+  out["measured_cases"] = values.size();
+  for (double e : a.eps) {
+    size_t under = 0;
+    for (double v : values) under += v < e;
+    out["share_under"][std::to_string(e)] =
+        values.empty() ? nlohmann::json(nullptr) : nlohmann::json(double(under) / values.size());
+  }
+  fs::write_json_atomic(a.json, out);
+  std::printf("%s\n", out["share_under"].dump(2).c_str());
+}
+
+vecset::cli::Registrar reg_property("bench_property", [](CLI::App& root) {
+  auto a = std::make_shared<PropertyArgs>();
+  auto* c = vecset::cli::group(root, "bench", "measure performance on this machine")
+                ->add_subcommand("geometry-property",
+                                 "decode from the tokens in each case's edit region alone and "
+                                 "compare with the full decode there (paper Table 1)");
+  c->add_option("--cases", a->cases, "folder written by `vecset bench make-toy`")->required();
+  c->add_option("--json", a->json, "output JSON")->required();
+  c->add_option("--model", a->model, "model folder (default: the bundled vecset-tiny)");
+  c->add_option("--eps", a->eps, "Chamfer thresholds of the shares");
+  c->add_option("--resolution", a->resolution, "finest extraction level")
+      ->check(CLI::Range(16, 1024));
+  c->add_option("--seed", a->seed, "encode seed");
+  c->callback([a] { run_property(*a); });
+});
+
+// vecset bench edit3d: VecSet-Edit over an Edit3D-Bench data folder.
+struct Edit3dArgs {
+  vecset::eval::Edit3dOptions o;
+  std::string model = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+  std::string preset = "official", json;
+  float mask_threshold = 0.5f;
+  int resolution = 0;
+};
+
+vecset::cli::Registrar reg_edit3d("bench_edit3d", [](CLI::App& root) {
+  auto a = std::make_shared<Edit3dArgs>();
+  auto* c = vecset::cli::group(root, "bench", "measure performance on this machine")
+                ->add_subcommand("edit3d",
+                                 "edit every Edit3D-Bench sample and write edit.glb where the "
+                                 "benchmark's evaluation reads it");
+  c->add_option("--data", a->o.data_root, "the benchmark's data/ folder (with metadata.json)")
+      ->required();
+  c->add_option("--out", a->o.out_root, "predictions root: <out>/<method>/<dataset>/...")
+      ->required();
+  c->add_option("--method", a->o.method, "method folder name");
+  c->add_option("--model", a->model, "model folder (TripoSG or vecset-tiny)");
+  c->add_option("--preset", a->preset, "paper | official");
+  c->add_option("--azimuth", a->o.azimuth_deg, "edit view azimuth in degrees (0: front)");
+  c->add_option("--elevation", a->o.elevation_deg, "edit view elevation in degrees");
+  c->add_option("--mask-threshold", a->mask_threshold, "share of a patch the mask must cover")
+      ->check(CLI::Range(0.0f, 0.99f));
+  c->add_flag("--texture", a->o.texture, "bake the source's colours onto each result");
+  c->add_option("--resolution", a->resolution,
+                "finest extraction level (default: the model's ladder up to 504 cells)")
+      ->check(CLI::Range(0, 1024));
+  c->add_option("--limit", a->o.limit, "at most this many samples");
+  c->add_option("--json", a->json, "summary JSON (default: <out>/<method>/summary.json)");
+  c->callback([a] {
+    fs::require_dir(a->o.data_root, "--data");
+    sampling::Pipeline pipe(a->model);
+    auto o = a->o;
+    o.edit.params = edit::EditParams::preset_params(
+        edit::parse_preset(a->preset), static_cast<int>(pipe.transformer()->blocks.size()));
+    o.edit.mask_patch_threshold = a->mask_threshold;
+    if (a->resolution > 0) o.edit.extract.resolutions = sampling::resolution_ladder(a->resolution);
+    auto p = progress_printer("bench edit3d");
+    const auto summary = eval::run_edit3d(pipe, o, p);
+    const std::string json =
+        a->json.empty() ? fs::join(fs::join(o.out_root, o.method), "summary.json") : a->json;
+    fs::write_json_atomic(json, summary);
+    std::printf("%s\n", summary.dump(2).c_str());
+  });
+});
+
 }  // namespace

@@ -68,14 +68,6 @@ void require_front_view(const toy::ToyCase& c, const std::string& method) {
                c.name, " has azimuth ", c.view.azimuth_deg, ", elevation ", c.view.elevation_deg);
 }
 
-std::vector<Vec3> points_of(const torch::Tensor& qp) {
-  auto p = qp.reshape({-1, 3}).to(torch::kCPU).to(torch::kFloat32).contiguous();
-  std::vector<Vec3> out(static_cast<size_t>(p.size(0)));
-  const float* d = p.data_ptr<float>();
-  for (size_t i = 0; i < out.size(); ++i) out[i] = Vec3(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
-  return out;
-}
-
 edit::EditOptions edit_options(const BenchRunOptions& o, sampling::Pipeline& pipe,
                                edit::Preset preset) {
   edit::EditOptions e;

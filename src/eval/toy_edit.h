@@ -36,6 +36,22 @@ struct ToyEditFigures {
   nlohmann::json to_json() const;  // NaN figures as null
 };
 
+// Query points [1, T, 3] (any device) as a list of points.
+std::vector<Vec3> points_of(const torch::Tensor& query_points);
+
+// The VecSet geometry property (paper §4.1, Table 1) on a toy case: the tokens whose query points
+// lie in the case's edit region, decoded alone, against the full decode inside that region
+// (Chamfer of the samples of both inside the region, benchmark frame).
+struct GeometryPropertyFigure {
+  int64_t tokens = 0, tokens_in_region = 0;
+  RegionChamfer chamfer;  // NaN when no token lies in the region or a side has no surface there
+  nlohmann::json to_json() const;
+};
+GeometryPropertyFigure geometry_property(sampling::Pipeline& pipeline, const toy::ToyCase& c,
+                                         const sampling::EncodeOptions& encode,
+                                         const geometry::ExtractOptions& extract,
+                                         const ChamferOptions& chamfer = {});
+
 ToyEditFigures score_toy_edit(const toy::ToyCase& c, const geometry::Mesh& result,
                               const ChamferOptions& options = {});
 
