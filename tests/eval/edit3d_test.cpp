@@ -1,0 +1,78 @@
+// The Edit3D-Bench adapter on a one-sample tree built from data/chicken_racer (the benchmark's
+// file names) and the shipped vecset-tiny model.
+#include "eval/edit3d.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/fs.h"
+
+namespace {
+namespace stdfs = std::filesystem;
+using namespace vecset;
+
+const std::string kChicken = std::string(VECSET_SHARED_DIR) + "/data/chicken_racer";
+const std::string kTiny = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+
+std::string bench_tree() {
+  const auto root = stdfs::temp_directory_path() / "vecset_edit3d_test";
+  stdfs::remove_all(root);
+  const auto obj = root / "data" / "GSO" / "chicken_racer";
+  stdfs::create_directories(obj / "source_model");
+  stdfs::create_directories(obj / "prompt_1");
+  stdfs::copy_file(kChicken + "/model.glb", obj / "source_model" / "model.glb");
+  for (const char* f : {"2d_render.png", "2d_edit.png", "2d_mask.png", "3d_edit_region.glb"})
+    stdfs::copy_file(kChicken + "/" + f, obj / "prompt_1" / f);
+  fs::write_json_atomic((root / "data" / "metadata.json").string(),
+                        nlohmann::json::array({{{"dataset", "GSO"},
+                                                {"source_model", "chicken_racer"},
+                                                {"prompt_1", "a chicken in a racing car"}}}));
+  return root.string();
+}
+
+TEST(UnitEdit3d, MissingMetadataIsNamed) {
+  try {
+    eval::list_edit3d_samples("/nonexistent/edit3d");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kNotFound);
+    EXPECT_NE(std::string(e.what()).find("metadata.json"), std::string::npos);
+  }
+}
+
+TEST(E2EEdit3d, WritesPredictionsInTheBenchmarkLayout) {
+  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::exists(kChicken + "/model.glb")) << kChicken;
+  const std::string root = bench_tree();
+  const auto samples = eval::list_edit3d_samples(root + "/data");
+  ASSERT_EQ(samples.size(), 1u);
+  EXPECT_EQ(samples[0].prompt_dir, "prompt_1");
+  EXPECT_EQ(samples[0].prompt, "a chicken in a racing car");
+
+  sampling::Pipeline pipe(kTiny);
+  eval::Edit3dOptions o;
+  o.data_root = root + "/data";
+  o.out_root = root + "/exp";
+  o.edit.params = edit::EditParams::preset_params(
+      edit::Preset::kOfficial, static_cast<int>(pipe.transformer()->blocks.size()));
+  o.edit.encode.surface_points = 20480;
+  o.edit.extract.resolutions = sampling::resolution_ladder(64);
+  o.edit.mask_patch_threshold = 0.25f;
+  const auto summary = eval::run_edit3d(pipe, o);
+  const std::string pred = root + "/exp/vecset-edit/GSO/chicken_racer/prompt_1";
+  ASSERT_TRUE(fs::exists(pred + "/result.json"));
+  const auto r = fs::read_json(pred + "/result.json", "result");
+  ASSERT_FALSE(r.contains("error")) << r["error"];
+  EXPECT_TRUE(fs::exists(pred + "/edit.glb"));
+  ASSERT_TRUE(r["unedited_chamfer"].is_number());
+  EXPECT_GT(r["unedited_chamfer"].get<double>(), 0.0);
+  EXPECT_EQ(summary["unedited_chamfer_samples"].get<int>(), 1);
+  EXPECT_TRUE(summary["errors"].empty());
+  // A second run reuses the result instead of editing again.
+  const auto again = eval::run_edit3d(pipe, o);
+  EXPECT_EQ(again["unedited_chamfer"], summary["unedited_chamfer"]);
+}
+
+}  // namespace
