@@ -18,7 +18,7 @@ using namespace vecset;
 struct DemoArgs {
   std::string out = "demo_out";
   std::string model = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
-  uint64_t seed = 1000000007;  // held-out seed range (>= 1e9)
+  uint64_t seed = 1000000006;  // held-out seed range (>= 1e9): a lamp whose shade is removed
   std::string preset = "official";
   int image_size = 256;
   // vecset-tiny sees the 64 px view as 8 x 8 patches, so a small edit covers no patch by half:
