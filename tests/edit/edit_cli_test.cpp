@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_run.h"
 #include "core/image.h"
 #include "geometry/mesh.h"
 #include "io/mesh_io.h"
@@ -26,19 +27,10 @@ geometry::Mesh cube(float h) {
   return m;
 }
 
-struct CliRun {
-  int code;
-  std::string out;
-};
+using vecset::testing::CliRun;
 
 CliRun run(const std::string& args) {
-  const std::string log = (stdfs::temp_directory_path() / "vecset_edit_cli.log").string();
-  const std::string cmd = std::string(VECSET_BINARY) + " edit " + args + " > " + log + " 2>&1";
-  int rc = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, ss.str()};
+  return vecset::testing::run_vecset("edit " + args);
 }
 
 class E2EEditCli : public ::testing::Test {

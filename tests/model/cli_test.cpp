@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_run.h"
 #include "core/fs.h"
 #include "golden_util.h"
 #include "io/safetensors.h"
@@ -20,22 +21,10 @@ namespace stdfs = std::filesystem;
 using vecset::testing::golden_dir;
 using vecset::testing::have_golden;
 
-struct CliRun {
-  int code = -1;
-  std::string out;
-};
+using vecset::testing::CliRun;
 
 CliRun run(const std::string& args) {
-  const auto log = (stdfs::temp_directory_path() / "vecset_model_cli.log").string();
-  const std::string cmd = std::string(VECSET_BINARY) + " " + args + " > " + log + " 2>&1";
-  CliRun r;
-  const int status = std::system(cmd.c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.out = ss.str();
-  return r;
+  return vecset::testing::run_vecset(args);
 }
 
 class E2EModelCli : public ::testing::Test {

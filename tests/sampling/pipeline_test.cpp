@@ -23,6 +23,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_run.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
@@ -459,22 +460,10 @@ TEST_F(UnitPipeline, GenerateIsDeterministicPerSeed) {
 // ---------------------------------------------------------------------------------------------
 // The commands.
 
-struct CliRun {
-  int code = -1;
-  std::string out;
-};
+using vecset::testing::CliRun;
 
 CliRun run_cli(const std::string& args) {
-  const std::string log = temp_root() + "/cli.log";
-  const std::string cmd = std::string(VECSET_BINARY) + " " + args + " > " + log + " 2>&1";
-  CliRun r;
-  const int status = std::system(cmd.c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.out = ss.str();
-  return r;
+  return vecset::testing::run_vecset(args);
 }
 
 class E2EPipelineCli : public ::testing::Test {
