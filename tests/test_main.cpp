@@ -7,11 +7,14 @@
 #include <string>
 
 #include "core/log.h"
+#include "core/threads.h"
 
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
   torch::manual_seed(0);
   vecset::log::set_level(vecset::log::Level::kWarn);
+  // ctest runs two test processes at once on the 2-core CI machine: one thread each.
+  vecset::set_cpu_threads(1);
   // ctest runs every test in its own process, several at once: each process gets its own temporary
   // folder (TMPDIR, which temp_directory_path() and the vecset processes the tests start both use),
   // so tests that reuse a fixed temporary name never share it.

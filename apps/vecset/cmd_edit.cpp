@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "edit/mesh_edit.h"
-#include "texture/bake.h"
+#include "eval/bake_edit.h"
 
 namespace {
 using namespace vecset;
@@ -66,16 +66,7 @@ void run(const EditArgs& a) {
   opt.mask_patch_threshold = a.mask_threshold;
   opt.diagnostics = !a.diagnostics.empty();
   auto out = edit::run_edit(pipe, job, opt);
-  if (a.texture) {
-    // Detail-preserving baking: the source's colours where the geometry did not move, I_E's where
-    // it did and the view sees it, diffusion elsewhere (docs/texture.md).
-    texture::BakeOptions bo;
-    bo.frame_scale = out.report["frame"]["scale"].get<float>();
-    const auto cam = edit::view_camera(job.inputs, job.edited_view.width, job.edited_view.height);
-    auto baked = texture::bake_texture(job.mesh, out.edited, job.edited_view, cam, bo);
-    out.edited = std::move(baked.mesh);
-    out.report["texture"] = baked.stats.to_json();
-  }
+  if (a.texture) out.report["texture"] = eval::bake_edit_result(job, &out).to_json();
   edit::write_edit_outputs(out, job, a.output, a.report, a.diagnostics);
   const auto& t = out.report["edit"]["tokens"];
   log::info("edited ", a.in.mesh_path, " -> ", a.output, ": ", t["editable"].get<int64_t>(), " of ",

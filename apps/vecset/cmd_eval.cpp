@@ -10,6 +10,7 @@
 #include "core/fs.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "train/eval_tiny.h"
 
 namespace {
@@ -48,7 +49,7 @@ vecset::cli::Registrar reg("eval", [](CLI::App& root) {
   t->add_flag("--no-generation", a->no_generation, "VAE figures only");
   t->add_flag("--no-locality", a->no_locality, "skip the token locality figure");
   t->callback([a] {
-    if (cli::globals().threads <= 0) torch::set_num_threads(2);
+    if (cli::globals().threads <= 0) set_cpu_threads(2);
     fs::check_not_input(a->json, {a->model});
     train::TinyEvalOptions o = a->o;
     o.generation = !a->no_generation;

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "train/dit_train.h"
 #include "train/export.h"
 #include "train/run.h"
@@ -53,7 +54,7 @@ train::ToyData load_data(const DataArgs& a) {
 
 void default_threads() {
   if (cli::globals().threads <= 0) {
-    torch::set_num_threads(2);
+    set_cpu_threads(2);
     torch::set_num_interop_threads(1);
   }
 }

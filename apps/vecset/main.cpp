@@ -2,11 +2,11 @@
 
 #include <cstdio>
 #include <map>
-#include <thread>
 
 #include "cli.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/threads.h"
 
 namespace vecset::cli {
 
@@ -39,15 +39,14 @@ int main(int argc, char** argv) {
   CLI::App app{"vecset: VecSet 3D generative models and VecSet-Edit, native C++"};
   app.require_subcommand(1);
   auto& g = cli::globals();
-  app.add_option("--threads", g.threads, "CPU threads for LibTorch (0: all cores)");
+  app.add_option("--threads", g.threads, "CPU threads (0: all cores)");
   app.add_flag("-v,--verbose", g.verbose, "debug logging");
   app.add_flag("-q,--quiet", g.quiet, "warnings and errors only");
   app.parse_complete_callback([&g] {
     if (g.verbose) log::set_level(log::Level::kDebug);
     if (g.quiet) log::set_level(log::Level::kWarn);
-    // This LibTorch build starts with one intra-op thread; use every core unless told otherwise.
-    const int n = g.threads > 0 ? g.threads : static_cast<int>(std::thread::hardware_concurrency());
-    if (n > 0) torch::set_num_threads(n);
+    // Every core unless told otherwise, shared between LibTorch and its BLAS (core/threads.h).
+    set_cpu_threads(g.threads);
   });
   for (auto& [name, setup] : cli::registry()) setup(app);
   try {

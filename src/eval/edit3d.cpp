@@ -6,9 +6,9 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "eval/bake_edit.h"
 #include "eval/metrics.h"
 #include "io/mesh_io.h"
-#include "texture/bake.h"
 
 namespace vecset::eval {
 
@@ -80,14 +80,7 @@ nlohmann::json run_edit3d(sampling::Pipeline& pipe, const Edit3dOptions& o,
         in.elevation_deg = o.elevation_deg;
         const auto job = edit::load_edit_job(in);
         auto out = edit::run_edit(pipe, job, eo);
-        if (o.texture) {
-          texture::BakeOptions bo;
-          bo.frame_scale = out.report["frame"]["scale"].get<float>();
-          const auto cam = edit::view_camera(in, job.edited_view.width, job.edited_view.height);
-          auto baked = texture::bake_texture(job.mesh, out.edited, job.edited_view, cam, bo);
-          out.edited = std::move(baked.mesh);
-          r["texture"] = baked.stats.to_json();
-        }
+        if (o.texture) r["texture"] = bake_edit_result(job, &out).to_json();
         fs::make_dirs(odir);
         io::write_glb(fs::join(odir, "edit.glb"), out.edited);
         const std::string region_path = fs::join(pdir, "3d_edit_region.glb");

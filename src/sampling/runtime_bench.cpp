@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "model/attention.h"
 #include "model/dit.h"
 #include "model/vae.h"
@@ -115,6 +116,7 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
   const bool reset_ok = reset_peak_rss();
   j["threads"] = torch::get_num_threads();
   j["interop_threads"] = torch::get_num_interop_threads();
+  j["blas_pool_threads"] = blas_pool_threads();
   j["hardware_concurrency"] = static_cast<int>(std::thread::hardware_concurrency());
   j["torch_version"] = TORCH_VERSION;
   j["quick"] = o.quick;
@@ -122,7 +124,8 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
 
   // --- SGEMM yardstick -------------------------------------------------------------------------
   const int64_t n = o.quick ? std::min<int64_t>(o.sgemm_n, 1024) : o.sgemm_n;
-  log::info("bench: SGEMM ", n, "x", n, " (", torch::get_num_threads(), " threads)");
+  log::info("bench: SGEMM ", n, "x", n, " (", torch::get_num_threads(), " LibTorch threads, ",
+            blas_pool_threads(), " OpenBLAS pool threads)");
   j["sgemm_n"] = n;
   const Timing ts = sgemm_time(n, 3);
   const double sgemm_flops = 2.0 * double(n) * n * n;

@@ -1,0 +1,51 @@
+// Texture after an edit (eval/bake_edit.h): the edit's frame scale and camera reach the baker, and
+// an edit that left the geometry alone gets the source's colours back.
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "eval/bake_edit.h"
+#include "eval/toy_edit.h"
+
+namespace {
+using namespace vecset;
+
+toy::ToyCase make_case() {
+  toy::CaseOptions co;
+  co.image_size = 128;
+  return toy::make_toy_case(toy::kEvalSeedBase + 11, co);
+}
+
+TEST(UnitBakeEdit, UnchangedGeometryKeepsTheSourceColours) {
+  const auto c = make_case();
+  const auto job = eval::toy_edit_job(c);
+  ASSERT_TRUE(job.mesh.has_colors());
+  edit::EditOutput out;
+  out.edited = job.mesh;
+  out.edited.colors.clear();
+  out.report["frame"]["scale"] = 1.0f;
+  const auto stats = eval::bake_edit_result(job, &out);
+  ASSERT_TRUE(out.edited.has_colors());
+  EXPECT_EQ(stats.vertices, job.mesh.vertices.size());
+  EXPECT_FLOAT_EQ(stats.frame_scale, 1.0f);
+  EXPECT_EQ(stats.changed, 0u);
+  size_t same = 0;
+  for (size_t i = 0; i < job.mesh.vertices.size(); ++i)
+    if ((out.edited.colors[i] - job.mesh.colors[i]).norm() < 1e-3f) ++same;
+  EXPECT_GT(double(same), 0.99 * double(job.mesh.vertices.size()));
+}
+
+TEST(UnitBakeEdit, OutputWithoutAFrameIsRefused) {
+  const auto c = make_case();
+  const auto job = eval::toy_edit_job(c);
+  edit::EditOutput out;
+  out.edited = job.mesh;
+  try {
+    eval::bake_edit_result(job, &out);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kUsage);
+    EXPECT_NE(std::string(e.what()).find("frame"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
