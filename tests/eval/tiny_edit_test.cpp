@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "core/fs.h"
 #include "eval/toy_edit.h"
@@ -13,7 +14,11 @@
 namespace {
 using namespace vecset;
 
-const std::string kTiny = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+// The shipped model, or a candidate folder named by VECSET_TINY_MODEL (docs/training.md).
+const std::string kTiny = [] {
+  const char* m = std::getenv("VECSET_TINY_MODEL");
+  return m && *m ? std::string(m) : std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+}();
 
 struct Fixture {
   sampling::Pipeline pipe{kTiny};
