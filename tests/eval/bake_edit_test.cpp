@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "eval/bake_edit.h"
 #include "eval/toy_edit.h"
+#include "expect_error.h"
 
 namespace {
 using namespace vecset;
@@ -39,13 +40,8 @@ TEST(UnitBakeEdit, OutputWithoutAFrameIsRefused) {
   const auto job = eval::toy_edit_job(c);
   edit::EditOutput out;
   out.edited = job.mesh;
-  try {
-    eval::bake_edit_result(job, &out);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kUsage);
-    EXPECT_NE(std::string(e.what()).find("frame"), std::string::npos) << e.what();
-  }
+  vecset::testing::expect_error([&] { eval::bake_edit_result(job, &out); }, ErrorCode::kUsage,
+                                "frame");
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "toy/cases.h"
 #include "toy/world.h"
 
@@ -45,13 +46,8 @@ TEST(UnitBenchRun, ParsesMethodLists) {
   EXPECT_EQ(eval::parse_bench_methods("all"), eval::bench_method_names());
   EXPECT_EQ(eval::parse_bench_methods("full,roundtrip,full"),
             (std::vector<std::string>{"full", "roundtrip"}));
-  try {
-    eval::parse_bench_methods("full,magic");
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kUsage);
-    EXPECT_NE(std::string(e.what()).find("magic"), std::string::npos);
-  }
+  vecset::testing::expect_error([] { eval::parse_bench_methods("full,magic"); }, ErrorCode::kUsage,
+                                "magic");
   EXPECT_THROW(eval::parse_bench_methods(","), Error);
 }
 
@@ -103,13 +99,7 @@ TEST(UnitBenchRun, SummaryMeansCommonCasesAndGoals) {
   // Another seed against the same work folder is refused (its results would mix).
   auto other = o;
   other.seed = 7;
-  try {
-    eval::run_bench(other);
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kUsage);
-    EXPECT_NE(std::string(e.what()).find("seed"), std::string::npos);
-  }
+  vecset::testing::expect_error([&] { eval::run_bench(other); }, ErrorCode::kUsage, "seed");
   // A missing pair is listed.
   stdfs::remove(fs::join(fs::join(o.work_dir, names[1]), "repaint.json"));
   EXPECT_EQ(eval::collect_bench(o)["missing"].size(), 1u);

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 
 namespace {
 namespace stdfs = std::filesystem;
@@ -33,13 +34,8 @@ std::string bench_tree() {
 }
 
 TEST(UnitEdit3d, MissingMetadataIsNamed) {
-  try {
-    eval::list_edit3d_samples("/nonexistent/edit3d");
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kNotFound);
-    EXPECT_NE(std::string(e.what()).find("metadata.json"), std::string::npos);
-  }
+  vecset::testing::expect_error([] { eval::list_edit3d_samples("/nonexistent/edit3d"); },
+                                ErrorCode::kNotFound, "metadata.json");
 }
 
 TEST(E2EEdit3d, WritesPredictionsInTheBenchmarkLayout) {

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "geometry/metrics.h"
 #include "geometry/primitives.h"
 #include "geometry/sample.h"
@@ -36,14 +37,7 @@ void write_file(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
 }
 
-ErrorCode code_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.code();
-  }
-  return ErrorCode::kRuntime;  // did not throw; callers expect something else
-}
+using vecset::testing::code_of;
 
 // Assembles a .glb from a glTF JSON document and its binary buffer (test-side, from the spec).
 std::vector<uint8_t> make_glb(json gltf, std::vector<uint8_t> bin) {

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "expect_error.h"
 #include "io/state_dict.h"
 
 namespace {
@@ -27,14 +28,7 @@ void write_raw(const std::string& path, const std::string& header, const std::st
   out << header << data;
 }
 
-ErrorCode code_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.code();
-  }
-  return ErrorCode::kRuntime;  // did not throw; callers expect something else
-}
+using vecset::testing::code_of;
 
 TEST(UnitSafeTensors, RoundTripKeepsValuesShapesAndDtypes) {
   const std::string p = tmp_path("rt.safetensors");
@@ -69,12 +63,16 @@ TEST(UnitSafeTensors, CorruptHeadersAreRejectedWithTheTensorName) {
   struct Case {
     std::string header, data, needle;
   } cases[] = {
-      {R"({"w":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", std::string(4, '\0'), "truncated"},
-      {R"({"w":{"dtype":"F33","shape":[2],"data_offsets":[0,8]}})", std::string(8, '\0'), "unknown dtype"},
-      {R"({"w":{"dtype":"F32","shape":[3],"data_offsets":[0,8]}})", std::string(8, '\0'), "shape x dtype"},
+      {R"({"w":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", std::string(4, '\0'),
+       "truncated"},
+      {R"({"w":{"dtype":"F33","shape":[2],"data_offsets":[0,8]}})", std::string(8, '\0'),
+       "unknown dtype"},
+      {R"({"w":{"dtype":"F32","shape":[3],"data_offsets":[0,8]}})", std::string(8, '\0'),
+       "shape x dtype"},
       {R"({"w":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"v":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})",
        std::string(12, '\0'), "overlap"},
-      {R"({"w":{"dtype":"F32","shape":[-2],"data_offsets":[0,8]}})", std::string(8, '\0'), "negative"},
+      {R"({"w":{"dtype":"F32","shape":[-2],"data_offsets":[0,8]}})", std::string(8, '\0'),
+       "negative"},
       {R"({"w": nope})", "", "not valid JSON"},
   };
   for (const auto& c : cases) {
@@ -124,7 +122,9 @@ TEST(UnitStateDict, StrictLoadNamesEveryBadKey) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("missing: bias [2]"), std::string::npos) << msg;
     EXPECT_NE(msg.find("unexpected: extra [1]"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("mis-shaped: weight: file has [3, 3], model expects [2, 3]"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("mis-shaped: weight: file has [3, 3], model expects [2, 3]"),
+              std::string::npos)
+        << msg;
   }
 }
 

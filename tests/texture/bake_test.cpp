@@ -10,6 +10,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "expect_error.h"
 #include "render/raycast.h"
 #include "texture/mask.h"
 
@@ -24,14 +25,7 @@ using vecset::geometry::Vec2;
 using vecset::geometry::Vec3;
 namespace tx = vecset::texture;
 
-ErrorCode code_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.code();
-  }
-  return ErrorCode::kRuntime;  // did not throw; callers expect something else
-}
+using vecset::testing::code_of;
 
 // A box [lo, hi] with n x n quads per side, welded, counter-clockwise outward.
 Mesh grid_box(const Vec3& lo, const Vec3& hi, int n) {
