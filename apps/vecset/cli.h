@@ -5,7 +5,10 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <map>
+#include <memory>
 #include <string>
+#include <vector>
 
 namespace vecset::cli {
 
@@ -27,5 +30,12 @@ struct Registrar {
 // The command group `name` (e.g. "bench") under root: created on first use, shared by the files
 // that add subcommands to it.
 CLI::App* group(CLI::App& root, const std::string& name, const std::string& description);
+
+// The single edit parameters (edit::param_specs(): --duplicate, --no-gating, ...) as options of
+// `cmd`; the values given land in `given` (name -> value; switches 1).
+using EditParamValues = std::map<std::string, double>;
+void add_edit_param_options(CLI::App* cmd, const std::shared_ptr<EditParamValues>& given);
+// The same values as command-line arguments, for child processes.
+std::vector<std::string> edit_param_args(const EditParamValues& given);
 
 }  // namespace vecset::cli

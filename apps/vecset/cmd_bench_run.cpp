@@ -36,6 +36,7 @@ struct RunArgs {
   std::string methods = "all";
   std::string json, report, work, shard;
   int jobs = 1;
+  std::shared_ptr<cli::EditParamValues> params = std::make_shared<cli::EditParamValues>();
 };
 
 std::string self_exe() {
@@ -87,6 +88,8 @@ void run_children(const RunArgs& a) {
                                      "--shard",
                                      std::to_string(k) + "/" + std::to_string(a.jobs)};
     if (a.o.texture) args.insert(args.end() - 2, "--texture");
+    const auto extra = cli::edit_param_args(*a.params);
+    args.insert(args.end() - 2, extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     argv.push_back(nullptr);
@@ -109,6 +112,7 @@ void run_children(const RunArgs& a) {
 
 void run(RunArgs a) {
   a.o.methods = eval::parse_bench_methods(a.methods);
+  a.o.edit_params = *a.params;
   fs::require_dir(a.o.cases_dir, "--cases (a folder written by `vecset bench make-toy`)");
   fs::require_dir(a.o.model_dir, "--model");
   if (a.o.work_dir.empty()) {
@@ -166,6 +170,7 @@ vecset::cli::Registrar reg("bench_run", [](CLI::App& root) {
               "bake each result and score psnr_masked / ssim_masked on the unedited pixels");
   c->add_option("--texture-size", a->o.texture_view_size, "pixels of the 16 scoring views")
       ->check(CLI::Range(32, 2048));
+  cli::add_edit_param_options(c, a->params);
   c->callback([a] {
     RunArgs args = *a;
     args.o.work_dir = a->work;

@@ -17,18 +17,20 @@ struct EditArgs {
                                                   dtype = "fp32";
   std::string frame = "auto", latent = "mean";
   uint64_t seed = 42;
-  int steps = -1, resolution = 0, tokens = 0, pruning_step = -2;
+  int resolution = 0, tokens = 0;
   int64_t surface_points = 204800;
-  double strength = -1, guidance = -1, seed_guidance = -1, gating_p = -1, seed_beta = -1,
-         seed_alpha_scale = -1;
-  int duplicate = -1, top_k = -1;
-  bool no_gating = false, no_pruning = false, full_frame_mask = false, reference_scale = false;
+  std::shared_ptr<cli::EditParamValues> params = std::make_shared<cli::EditParamValues>();
+  bool full_frame_mask = false, reference_scale = false;
   float mask_threshold = 0.5f;
   bool texture = false;
 };
 
 void run(const EditArgs& a) {
   const auto preset = edit::parse_preset(a.preset);
+  {  // parameter values are checked before any file is read
+    auto check = edit::EditParams::preset_params(preset, 1);
+    for (const auto& [name, value] : *a.params) edit::set_param(check, name, value);
+  }
   auto job = edit::load_edit_job(a.in);
   sampling::PipelineOptions po;
   po.device = sampling::parse_device(a.device);
@@ -37,20 +39,8 @@ void run(const EditArgs& a) {
   edit::EditOptions opt;
   opt.params =
       edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
-  auto& p = opt.params;
-  p.edit_seed = a.seed;
-  if (a.steps > 0) p.num_steps = a.steps;
-  if (a.strength >= 0) p.repaint_strength = a.strength;
-  if (a.guidance >= 0) p.edit_guidance = a.guidance;
-  if (a.seed_guidance >= 0) p.seeding_pass.guidance = a.seed_guidance;
-  if (a.gating_p >= 0) p.gating.cut_off_p = a.gating_p;
-  if (a.seed_beta >= 0) p.seeding.beta = a.seed_beta;
-  if (a.seed_alpha_scale >= 0) p.seeding.alpha_scale = p.gating.alpha_scale = a.seed_alpha_scale;
-  if (a.duplicate > 0) p.duplicate_editable = a.duplicate;
-  if (a.top_k > 0) p.seeding.top_k_layers = p.pruning_seeding.top_k_layers = a.top_k;
-  if (a.pruning_step >= -1) p.pruning_step = a.pruning_step;
-  p.use_gating = !a.no_gating;
-  p.use_pruning = !a.no_pruning && p.pruning_step >= 0;
+  opt.params.edit_seed = a.seed;
+  for (const auto& [name, value] : *a.params) edit::set_param(opt.params, name, value);
   opt.frame = sampling::parse_frame_mode(a.frame);
   opt.encode.seed = a.seed;
   opt.encode.surface_points = a.surface_points;
@@ -99,22 +89,10 @@ vecset::cli::Registrar reg("edit", [](CLI::App& root) {
                 "folder for token overlay, V_E/V_P meshes, side-by-side PNG");
   c->add_option("--preset", a->preset, "paper | official (docs/edit-presets.md)");
   c->add_option("--seed", a->seed, "seed of every random draw");
-  c->add_option("--steps", a->steps, "diffusion steps of the schedule");
-  c->add_option("--strength", a->strength, "RePaint start T_repaint (img2img strength)");
-  c->add_option("--guidance", a->guidance, "CFG scale of the edit loop");
-  c->add_option("--seeding-guidance", a->seed_guidance, "CFG scale of the seeding pass");
-  c->add_option("--gating-p", a->gating_p, "official gating cut-off p");
-  c->add_option("--seeding-beta", a->seed_beta, "official seeding threshold multiplier");
-  c->add_option("--alpha-scale", a->seed_alpha_scale,
-                "paper thresholds: 1 = alpha as a fraction, 0.01 = literal alpha/100");
-  c->add_option("--duplicate", a->duplicate, "copies of the editable tokens in the edit loop");
-  c->add_option("--top-k-layers", a->top_k, "informative DiT blocks used for seeding");
-  c->add_option("--pruning-step", a->pruning_step, "edit-loop step of the pruning (-1: never)");
+  cli::add_edit_param_options(c, a->params);
   c->add_flag("--texture", a->texture,
               "bake colours onto the result: the source's where the geometry is unchanged, the "
               "edited view's where it changed");
-  c->add_flag("--no-gating", a->no_gating, "ablation: editable tokens = seeds");
-  c->add_flag("--no-pruning", a->no_pruning, "ablation: skip drift-aware pruning");
   c->add_option("--mask-threshold", a->mask_threshold,
                 "share of an image patch the mask must cover for the patch to count (0.5)")
       ->check(CLI::Range(0.0f, 0.99f));

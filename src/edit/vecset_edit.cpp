@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <numeric>
 
 #include "core/error.h"
@@ -186,6 +187,103 @@ nlohmann::json EditParams::to_json() const {
           {"use_gating", use_gating},
           {"use_pruning", use_pruning},
           {"max_editable_fraction", max_editable_fraction}};
+}
+
+namespace {
+
+struct ParamEntry {
+  ParamSpec spec;
+  double min, max;
+  std::function<void(EditParams&, double)> set;
+};
+
+const std::vector<ParamEntry>& param_table() {
+  constexpr double kBig = 1e9;
+  static const std::vector<ParamEntry> table = {
+      {{"steps", "diffusion steps of the schedule", false, true},
+       1,
+       10000,
+       [](EditParams& p, double v) { p.num_steps = static_cast<int>(v); }},
+      {{"strength", "RePaint start T_repaint (img2img strength)", false, false},
+       1e-6,
+       1,
+       [](EditParams& p, double v) { p.repaint_strength = v; }},
+      {{"guidance", "CFG scale of the edit loop", false, false},
+       0,
+       kBig,
+       [](EditParams& p, double v) { p.edit_guidance = v; }},
+      {{"seeding-guidance", "CFG scale of the seeding pass", false, false},
+       0,
+       kBig,
+       [](EditParams& p, double v) { p.seeding_pass.guidance = v; }},
+      {{"gating-p", "official gating cut-off p", false, false},
+       1e-6,
+       1,
+       [](EditParams& p, double v) { p.gating.cut_off_p = v; }},
+      {{"seeding-beta", "official seeding threshold multiplier", false, false},
+       0,
+       kBig,
+       [](EditParams& p, double v) { p.seeding.beta = v; }},
+      {{"alpha-scale", "paper thresholds: 1 = alpha as a fraction, 0.01 = literal alpha/100", false,
+        false},
+       1e-9,
+       kBig,
+       [](EditParams& p, double v) { p.seeding.alpha_scale = p.gating.alpha_scale = v; }},
+      {{"duplicate", "copies of the editable tokens in the edit loop", false, true},
+       1,
+       64,
+       [](EditParams& p, double v) { p.duplicate_editable = static_cast<int>(v); }},
+      {{"top-k-layers", "informative DiT blocks used for seeding", false, true},
+       1,
+       1000,
+       [](EditParams& p, double v) {
+         p.seeding.top_k_layers = p.pruning_seeding.top_k_layers = static_cast<int>(v);
+       }},
+      {{"pruning-step", "edit-loop step of the pruning (-1: never)", false, true},
+       -1,
+       10000,
+       [](EditParams& p, double v) {
+         p.pruning_step = static_cast<int>(v);
+         if (p.pruning_step < 0) p.use_pruning = false;
+       }},
+      {{"no-gating", "ablation: editable tokens = seeds", true, false},
+       -kBig,
+       kBig,
+       [](EditParams& p, double) { p.use_gating = false; }},
+      {{"no-pruning", "ablation: skip drift-aware pruning", true, false},
+       -kBig,
+       kBig,
+       [](EditParams& p, double) { p.use_pruning = false; }},
+  };
+  return table;
+}
+
+}  // namespace
+
+const std::vector<ParamSpec>& param_specs() {
+  static const std::vector<ParamSpec> specs = [] {
+    std::vector<ParamSpec> s;
+    for (const auto& e : param_table()) s.push_back(e.spec);
+    return s;
+  }();
+  return specs;
+}
+
+void set_param(EditParams& p, const std::string& name, double value) {
+  for (const auto& e : param_table()) {
+    if (name != e.spec.name) continue;
+    VECSET_CHECK(std::isfinite(value) && value >= e.min && value <= e.max, ErrorCode::kUsage,
+                 "edit parameter ", name, ": ", value, " is out of range [", e.min, ", ", e.max,
+                 "]");
+    VECSET_CHECK(!e.spec.integer || value == std::floor(value), ErrorCode::kUsage,
+                 "edit parameter ", name, ": expected an integer, got ", value);
+    e.set(p, value);
+    return;
+  }
+  std::string known;
+  for (const auto& e : param_table())
+    known += (known.empty() ? "" : ", ") + std::string(e.spec.name);
+  fail(ErrorCode::kUsage, "unknown edit parameter '", name, "' (known: ", known, ")");
 }
 
 nlohmann::json EditResult::report() const {

@@ -68,6 +68,19 @@ struct EditParams {
   nlohmann::json to_json() const;
 };
 
+// Single parameters set on top of a preset, by the names of `vecset edit`'s options
+// ("duplicate", "no-gating", ...): one table behind the flags of `vecset edit` and `bench run`.
+struct ParamSpec {
+  const char* name;  // option name without the leading "--"
+  const char* help;
+  bool flag;     // a switch (any value turns it on) rather than a number
+  bool integer;  // a whole number
+};
+const std::vector<ParamSpec>& param_specs();
+// Sets parameter `name` of `p` to `value`; kUsage naming the parameter for an unknown name, a
+// fraction where an integer is expected or a value out of its range.
+void set_param(EditParams& p, const std::string& name, double value);
+
 struct StageTiming {
   std::string stage;
   double seconds = 0;

@@ -74,6 +74,7 @@ edit::EditOptions edit_options(const BenchRunOptions& o, sampling::Pipeline& pip
   e.params =
       edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
   e.params.edit_seed = o.seed;
+  for (const auto& [name, value] : o.edit_params) edit::set_param(e.params, name, value);
   e.frame = sampling::FrameMode::kBench;
   e.encode.surface_points = o.surface_points;
   e.encode.seed = o.seed;
@@ -229,17 +230,20 @@ std::vector<std::string> parse_bench_methods(const std::string& list) {
 }
 
 json BenchRunOptions::to_json() const {
-  return {{"cases_dir", cases_dir},
-          {"model_dir", model_dir},
-          {"seed", seed},
-          {"resolution", resolution},
-          {"mask_threshold", mask_threshold},
-          {"surface_points", surface_points},
-          {"chamfer_samples", chamfer.samples},
-          {"chamfer_voxel", chamfer.voxel},
-          {"chamfer_seed", chamfer.seed},
-          {"texture", texture},
-          {"texture_view_size", texture_view_size}};
+  json j = {{"cases_dir", cases_dir},
+            {"model_dir", model_dir},
+            {"seed", seed},
+            {"resolution", resolution},
+            {"mask_threshold", mask_threshold},
+            {"surface_points", surface_points},
+            {"chamfer_samples", chamfer.samples},
+            {"chamfer_voxel", chamfer.voxel},
+            {"chamfer_seed", chamfer.seed},
+            {"texture", texture},
+            {"texture_view_size", texture_view_size}};
+  // Recorded only when given, so that work folders of runs without overrides stay valid.
+  if (!edit_params.empty()) j["edit_params"] = edit_params;
+  return j;
 }
 
 int run_bench(const BenchRunOptions& o,

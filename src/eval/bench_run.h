@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,9 @@ struct BenchRunOptions {
   bool texture = false;
   int texture_view_size = 256;
   ChamferOptions chamfer;
+  // Single edit parameters set on top of every method's preset (edit::set_param names), before
+  // the method's own ablation settings.
+  std::map<std::string, double> edit_params;
 
   nlohmann::json to_json() const;  // what must match for a resumed run to reuse results
 };

@@ -95,5 +95,12 @@ TEST_F(E2EEditCli, MissingModelFolderIsNotFound) {
 TEST_F(E2EEditCli, UnknownPresetIsAUsageError) {
   expect_failure(run(args("cube.glb", "mask.png", "--preset fancy")), 2, "--preset");
 }
+TEST_F(E2EEditCli, BadParameterValueIsAUsageErrorBeforeAnythingIsLoaded) {
+  // Checked before the (missing) model folder is looked at.
+  expect_failure(run(args("cube.glb", "mask.png", "--duplicate 1.5")), 2,
+                 "duplicate: expected an integer");
+  expect_failure(run(args("cube.glb", "mask.png", "--strength 2")), 2,
+                 "strength: 2 is out of range");
+}
 
 }  // namespace

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "core/error.h"
+#include "expect_error.h"
 
 namespace {
 using namespace vecset;
@@ -97,13 +100,47 @@ TEST(UnitVecsetEdit, OracleOverrideSkipsSelection) {
 TEST(UnitVecsetEdit, EmptyMaskIsRejectedClearly) {
   TinySetup s;
   auto p = s.params(edit::Preset::kOfficial);
-  try {
-    edit::edit_latents(s.dit, s.scheduler, s.V, s.cond_s, s.cond_e, torch::zeros({9}), s.mask, p);
-    FAIL() << "an empty mask was accepted";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kInvalidInput);
-    EXPECT_NE(std::string(e.what()).find("selected no token"), std::string::npos) << e.what();
-  }
+  vecset::testing::expect_error(
+      [&] {
+        edit::edit_latents(s.dit, s.scheduler, s.V, s.cond_s, s.cond_e, torch::zeros({9}), s.mask,
+                           p);
+      },
+      ErrorCode::kInvalidInput, "selected no token");
+}
+
+// Single parameters on top of a preset (the flags of `vecset edit` and `bench run`).
+TEST(UnitEditParams, SetParamChangesOneFieldAndChecksItsValue) {
+  auto p = edit::EditParams::preset_params(edit::Preset::kOfficial, 21);
+  ASSERT_EQ(p.duplicate_editable, 3);
+  edit::set_param(p, "duplicate", 1);
+  EXPECT_EQ(p.duplicate_editable, 1);
+  edit::set_param(p, "strength", 0.75);
+  EXPECT_DOUBLE_EQ(p.repaint_strength, 0.75);
+  edit::set_param(p, "alpha-scale", 0.01);
+  EXPECT_DOUBLE_EQ(p.seeding.alpha_scale, 0.01);
+  EXPECT_DOUBLE_EQ(p.gating.alpha_scale, 0.01);
+  EXPECT_TRUE(p.use_pruning);
+  edit::set_param(p, "pruning-step", -1);
+  EXPECT_FALSE(p.use_pruning);
+  EXPECT_TRUE(p.use_gating);
+  edit::set_param(p, "no-gating", 1);
+  EXPECT_FALSE(p.use_gating);
+  // The rest of the preset is untouched.
+  const auto ref = edit::EditParams::preset_params(edit::Preset::kOfficial, 21);
+  EXPECT_EQ(p.edit_guidance, ref.edit_guidance);
+  EXPECT_EQ(p.seeding.beta, ref.seeding.beta);
+
+  vecset::testing::expect_error([&] { edit::set_param(p, "duplicate", 1.5); }, ErrorCode::kUsage,
+                                "duplicate: expected an integer");
+  vecset::testing::expect_error([&] { edit::set_param(p, "strength", 1.5); }, ErrorCode::kUsage,
+                                "strength: 1.5 is out of range");
+  vecset::testing::expect_error([&] { edit::set_param(p, "guidance", NAN); }, ErrorCode::kUsage,
+                                "guidance");
+  vecset::testing::expect_error([&] { edit::set_param(p, "dup", 1); }, ErrorCode::kUsage,
+                                "unknown edit parameter 'dup' (known: steps,");
+  // Every listed parameter can be set (1 is in range for each).
+  for (const auto& s : edit::param_specs())
+    EXPECT_NO_THROW(edit::set_param(p, s.name, 1)) << s.name;
 }
 
 }  // namespace

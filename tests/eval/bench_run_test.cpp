@@ -51,6 +51,18 @@ TEST(UnitBenchRun, ParsesMethodLists) {
   EXPECT_THROW(eval::parse_bench_methods(","), Error);
 }
 
+// Work folders of runs without parameter overrides keep matching; runs with them record them, so
+// a resumed run with other overrides is refused.
+TEST(UnitBenchRun, EditParamsAreRecordedOnlyWhenGiven) {
+  eval::BenchRunOptions o;
+  EXPECT_FALSE(o.to_json().contains("edit_params"));
+  o.edit_params = {{"duplicate", 1}, {"no-gating", 1}};
+  const auto j = o.to_json();
+  ASSERT_TRUE(j.contains("edit_params"));
+  EXPECT_EQ(j["edit_params"]["duplicate"], 1);
+  EXPECT_EQ(j["edit_params"].size(), 2u);
+}
+
 TEST(UnitBenchRun, SummaryMeansCommonCasesAndGoals) {
   eval::BenchRunOptions o;
   o.cases_dir = cases_dir();
