@@ -6,10 +6,12 @@
 #include <filesystem>
 #include <string>
 
+#include "core/allocator.h"
 #include "core/log.h"
 #include "core/threads.h"
 
 int main(int argc, char** argv) {
+  vecset::keep_freed_memory_for_reuse();  // as the vecset program does
   ::testing::InitGoogleTest(&argc, argv);
   torch::manual_seed(0);
   vecset::log::set_level(vecset::log::Level::kWarn);

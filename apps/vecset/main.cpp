@@ -4,6 +4,7 @@
 #include <map>
 
 #include "cli.h"
+#include "core/allocator.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/threads.h"
@@ -36,6 +37,7 @@ CLI::App* group(CLI::App& root, const std::string& name, const std::string& desc
 
 int main(int argc, char** argv) {
   using namespace vecset;
+  keep_freed_memory_for_reuse();  // before the first large tensor (core/allocator.h)
   CLI::App app{"vecset: VecSet 3D generative models and VecSet-Edit, native C++"};
   app.require_subcommand(1);
   auto& g = cli::globals();
