@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "expect_error.h"
 #include "geometry/marching.h"
 
 namespace {
@@ -175,12 +176,7 @@ TEST(UnitMarching, RejectsBadGrids) {
   ScalarGrid g;
   g.dims = {2, 2, 2};
   g.values.assign(7, 0.f);
-  try {
-    marching_cubes(g);
-    FAIL() << "expected a shape error";
-  } catch (const vecset::Error& e) {
-    EXPECT_EQ(e.code(), vecset::ErrorCode::kShape);
-  }
+  EXPECT_EQ(vecset::testing::code_of([&] { marching_cubes(g); }), vecset::ErrorCode::kShape);
 }
 
 TEST(UnitExtract, FlashLadderMatchesReference) {
@@ -276,12 +272,9 @@ TEST(UnitExtract, BoxThroughTheBandAndReferenceScale) {
 TEST(UnitExtract, RejectsNonDoublingLadder) {
   ExtractOptions opt;
   opt.resolutions = {32, 60};
-  try {
-    extract_mesh(batched([](const Vec3&) { return 0.f; }), opt);
-    FAIL() << "expected a usage error";
-  } catch (const vecset::Error& e) {
-    EXPECT_EQ(e.code(), vecset::ErrorCode::kUsage);
-  }
+  EXPECT_EQ(vecset::testing::code_of(
+                [&] { extract_mesh(batched([](const Vec3&) { return 0.f; }), opt); }),
+            vecset::ErrorCode::kUsage);
 }
 
 }  // namespace

@@ -168,7 +168,10 @@ TEST(UnitAttention, ChunkedCoreEqualsOneShot) {
        v = torch::randn({2, 3, 40, 8});
   auto full = scaled_dot_product(q, k, v, 0.35);
   auto chunked = scaled_dot_product(q, k, v, 0.35, /*max_scores=*/2 * 3 * 40 * 7);
-  EXPECT_TRUE(torch::allclose(full, chunked, 1e-6, 1e-7));
+  // Chunks change the GEMMs' row counts, so BLAS kernels may round differently (AVX-512 OpenBLAS:
+  // 3e-7 at most here): a few float ulps, not a bitwise match.
+  EXPECT_TRUE(torch::allclose(full, chunked, 1e-6, 1e-6))
+      << (full - chunked).abs().max().item<float>();
   auto ref = torch::softmax(q.matmul(k.transpose(-2, -1)) * 0.35, -1).matmul(v);
   EXPECT_TRUE(torch::allclose(full, ref, 1e-5, 1e-6));
 }

@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "io/safetensors.h"
 #include "io/state_dict.h"
 
@@ -289,13 +290,8 @@ TEST(UnitDinov2, LoadsAnHfFolderStrictly) {
                      [](const auto& kv) { return kv.first == "encoder.layer.1.mlp.fc2.bias"; }),
       sd.end());
   vecset::io::save_safetensors((dir / "model.safetensors").string(), sd);
-  try {
-    vecset::model::load_dinov2(dir.string());
-    FAIL() << "expected a throw";
-  } catch (const vecset::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("encoder.layer.1.mlp.fc2.bias"), std::string::npos)
-        << e.what();
-  }
+  vecset::testing::expect_error([&] { vecset::model::load_dinov2(dir.string()); },
+                                vecset::ErrorCode::kCorrupt, "encoder.layer.1.mlp.fc2.bias");
   stdfs::remove_all(dir);
   EXPECT_THROW(vecset::model::load_dinov2(dir.string()), vecset::Error);
 }

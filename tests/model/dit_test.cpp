@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "golden_util.h"
 #include "io/state_dict.h"
 #include "model/checkpoint.h"
@@ -115,14 +116,13 @@ TEST(UnitDit, SkipsArePairedLastInFirstOut) {
   TripoSGDiT dit(c);
   for (int i = 0; i < 7; ++i) EXPECT_EQ(bool(dit->blocks[i]->skip_linear), i > 3) << i;
   EXPECT_THROW(TripoSGDiTConfig::from_json({{"width", 8}}, "cfg.json"), vecset::Error);
-  try {
-    TripoSGDiTConfig::from_json(
-        {{"num_attention_heads", 2}, {"width", 8}, {"in_channels", 2}, {"num_layers", 2}},
-        "cfg.json");
-    FAIL() << "missing field accepted";
-  } catch (const vecset::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("cross_attention_dim"), std::string::npos);
-  }
+  vecset::testing::expect_error(
+      [] {
+        TripoSGDiTConfig::from_json(
+            {{"num_attention_heads", 2}, {"width", 8}, {"in_channels", 2}, {"num_layers", 2}},
+            "cfg.json");
+      },
+      vecset::ErrorCode::kCorrupt, "cross_attention_dim");
 }
 
 // Full-size structure on the meta device: exactly the manifest's keys, shapes and count.

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "expect_error.h"
 
 namespace {
 using vecset::sampling::FlowSampler;
@@ -159,12 +160,10 @@ TEST(UnitSampler, ShapeErrorsAreReported) {
   FlowSampler sampler([](const torch::Tensor& x, const torch::Tensor&,
                          const torch::Tensor&) { return x.slice(1, 0, 1); },
                       RectifiedFlowScheduler{});
-  try {
-    sampler.sample(torch::zeros({1, 1, 1}), small_options(2, 7.0));
-    FAIL() << "expected a throw";
-  } catch (const vecset::Error& e) {
-    EXPECT_EQ(e.code(), vecset::ErrorCode::kShape);
-  }
+  EXPECT_EQ(vecset::testing::code_of([&] {
+              sampler.sample(torch::zeros({1, 1, 1}), small_options(2, 7.0));
+            }),
+            vecset::ErrorCode::kShape);
   EXPECT_THROW(sampler.sample(torch::zeros({1, 1}), small_options(2, 7.0)), vecset::Error);
 }
 

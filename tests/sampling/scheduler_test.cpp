@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "io/safetensors.h"
 #include "sampling/golden_path.h"
 
@@ -87,13 +88,9 @@ TEST(UnitScheduler, ConfigParsingAndErrors) {
   EXPECT_EQ(c.num_train_timesteps, 500);
   EXPECT_DOUBLE_EQ(c.shift, 2.0);
   EXPECT_FALSE(c.use_dynamic_shifting);
-  try {
-    SchedulerConfig::from_json(nlohmann::json::parse(R"({"shift": "two"})"), "cfg.json");
-    FAIL() << "expected a throw";
-  } catch (const vecset::Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kCorrupt);
-    EXPECT_NE(std::string(e.what()).find("shift"), std::string::npos);
-  }
+  vecset::testing::expect_error(
+      [] { SchedulerConfig::from_json(nlohmann::json::parse(R"({"shift": "two"})"), "cfg.json"); },
+      ErrorCode::kCorrupt, "shift");
   SchedulerConfig dyn;
   dyn.use_dynamic_shifting = true;
   EXPECT_THROW(RectifiedFlowScheduler{dyn}, vecset::Error);

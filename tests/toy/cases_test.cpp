@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 
 namespace {
 using namespace vecset::toy;
@@ -140,22 +141,12 @@ TEST(UnitToyCases, ReaderRejectsOtherFormatsAndMissingFiles) {
   nlohmann::json j = vecset::fs::read_json(path, "case");
   j["format"] = "vecset-toy-case/9";
   vecset::fs::write_json_atomic(path, j);
-  try {
-    read_toy_case(dir);
-    FAIL() << "accepted format /9";
-  } catch (const vecset::Error& e) {
-    EXPECT_EQ(e.code(), vecset::ErrorCode::kCorrupt);
-    EXPECT_NE(std::string(e.what()).find("vecset-toy-case/9"), std::string::npos);
-  }
+  vecset::testing::expect_error([&] { read_toy_case(dir); }, vecset::ErrorCode::kCorrupt,
+                                "vecset-toy-case/9");
   j["format"] = "vecset-toy-case/1";
   vecset::fs::write_json_atomic(path, j);
   stdfs::remove(vecset::fs::join(dir, "mask.png"));
-  try {
-    read_toy_case(dir);
-    FAIL() << "accepted a case without its mask";
-  } catch (const vecset::Error& e) {
-    EXPECT_EQ(e.code(), vecset::ErrorCode::kNotFound);
-  }
+  EXPECT_EQ(vecset::testing::code_of([&] { read_toy_case(dir); }), vecset::ErrorCode::kNotFound);
 }
 
 TEST(UnitToyCases, DifferenceMaskDilates) {

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "expect_error.h"
 #include "toy/rng.h"
 
 namespace {
@@ -219,12 +220,7 @@ TEST(UnitToyEdits, ApplyEditValidatesItsInput) {
   EXPECT_THROW(apply_edit(s, e), vecset::Error);
   e.part = "top";
   e.scale = Vec3(3, 3, 3);  // leaves the frame
-  try {
-    apply_edit(s, e);
-    FAIL() << "accepted a target outside the frame";
-  } catch (const vecset::Error& err) {
-    EXPECT_EQ(err.code(), vecset::ErrorCode::kInvalidInput);
-  }
+  EXPECT_EQ(vecset::testing::code_of([&] { apply_edit(s, e); }), vecset::ErrorCode::kInvalidInput);
   e.kind = EditKind::kMove;
   e.part = "leg_fl";
   e.offset = Vec3(0, 0.02f, 0);
