@@ -33,6 +33,8 @@ struct Fixture {
   }
 };
 
+constexpr int kPreservationCases = 4;
+
 toy::ToyCase make_case(uint64_t k) {
   toy::CaseOptions co;
   co.image_size = 256;
@@ -131,6 +133,80 @@ TEST(E2ETinyEdit, GeometryPropertyHoldsInTheRegion) {
   const auto c = make_case(0);
   const auto g = eval::geometry_property(f.pipe, c, f.opt.encode, f.opt.extract);
   EXPECT_EQ(g.tokens, 256);
+}
+
+// RePaint in token space keeps what it is told to keep: with the tokens inside the edit region
+// as the editable set (and no pruning), the rest of the object stays within twice the
+// round-trip floor (mesh -> latent -> mesh) of the same cases.
+TEST(E2ETinyEdit, WithTheRegionsTokensTheRestStaysNearTheRoundTripFloor) {
+  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  Fixture f;
+  edit::EditOptions region = f.opt;
+  region.params.use_pruning = false;
+  region.params.duplicate_editable = 1;
+  double kept = 0, floor = 0;
+  for (int k = 0; k < kPreservationCases; ++k) {
+    const auto c = make_case(k);
+    region.editable_override = [&c](const sampling::EncodedMesh& enc) {
+      return eval::tokens_inside(c.region_mesh, eval::points_of(enc.query_points),
+                                 1.f / toy::kModelScale);
+    };
+    const auto e =
+        eval::score_toy_edit(c, edit::run_edit(f.pipe, eval::toy_edit_job(c), region).edited);
+    const auto r =
+        eval::score_toy_edit(c, eval::toy_roundtrip(f.pipe, c, f.opt.encode, f.opt.extract));
+    ASSERT_TRUE(std::isfinite(e.kept.chamfer) && std::isfinite(r.kept.chamfer)) << c.name;
+    std::printf(
+        "%s %s: unedited part %.4f, round-trip floor %.4f; in-region to target %.4f (source "
+        "%.4f)\n",
+        c.name.c_str(), c.edit.description.c_str(), e.kept.chamfer, r.kept.chamfer, e.moved.chamfer,
+        e.untouched.chamfer);
+    kept += e.kept.chamfer;
+    floor += r.kept.chamfer;
+  }
+  EXPECT_LT(kept, 2.0 * floor);
+}
+
+// The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model).
+bool model_follows_the_image(std::string* why) {
+  const std::string path = kTiny + "/eval.json";
+  if (!fs::exists(path)) {
+    *why = path + " is missing";
+    return false;
+  }
+  const auto j = fs::read_json(path, "tiny-model evaluation");
+  const bool ok = j.at("bars").value("image_to_3d_must_0.04", false);
+  if (!ok)
+    *why = "the model's image-to-3D Chamfer is " +
+           std::to_string(j.value("image_to_3d_chamfer", -1.0)) +
+           " (bar 0.04): its image-following error exceeds the size of the toy edits";
+  return ok;
+}
+
+// The acceptance properties of the edit with the method's own selection: outside the region the
+// result stays near the round-trip floor, inside it moves towards the target. They hold only for
+// a model that follows its condition image (image-to-3D Chamfer <= 0.04); for one that does not,
+// the regenerated tokens land nearer the model's own guess than the target, and the test says so
+// instead of asserting (docs/benchmarks.md, "What the tiny model can show").
+TEST(E2ETinyEdit, OutsideStaysNearTheFloorAndInsideMovesTowardsTheTarget) {
+  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  std::string why;
+  if (!model_follows_the_image(&why)) GTEST_SKIP() << why;
+  Fixture f;
+  double kept = 0, floor = 0, moved = 0, untouched = 0;
+  for (int k = 0; k < kPreservationCases; ++k) {
+    const auto c = make_case(k);
+    const auto e =
+        eval::score_toy_edit(c, edit::run_edit(f.pipe, eval::toy_edit_job(c), f.opt).edited);
+    const auto r =
+        eval::score_toy_edit(c, eval::toy_roundtrip(f.pipe, c, f.opt.encode, f.opt.extract));
+    kept += e.kept.chamfer;
+    floor += r.kept.chamfer;
+    moved += e.moved.chamfer;
+    untouched += e.untouched.chamfer;
+  }
+  EXPECT_LT(kept, 2.0 * floor);
+  EXPECT_LT(moved, untouched);
 }
 
 }  // namespace
