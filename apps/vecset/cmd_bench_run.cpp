@@ -21,6 +21,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "edit/vecset_edit.h"
 #include "eval/bench_run.h"
 #include "eval/edit3d.h"
 #include "eval/toy_edit.h"
@@ -113,6 +114,7 @@ void run_children(const RunArgs& a) {
 void run(RunArgs a) {
   a.o.methods = eval::parse_bench_methods(a.methods);
   a.o.edit_params = *a.params;
+  edit::check_params(edit::Preset::kOfficial, a.o.edit_params);  // before any shard starts
   fs::require_dir(a.o.cases_dir, "--cases (a folder written by `vecset bench make-toy`)");
   fs::require_dir(a.o.model_dir, "--model");
   if (a.o.work_dir.empty()) {

@@ -27,10 +27,7 @@ struct EditArgs {
 
 void run(const EditArgs& a) {
   const auto preset = edit::parse_preset(a.preset);
-  {  // parameter values are checked before any file is read
-    auto check = edit::EditParams::preset_params(preset, 1);
-    for (const auto& [name, value] : *a.params) edit::set_param(check, name, value);
-  }
+  edit::check_params(preset, *a.params);  // before any file is read
   auto job = edit::load_edit_job(a.in);
   sampling::PipelineOptions po;
   po.device = sampling::parse_device(a.device);
@@ -40,7 +37,7 @@ void run(const EditArgs& a) {
   opt.params =
       edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
   opt.params.edit_seed = a.seed;
-  for (const auto& [name, value] : *a.params) edit::set_param(opt.params, name, value);
+  edit::set_params(opt.params, *a.params);
   opt.frame = sampling::parse_frame_mode(a.frame);
   opt.encode.seed = a.seed;
   opt.encode.surface_points = a.surface_points;

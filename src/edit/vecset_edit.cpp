@@ -286,6 +286,15 @@ void set_param(EditParams& p, const std::string& name, double value) {
   fail(ErrorCode::kUsage, "unknown edit parameter '", name, "' (known: ", known, ")");
 }
 
+void set_params(EditParams& p, const std::map<std::string, double>& values) {
+  for (const auto& [name, value] : values) set_param(p, name, value);
+}
+
+void check_params(Preset preset, const std::map<std::string, double>& values) {
+  auto p = EditParams::preset_params(preset, 1);
+  set_params(p, values);
+}
+
 nlohmann::json EditResult::report() const {
   nlohmann::json t = nlohmann::json::object();
   double total = 0;

@@ -14,6 +14,7 @@
 #include <torch/torch.h>
 
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -80,6 +81,10 @@ const std::vector<ParamSpec>& param_specs();
 // Sets parameter `name` of `p` to `value`; kUsage naming the parameter for an unknown name, a
 // fraction where an integer is expected or a value out of its range.
 void set_param(EditParams& p, const std::string& name, double value);
+// set_param for each (name, value), in name order.
+void set_params(EditParams& p, const std::map<std::string, double>& values);
+// Throws as set_param would, without a model at hand (checked on a preset of one block).
+void check_params(Preset preset, const std::map<std::string, double>& values);
 
 struct StageTiming {
   std::string stage;

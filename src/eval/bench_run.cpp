@@ -74,7 +74,7 @@ edit::EditOptions edit_options(const BenchRunOptions& o, sampling::Pipeline& pip
   e.params =
       edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
   e.params.edit_seed = o.seed;
-  for (const auto& [name, value] : o.edit_params) edit::set_param(e.params, name, value);
+  edit::set_params(e.params, o.edit_params);
   e.frame = sampling::FrameMode::kBench;
   e.encode.surface_points = o.surface_points;
   e.encode.seed = o.seed;
@@ -251,6 +251,8 @@ int run_bench(const BenchRunOptions& o,
   VECSET_CHECK(o.shards >= 1 && o.shard >= 0 && o.shard < o.shards, ErrorCode::kUsage,
                "bench shard ", o.shard, " of ", o.shards, " does not exist");
   VECSET_CHECK(!o.methods.empty(), ErrorCode::kUsage, "bench run: no method");
+  // A bad value would otherwise become every pair's recorded error.
+  edit::check_params(edit::Preset::kOfficial, o.edit_params);
   const auto names = toy::list_toy_cases(o.cases_dir);
   check_run_folder(o);
   std::vector<std::pair<size_t, std::string>> todo;

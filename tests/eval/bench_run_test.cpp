@@ -6,6 +6,7 @@
 
 #include <filesystem>
 
+#include "cli_run.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "expect_error.h"
@@ -53,7 +54,7 @@ TEST(UnitBenchRun, ParsesMethodLists) {
 
 // Work folders of runs without parameter overrides keep matching; runs with them record them, so
 // a resumed run with other overrides is refused.
-TEST(UnitBenchRun, EditParamsAreRecordedOnlyWhenGiven) {
+TEST(UnitBenchRun, EditParamsAreCheckedFirstAndRecordedOnlyWhenGiven) {
   eval::BenchRunOptions o;
   EXPECT_FALSE(o.to_json().contains("edit_params"));
   o.edit_params = {{"duplicate", 1}, {"no-gating", 1}};
@@ -61,6 +62,15 @@ TEST(UnitBenchRun, EditParamsAreRecordedOnlyWhenGiven) {
   ASSERT_TRUE(j.contains("edit_params"));
   EXPECT_EQ(j["edit_params"]["duplicate"], 1);
   EXPECT_EQ(j["edit_params"].size(), 2u);
+  // A bad value stops the run before anything is written.
+  o.cases_dir = cases_dir();
+  o.model_dir = "/nonexistent/model";
+  o.work_dir = tmp_dir("work_bad_params");
+  stdfs::remove_all(o.work_dir);
+  o.methods = {"full-official"};
+  o.edit_params = {{"duplicate", 0}};
+  vecset::testing::expect_error([&] { eval::run_bench(o); }, ErrorCode::kUsage, "duplicate");
+  EXPECT_FALSE(fs::exists(o.work_dir));
 }
 
 TEST(UnitBenchRun, SummaryMeansCommonCasesAndGoals) {
@@ -115,6 +125,18 @@ TEST(UnitBenchRun, SummaryMeansCommonCasesAndGoals) {
   // A missing pair is listed.
   stdfs::remove(fs::join(fs::join(o.work_dir, names[1]), "repaint.json"));
   EXPECT_EQ(eval::collect_bench(o)["missing"].size(), 1u);
+}
+
+// The same check at the command line, before any shard process starts: exit 2, nothing written.
+TEST(E2EBenchRunCli, BadEditParameterIsAUsageErrorBeforeAnyShardStarts) {
+  const std::string json = tmp_dir("cli_bad_params") + "/bench.json";
+  const auto r = vecset::testing::run_vecset("bench run --cases " + cases_dir() +
+                                             " --methods full-official --jobs 2 --json " + json +
+                                             " --duplicate 0");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("edit parameter duplicate: 0 is out of range"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(json + ".work"));
+  EXPECT_FALSE(fs::exists(json));
 }
 
 }  // namespace
