@@ -135,6 +135,38 @@ TEST(E2ETinyEdit, GeometryPropertyHoldsInTheRegion) {
   EXPECT_EQ(g.tokens, 256);
 }
 
+// An edit and the round trip of the same encoding on the first kPreservationCases held-out
+// cases, summed. `oracle`: V_E is the tokens inside the true edit region.
+struct Sums {
+  double kept = 0, floor = 0, moved = 0, untouched = 0;
+};
+Sums edit_against_floor(Fixture& f, edit::EditOptions opt, bool oracle) {
+  Sums sum;
+  for (int k = 0; k < kPreservationCases; ++k) {
+    const auto c = make_case(k);
+    if (oracle)
+      opt.editable_override = [&c](const sampling::EncodedMesh& enc) {
+        return eval::tokens_inside(c.region_mesh, eval::points_of(enc.query_points),
+                                   1.f / toy::kModelScale);
+      };
+    const auto e =
+        eval::score_toy_edit(c, edit::run_edit(f.pipe, eval::toy_edit_job(c), opt).edited);
+    const auto r =
+        eval::score_toy_edit(c, eval::toy_roundtrip(f.pipe, c, f.opt.encode, f.opt.extract));
+    EXPECT_TRUE(std::isfinite(e.kept.chamfer) && std::isfinite(r.kept.chamfer)) << c.name;
+    std::printf(
+        "%s %s: unedited part %.4f, round-trip floor %.4f; in-region to target %.4f (source "
+        "%.4f)\n",
+        c.name.c_str(), c.edit.description.c_str(), e.kept.chamfer, r.kept.chamfer, e.moved.chamfer,
+        e.untouched.chamfer);
+    sum.kept += e.kept.chamfer;
+    sum.floor += r.kept.chamfer;
+    sum.moved += e.moved.chamfer;
+    sum.untouched += e.untouched.chamfer;
+  }
+  return sum;
+}
+
 // RePaint in token space keeps what it is told to keep: with the tokens inside the edit region
 // as the editable set (and no pruning), the rest of the object stays within twice the
 // round-trip floor (mesh -> latent -> mesh) of the same cases.
@@ -144,27 +176,8 @@ TEST(E2ETinyEdit, WithTheRegionsTokensTheRestStaysNearTheRoundTripFloor) {
   edit::EditOptions region = f.opt;
   region.params.use_pruning = false;
   region.params.duplicate_editable = 1;
-  double kept = 0, floor = 0;
-  for (int k = 0; k < kPreservationCases; ++k) {
-    const auto c = make_case(k);
-    region.editable_override = [&c](const sampling::EncodedMesh& enc) {
-      return eval::tokens_inside(c.region_mesh, eval::points_of(enc.query_points),
-                                 1.f / toy::kModelScale);
-    };
-    const auto e =
-        eval::score_toy_edit(c, edit::run_edit(f.pipe, eval::toy_edit_job(c), region).edited);
-    const auto r =
-        eval::score_toy_edit(c, eval::toy_roundtrip(f.pipe, c, f.opt.encode, f.opt.extract));
-    ASSERT_TRUE(std::isfinite(e.kept.chamfer) && std::isfinite(r.kept.chamfer)) << c.name;
-    std::printf(
-        "%s %s: unedited part %.4f, round-trip floor %.4f; in-region to target %.4f (source "
-        "%.4f)\n",
-        c.name.c_str(), c.edit.description.c_str(), e.kept.chamfer, r.kept.chamfer, e.moved.chamfer,
-        e.untouched.chamfer);
-    kept += e.kept.chamfer;
-    floor += r.kept.chamfer;
-  }
-  EXPECT_LT(kept, 2.0 * floor);
+  const Sums s = edit_against_floor(f, region, /*oracle=*/true);
+  EXPECT_LT(s.kept, 2.0 * s.floor);
 }
 
 // The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model).
@@ -193,20 +206,9 @@ TEST(E2ETinyEdit, OutsideStaysNearTheFloorAndInsideMovesTowardsTheTarget) {
   std::string why;
   if (!model_follows_the_image(&why)) GTEST_SKIP() << why;
   Fixture f;
-  double kept = 0, floor = 0, moved = 0, untouched = 0;
-  for (int k = 0; k < kPreservationCases; ++k) {
-    const auto c = make_case(k);
-    const auto e =
-        eval::score_toy_edit(c, edit::run_edit(f.pipe, eval::toy_edit_job(c), f.opt).edited);
-    const auto r =
-        eval::score_toy_edit(c, eval::toy_roundtrip(f.pipe, c, f.opt.encode, f.opt.extract));
-    kept += e.kept.chamfer;
-    floor += r.kept.chamfer;
-    moved += e.moved.chamfer;
-    untouched += e.untouched.chamfer;
-  }
-  EXPECT_LT(kept, 2.0 * floor);
-  EXPECT_LT(moved, untouched);
+  const Sums s = edit_against_floor(f, f.opt, /*oracle=*/false);
+  EXPECT_LT(s.kept, 2.0 * s.floor);
+  EXPECT_LT(s.moved, s.untouched);
 }
 
 }  // namespace
