@@ -25,7 +25,7 @@ double num(const nlohmann::json& j, const char* key) {
 struct EvalArgs {
   std::string model, json, sheet;
   train::TinyEvalOptions o;
-  bool no_generation = false, no_locality = false;
+  bool no_generation = false, no_sampling = false, no_locality = false;
 };
 
 vecset::cli::Registrar reg("eval", [](CLI::App& root) {
@@ -47,12 +47,15 @@ vecset::cli::Registrar reg("eval", [](CLI::App& root) {
   t->add_option("--tokens", a->o.num_tokens, "latent tokens (as trained)");
   t->add_option("--surface-points", a->o.surface_points, "VAE encoder input points (as trained)");
   t->add_flag("--no-generation", a->no_generation, "VAE figures only");
+  t->add_flag("--no-sampling", a->no_sampling,
+              "no image-to-3D sampling: VAE, token locality and conditioning gaps only (fast)");
   t->add_flag("--no-locality", a->no_locality, "skip the token locality figure");
   t->callback([a] {
     if (cli::globals().threads <= 0) set_cpu_threads(2);
     fs::check_not_input(a->json, {a->model});
     train::TinyEvalOptions o = a->o;
     o.generation = !a->no_generation;
+    o.sampling = !a->no_sampling;
     o.locality = !a->no_locality;
     Image sheet;
     auto j = train::evaluate_tiny(a->model, o, a->sheet.empty() ? nullptr : &sheet);
@@ -66,6 +69,9 @@ vecset::cli::Registrar reg("eval", [](CLI::App& root) {
       std::printf("  token_locality %.3f (shuffled %.3f, chance %.3f)",
                   num(j["token_locality"], "mean_hit"), num(j["token_locality"], "mean_shuffled"),
                   num(j["token_locality"], "chance"));
+    if (j.contains("condition_gaps"))
+      std::printf("  cond_gap %.4f  pos_gap %.4f", num(j["condition_gaps"], "cond_gap"),
+                  num(j["condition_gaps"], "pos_gap"));
     std::printf("\nwrote %s\n", a->json.c_str());
   });
 });

@@ -166,6 +166,28 @@ vecset::cli::Registrar reg("train", [](CLI::App& root) {
   t->add_option("--latent-draws", to->latent_draws, "encodings per training shape");
   t->add_option("--cond-drop", to->cond_drop, "probability of the all-zero condition");
   t->add_option("--export-dtype", to->export_dtype, "f32 or f16");
+  t->add_option("--pos-init", to->pos_init,
+                "encoder position table: normal (N(0, 0.02)) or sincos (2-D sin-cos, trainable)");
+  t->add_option("--ema-decay", to->ema_decay,
+                "keep an EMA of the weights with this decay and export it (0: off)");
+  t->add_option("--schedule", to->schedule_kind,
+                "cosine (decay over --steps) or constant (after warm-up; see --cooldown)");
+  t->add_option("--cooldown", to->cooldown,
+                "constant schedule: final updates of linear decay to the floor");
+  t->add_option("--min-lr-ratio", to->min_lr_ratio, "final lr as a fraction of the peak");
+  t->add_option("--align-weight", to->align_weight,
+                "weight of the cross-attention alignment loss (0: off; a trained aid, "
+                "docs/training.md)");
+  t->add_option("--align-head", to->align_head, "the head per block the alignment loss trains");
+  t->add_option("--align-sigma-min", to->align_sigma_min, "alignment loss noise gate, lower end");
+  t->add_option("--align-sigma-max", to->align_sigma_max, "alignment loss noise gate, upper end");
+  t->add_option("--align-std", to->align_std, "alignment target width (patches)");
+  t->add_option("--init-from", to->init_from,
+                "start the DiT and encoder from this model folder (fresh optimizer)");
+  t->add_option("--encoder-pretrain-steps", to->encoder_pretrain_steps,
+                "pre-train the image encoder on per-patch occupancy first (0: off)");
+  t->add_flag("--freeze-encoder", to->freeze_encoder,
+              "keep the image encoder as it starts (pre-trained or --init-from)");
   t->callback([to, tdata, tout, tvae, tresume, tsteps] {
     default_threads();
     train::DitTrainOptions o = *to;

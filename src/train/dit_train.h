@@ -10,6 +10,32 @@
 // Latents: each training shape is encoded `latent_draws` times (different surface subsets and
 // tokens); an update draws one posterior sample x0 = mean + std * eps of one draw per item.
 //
+// Training aids, each off by default (the recipe of the first vecset-tiny) and switchable:
+//   pos_init "sincos"   the encoder's position table starts as a 2-D sin-cos table (CLS row 0)
+//                       instead of N(0, 0.02); it stays trainable
+//   ema_decay > 0       an EMA of the DiT and encoder weights is kept (checkpoint keys
+//                       "ema.transformer.*", "ema.image_encoder.*") and is what model/ exports;
+//                       validation figures are those of the exported weights
+//   schedule "constant" lr constant after warm-up, the last `cooldown` updates decay linearly
+//   align_weight > 0    an auxiliary loss on one cross-attention head per DiT block
+//                       (align_head): cross-entropy between that head's attention over the image
+//                       patches and a Gaussian (align_std patches) around the front projection of
+//                       each latent token's VAE query point, on conditioned rows whose sigma lies
+//                       in [align_sigma_min, align_sigma_max]. This trains locality; it is not
+//                       emergent, and evaluation reports the other heads separately.
+//   init_from DIR       the DiT and encoder start from a model folder's transformer/ and
+//                       image_encoder_dinov2/ (fresh optimizer moments; use a warm-up)
+//   encoder_pretrain_steps > 0
+//                       before the first update of a fresh run, the encoder is pre-trained on the
+//                       per-patch occupancy of the training shapes' analytic SDF
+//                       (train/encoder_pretrain.h; figures in <run>/encoder_pretrain.json)
+//   freeze_encoder      the encoder's weights stay as they start (pre-trained or loaded)
+//
+// Conditioning gaps (every checkpoint, on the validation shapes, at sigma 0.5 and 0.7): the
+// velocity MSE with (i) the true image, (ii) the true image with its patch tiles permuted, (iii)
+// another shape's image, (iv) the all-zero condition. cond_gap = (iii) - (i) says how much the
+// image is used; pos_gap = (ii) - (i) how much its layout is.
+//
 // Outputs in the run folder: checkpoint.safetensors, loss.csv, loss.png, latents.safetensors (the
 // encoded training set, reused on resume) and model/ (the complete TripoSG-layout folder: vae/
 // from the VAE folder, transformer/, image_encoder_dinov2/, feature_extractor_dinov2/,
@@ -18,8 +44,10 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -55,17 +83,37 @@ struct DitTrainOptions {
   int64_t log_every = 10;
   int64_t val_shapes = 16;
   std::string export_dtype = "f16";
+  // Training aids (see the header comment); the defaults are the original recipe.
+  std::string pos_init = "normal";       // "normal" | "sincos"
+  double ema_decay = 0.0;                // 0: off
+  std::string schedule_kind = "cosine";  // "cosine" | "constant"
+  int64_t cooldown = 0;                  // constant schedule: updates of linear decay at the end
+  double align_weight = 0.0;             // 0: off
+  int64_t align_head = 0;
+  // The gate covers where the edit reads cross-attention: Token Seeding at sigma 0.02-0.5 and
+  // pruning near 0.8 (strengths 0.5 and 0.9 in docs/edit-presets.md).
+  double align_sigma_min = 0.0;
+  double align_sigma_max = 0.85;
+  double align_std = 0.75;  // patches
+  std::string init_from;    // model folder; empty: random initialisation
+  int64_t encoder_pretrain_steps =
+      0;                        // > 0: pre-train the encoder first (train/encoder_pretrain.h)
+  bool freeze_encoder = false;  // the encoder is not trained with the DiT
 
   DitTrainOptions();
+  void check() const;  // kUsage naming the field
   nlohmann::json to_json() const;
   static DitTrainOptions from_json(const nlohmann::json& j);
-  LrSchedule schedule() const { return {lr, warmup, steps, min_lr_ratio}; }
+  LrSchedule schedule() const {
+    return {lr, warmup, steps, min_lr_ratio, schedule_kind == "constant", cooldown};
+  }
 };
 
 struct LatentSet {
   torch::Tensor mean;    // [S, D, T, C] float32
   torch::Tensor logvar;  // [S, D, T, C]
   torch::Tensor pixels;  // [S, 3, h, w] float32, preprocessed condition images
+  torch::Tensor points;  // [S, D, T, 3] float32, the VAE query point of every token
 };
 
 // Encodes every shape of `data` (NoGrad) and preprocesses its image.
@@ -81,12 +129,35 @@ struct DitBatch {
   torch::Tensor target;  // [B, T, C] x0 - eps
   torch::Tensor pixels;  // [B, 3, h, w]
   torch::Tensor keep;    // [B] float 1 (conditional) / 0 (dropped)
+  torch::Tensor sigma;   // [B]
+  torch::Tensor points;  // [B, T, 3] the tokens' query points
 };
 DitBatch make_dit_batch(const LatentSet& set, const DitTrainOptions& o, uint64_t seed);
 
-// MSE of the velocity; `encoder` produces the condition from batch.pixels.
-torch::Tensor dit_loss(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder,
-                       const DitBatch& b);
+struct DitLoss {
+  torch::Tensor total;  // flow + align_weight * align
+  double flow = 0;      // velocity MSE
+  double align = NAN;   // alignment cross-entropy (NaN when off or no row in the gate)
+};
+// MSE of the velocity; `encoder` produces the condition from batch.pixels. With
+// o.align_weight > 0 the alignment term is added (see the header comment).
+DitLoss dit_loss(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder, const DitBatch& b,
+                 const DitTrainOptions& o);
+
+// Token targets of the alignment loss: [B, T, P] over the encoder's patch grid.
+torch::Tensor alignment_targets(const torch::Tensor& points, const DitTrainOptions& o);
+
+struct ConditionGaps {
+  double mse_true = NAN, mse_permuted = NAN, mse_other = NAN, mse_zero = NAN;
+  double cond_gap() const { return mse_other - mse_true; }
+  double pos_gap() const { return mse_permuted - mse_true; }
+  nlohmann::json to_json() const;
+};
+// The four velocity MSEs on encoded latents x0 [B, T, C] with their images pixels [B, 3, h, w]
+// (B >= 2; "other" pairs item i with image i + 1), averaged over `sigmas`.
+ConditionGaps condition_gaps(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder,
+                             const torch::Tensor& x0, const torch::Tensor& pixels,
+                             const std::vector<double>& sigmas, uint64_t seed);
 
 // Builds both modules (seeded) for a VAE config.
 void make_dit_modules(const DitTrainOptions& o, model::TripoSGDiT* dit,

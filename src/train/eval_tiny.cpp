@@ -19,6 +19,8 @@
 #include "toy/samples.h"
 #include "toy/view.h"
 #include "toy/world.h"
+#include "train/dit_train.h"
+#include "train/image_tokens.h"
 #include "train/toy_data.h"
 #include "train/vae_train.h"
 
@@ -35,6 +37,7 @@ nlohmann::json TinyEvalOptions::to_json() const {
           {"num_tokens", num_tokens},
           {"surface_points", surface_points},
           {"floor_truncation", floor_truncation},
+          {"sampling", sampling},
           {"locality_sigmas", locality_sigmas}};
 }
 
@@ -82,7 +85,8 @@ Summary summarise(const std::vector<double>& v) {
   return s;
 }
 
-// Collects the argmax image patch per latent token for every cross-attention tap.
+// Collects the argmax image patch per latent token for every cross-attention tap: of the head
+// mean (what Token Seeding reads) and of each head.
 class TopPatchObserver : public model::AttentionObserver {
  public:
   TopPatchObserver() { cond_batch_index = -1; }
@@ -91,8 +95,11 @@ class TopPatchObserver : public model::AttentionObserver {
       return;
     auto A = edit::cross_probs_mean(tap);  // [N, P]
     top[tap.block] = A.argmax(1);
+    auto per_head = model::attention_probs(tap)[0];                    // [H, 1 + N, 1 + P]
+    top_head[tap.block] = per_head.slice(1, 1).slice(2, 1).argmax(2);  // [H, N]
   }
   std::map<int, torch::Tensor> top;
+  std::map<int, torch::Tensor> top_head;
 };
 
 }  // namespace
@@ -148,7 +155,9 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
   std::vector<Image> cells;
   // Locality accumulators: per sigma, per block.
   std::map<double, std::map<int, std::array<double, 3>>> loc;  // hits, shuffled hits, tokens
+  std::map<int, std::array<double, 2>> loc_head;  // per head over sigmas and blocks: hits, tokens
   double chance_sum = 0, chance_n = 0;
+  std::vector<torch::Tensor> gap_latents, gap_pixels;  // encoded latents and images, for the gaps
   toy::View front, side;
   front.width = front.height = o.sheet_cell;
   side = front;
@@ -195,21 +204,25 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
       std::memcpy(img.data.data(), u8.data_ptr<float>(), img.data.size() * sizeof(float));
       auto pix = processor.preprocess(img);  // [1, 3, h, w]
       auto cond = encoder->forward(pix);     // [1, 1 + P, D]
-      sampling::VelocityFn fn = [&](const torch::Tensor& x, const torch::Tensor& t,
-                                    const torch::Tensor& c) { return dit->forward(x, t, c); };
-      sampling::FlowSampler sampler(fn, sampling::RectifiedFlowScheduler(sched_config));
-      sampling::SamplerOptions so;
-      so.num_steps = o.steps;
-      so.guidance_scale = o.guidance;
-      so.seed = toy::mix_seed(o.sample_seed, seed);
-      so.num_tokens = o.num_tokens;
-      so.channels = C;
-      auto latents = sampler.sample(cond, so);
-      generated = decode_mesh(*vae, latents, o.ladder);
-      gen_b[i] = to_bench(generated);
-      const double cd = chamfer_or_nan(truth_b[i], gen_b[i], seed);
-      gen_cd.push_back(cd);
-      entry["image_to_3d_chamfer"] = cd;
+      gap_latents.push_back(post.mean);
+      gap_pixels.push_back(pix);
+      if (o.sampling) {
+        sampling::VelocityFn fn = [&](const torch::Tensor& x, const torch::Tensor& t,
+                                      const torch::Tensor& c) { return dit->forward(x, t, c); };
+        sampling::FlowSampler sampler(fn, sampling::RectifiedFlowScheduler(sched_config));
+        sampling::SamplerOptions so;
+        so.num_steps = o.steps;
+        so.guidance_scale = o.guidance;
+        so.seed = toy::mix_seed(o.sample_seed, seed);
+        so.num_tokens = o.num_tokens;
+        so.channels = C;
+        auto latents = sampler.sample(cond, so);
+        generated = decode_mesh(*vae, latents, o.ladder);
+        gen_b[i] = to_bench(generated);
+        const double cd = chamfer_or_nan(truth_b[i], gen_b[i], seed);
+        gen_cd.push_back(cd);
+        entry["image_to_3d_chamfer"] = cd;
+      }
 
       if (o.locality) {
         // Projections of the tokens' query points onto the processed image's patch grid.
@@ -217,16 +230,13 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
         const int p = static_cast<int>(encoder->config().patch_size);
         const int gw = geo.out_w / p, gh = geo.out_h / p;
         const int64_t T = qpts.size(1);
+        auto cells_t = patch_cells(project_to_patches(qpts[0], geo, image_size, p), gw, gh)
+                           .contiguous();  // [T, 2] (column, row)
+        const int64_t* cp = cells_t.data_ptr<int64_t>();
         std::vector<int> prow(T), pcol(T);
-        auto q = qpts[0].contiguous();
-        const float* qp = q.data_ptr<float>();
         for (int64_t k = 0; k < T; ++k) {
-          const double u = (qp[3 * k] + 1.0) * 0.5 * image_size;      // image x = world +X
-          const double v = (1.0 - qp[3 * k + 1]) * 0.5 * image_size;  // image y down = world -Y
-          const double ru = u * geo.resized_w / geo.in_w - geo.crop_left;
-          const double rv = v * geo.resized_h / geo.in_h - geo.crop_top;
-          pcol[k] = std::clamp(static_cast<int>(std::floor(ru / p)), 0, gw - 1);
-          prow[k] = std::clamp(static_cast<int>(std::floor(rv / p)), 0, gh - 1);
+          pcol[k] = static_cast<int>(cp[2 * k]);
+          prow[k] = static_cast<int>(cp[2 * k + 1]);
           int cells_near = 0;
           for (int dr = -1; dr <= 1; ++dr)
             for (int dc = -1; dc <= 1; ++dc) {
@@ -255,6 +265,20 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
               a[0] += std::max(std::abs(r - prow[k]), std::abs(c - pcol[k])) <= 1;
               a[1] += std::max(std::abs(r - prow[perm[k]]), std::abs(c - pcol[perm[k]])) <= 1;
               a[2] += 1;
+            }
+          }
+          for (auto& [block, top] : obs.top_head) {
+            auto t = top.contiguous();  // [H, T]
+            const int64_t H = t.size(0);
+            const int64_t* tp = t.data_ptr<int64_t>();
+            for (int64_t h = 0; h < H; ++h) {
+              auto& a = loc_head[int(h)];
+              for (int64_t k = 0; k < T; ++k) {
+                const int64_t cell = tp[h * T + k];
+                const int r = int(cell / gw), c = int(cell % gw);
+                a[0] += std::max(std::abs(r - prow[k]), std::abs(c - pcol[k])) <= 1;
+                a[1] += 1;
+              }
             }
           }
         }
@@ -305,16 +329,18 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
   bars["vae_roundtrip_must_0.02"] = sv.mean <= 0.02 && sv.failed == 0;
   if (gen) {
     std::vector<double> shuffled;
-    for (int i = 0; i < o.count; ++i)
+    for (int i = 0; i < o.count && o.sampling; ++i)
       shuffled.push_back(chamfer_or_nan(truth_b[(i + 1) % o.count], gen_b[i], 9000 + i));
     const Summary sg = summarise(gen_cd), ss = summarise(shuffled);
-    out["image_to_3d_chamfer"] = sg.mean;
-    out["image_to_3d"] = sg.to_json();
-    out["shuffled_pair_chamfer"] = ss.mean;
-    out["image_to_3d_over_shuffled"] = sg.mean / ss.mean;
-    bars["image_to_3d_goal_0.02"] = sg.mean <= 0.02;
-    bars["image_to_3d_must_0.04"] = sg.mean <= 0.04 && sg.failed == 0;
-    bars["image_to_3d_under_half_shuffled"] = sg.mean < 0.5 * ss.mean;
+    if (o.sampling) {
+      out["image_to_3d_chamfer"] = sg.mean;
+      out["image_to_3d"] = sg.to_json();
+      out["shuffled_pair_chamfer"] = ss.mean;
+      out["image_to_3d_over_shuffled"] = sg.mean / ss.mean;
+      bars["image_to_3d_goal_0.02"] = sg.mean <= 0.02;
+      bars["image_to_3d_must_0.04"] = sg.mean <= 0.04 && sg.failed == 0;
+      bars["image_to_3d_under_half_shuffled"] = sg.mean < 0.5 * ss.mean;
+    }
     if (o.locality && chance_n > 0) {
       nlohmann::json lj;
       lj["chance"] = chance_sum / chance_n;
@@ -340,7 +366,16 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
       lj["mean_hit"] = n_all ? mean_all / n_all : NAN;
       lj["mean_shuffled"] = n_all ? shuf_all / n_all : NAN;
       lj["best_block_hit"] = best;
+      nlohmann::json heads = nlohmann::json::object();
+      for (auto& [h, a] : loc_head) heads[std::to_string(h)] = a[0] / a[1];
+      lj["per_head_hit"] = heads;  // each head's own argmax, mean over sigmas and blocks
       out["token_locality"] = lj;
+    }
+    if (gap_latents.size() >= 2) {
+      // The conditioning gaps of the trainer (train/dit_train.h) on these held-out shapes.
+      const auto g = condition_gaps(*dit, *encoder, torch::cat(gap_latents, 0),
+                                    torch::cat(gap_pixels, 0), {0.5, 0.7}, o.sample_seed + 11);
+      out["condition_gaps"] = g.to_json();
     }
   }
   out["bars"] = bars;

@@ -14,7 +14,9 @@
 // locality: for encoded latents noised at each of locality_sigmas, the share of tokens whose
 // top cross-attention patch (head mean, CLS excluded) lies within one patch (Chebyshev) of the
 // patch containing the projection of the token's query point; alongside the chance level (a
-// uniformly random patch) and the same figure with query points shuffled among tokens.
+// uniformly random patch) and the same figure with query points shuffled among tokens, for the
+// head mean (what Token Seeding reads) and for each head on its own (per_head_hit); and the
+// trainer's conditioning gaps (train/dit_train.h) on the held-out shapes' encoded latents.
 #pragma once
 
 #include <torch/torch.h>
@@ -42,7 +44,8 @@ struct TinyEvalOptions {
   int64_t num_tokens = 256;
   int64_t surface_points = 2048;
   double floor_truncation = 0.05;
-  bool generation = true;
+  bool generation = true;  // false: VAE figures only
+  bool sampling = true;    // false: no image-to-3D sampling (locality and gaps still measured)
   bool locality = true;
   std::vector<double> locality_sigmas{0.2, 0.5, 0.8};
   int sheet_count = 16;

@@ -90,6 +90,12 @@ double clip_grad_norm(const NamedTensors& params, double max_norm) {
 
 double lr_at(int64_t step, const LrSchedule& s) {
   if (s.warmup > 0 && step < s.warmup) return s.lr * double(step + 1) / double(s.warmup);
+  if (s.constant) {
+    const int64_t start = s.total - s.cooldown;
+    if (s.cooldown <= 0 || step < start) return s.lr;
+    const double progress = std::min(1.0, double(step - start + 1) / double(s.cooldown));
+    return s.lr * (1.0 - (1.0 - s.min_ratio) * progress);
+  }
   const int64_t span = std::max<int64_t>(1, s.total - s.warmup);
   const double progress = std::min(1.0, double(step - s.warmup) / double(span));
   const double cosine = 0.5 * (1.0 + std::cos(M_PI * progress));

@@ -7,8 +7,10 @@
 //                                          parameters without a gradient
 //   opt.state()                            {"adam.m.<name>", m}, {"adam.v.<name>", v} pairs
 //   opt.load_state(file, step)             strict: every parameter's m and v must be present
-//   lr_at(step, schedule)                  warm-up from 0 to lr over `warmup` steps, then cosine
-//                                          down to lr * min_ratio at `total`
+//   lr_at(step, schedule)                  warm-up from 0 to lr over `warmup` steps, then either
+//                                          cosine down to lr * min_ratio at `total`, or (constant)
+//                                          lr until the last `cooldown` updates, which fall
+//                                          linearly to lr * min_ratio at `total`
 #pragma once
 
 #include <torch/torch.h>
@@ -58,6 +60,10 @@ struct LrSchedule {
   int64_t warmup = 100;
   int64_t total = 1000;
   double min_ratio = 0.05;  // the final lr as a fraction of the peak
+  // Constant after warm-up, so that a run extended on resume continues at the same rate (a
+  // cosine would be re-stretched); only the final `cooldown` updates decay.
+  bool constant = false;
+  int64_t cooldown = 0;
 };
 
 // The learning rate of update number `step` (0-based).

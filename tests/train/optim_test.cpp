@@ -74,6 +74,24 @@ TEST(UnitAdamW, StateRoundTripsThroughSafetensors) {
   EXPECT_THROW(c.load_state(vecset::io::SafeTensors(path), 1), vecset::Error);
 }
 
+TEST(UnitLrSchedule, ConstantScheduleHoldsTheRateUntilItsCoolDown) {
+  LrSchedule s{1e-3, 10, 110, 0.1, /*constant=*/true, /*cooldown=*/20};
+  EXPECT_NEAR(lr_at(0, s), 1e-4, 1e-12);
+  EXPECT_NEAR(lr_at(10, s), 1e-3, 1e-12);
+  EXPECT_NEAR(lr_at(89, s), 1e-3, 1e-12);  // last update before the cool-down
+  EXPECT_NEAR(lr_at(90, s), 1e-3 * (1 - 0.9 * 1 / 20.0), 1e-12);
+  EXPECT_NEAR(lr_at(109, s), 1e-4, 1e-12);  // the final update runs at the floor
+  EXPECT_NEAR(lr_at(500, s), 1e-4, 1e-12);
+  // Extending the run moves only the cool-down: every earlier update keeps its rate.
+  LrSchedule longer = s;
+  longer.total = 1000;
+  for (int64_t step : {0, 10, 50, 89}) EXPECT_EQ(lr_at(step, s), lr_at(step, longer));
+  EXPECT_NEAR(lr_at(100, longer), 1e-3, 1e-12);
+  // Without a cool-down the rate stays at the peak.
+  s.cooldown = 0;
+  EXPECT_NEAR(lr_at(109, s), 1e-3, 1e-12);
+}
+
 TEST(UnitClipGradNorm, ScalesToTheLimit) {
   auto p = torch::zeros({2}).requires_grad_(true);
   (p * torch::tensor({3.0f, 4.0f})).sum().backward();

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "io/safetensors.h"
 #include "model/checkpoint.h"
 #include "train/dit_train.h"
@@ -235,12 +236,12 @@ TEST(UnitDitTrain, OverfitsAFixedBatchAndExportsAFullModelFolder) {
   double first = 0, last = 0;
   for (int s = 0; s < 60; ++s) {
     opt.zero_grad();
-    auto loss = dit_loss(*dit, *enc, batch);
-    loss.backward();
+    auto loss = dit_loss(*dit, *enc, batch, o);
+    loss.total.backward();
     clip_grad_norm(params, 1.0);
     opt.step(3e-3);
-    if (s == 0) first = loss.item<double>();
-    last = loss.item<double>();
+    if (s == 0) first = loss.flow;
+    last = loss.flow;
   }
   EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
 
@@ -263,6 +264,178 @@ TEST(UnitDitTrain, OverfitsAFixedBatchAndExportsAFullModelFolder) {
   auto out = t->forward(torch::randn({1, 16, 4}), torch::full({1}, 500.0), cond);
   EXPECT_EQ(out.sizes(), (std::vector<int64_t>{1, 16, 4}));
   EXPECT_TRUE(torch::isfinite(out).all().item<bool>());
+}
+
+// A micro VAE run shared by the DiT tests below.
+const std::string& micro_vae_model() {
+  static const std::string dir = [] {
+    auto vo = micro_vae();
+    vo.steps = 2;
+    vo.checkpoint_every = 2;
+    const std::string vrun = tmp_dir("dit_aids_vae");
+    train_vae(vrun, micro_data(), vo, false);
+    return fs::join(vrun, "model");
+  }();
+  return dir;
+}
+
+TEST(UnitDitTrain, ConditionGapsVanishWhenTheImagesCarryNoDifference) {
+  auto o = micro_dit();
+  model::TripoSGDiT dit{nullptr};
+  model::Dinov2Model enc{nullptr};
+  make_dit_modules(o, &dit, &enc);
+  torch::NoGradGuard ng;
+  // A random DiT does read its condition: perturb its cross-attention output so it matters.
+  for (auto& p : dit->named_parameters())
+    if (p.key().find("attn2.to_out") != std::string::npos) p.value().normal_(0, 0.5);
+  dit->proj_out->weight.normal_(0, 0.5);
+  auto x0 = torch::randn({3, 16, 4});
+  auto pixels = torch::randn({3, 3, 32, 32});
+  auto g = condition_gaps(*dit, *enc, x0, pixels, {0.5, 0.7}, 1);
+  EXPECT_GT(std::abs(g.cond_gap()), 1e-6);
+  EXPECT_GT(std::abs(g.pos_gap()), 1e-6);
+  EXPECT_GT(std::abs(g.mse_zero - g.mse_true), 1e-6);
+  // The same image for every item: "another shape's image" is the true one.
+  auto same = pixels.narrow(0, 0, 1).expand({3, 3, 32, 32}).contiguous();
+  auto g_same = condition_gaps(*dit, *enc, x0, same, {0.5}, 1);
+  EXPECT_NEAR(g_same.cond_gap(), 0.0, 1e-9);
+  // Images made of one repeated 8x8 tile: permuting the tiles changes nothing.
+  auto tiled = torch::randn({3, 3, 8, 8}).repeat({1, 1, 4, 4});
+  auto g_tiled = condition_gaps(*dit, *enc, x0, tiled, {0.5}, 1);
+  EXPECT_NEAR(g_tiled.pos_gap(), 0.0, 1e-9);
+}
+
+TEST(UnitDitTrain, AlignmentLossTeachesTheHeadToAttendToTheTokensPatch) {
+  auto o = micro_dit();
+  o.align_weight = 1.0;
+  o.align_sigma_min = 0.0;
+  o.align_sigma_max = 1.0;
+  o.cond_drop = 0.0;
+  model::TripoSGDiT dit{nullptr};
+  model::Dinov2Model enc{nullptr};
+  make_dit_modules(o, &dit, &enc);
+  model::ModelFolder vf(micro_vae_model());
+  auto vae = model::load_vae(vf);
+  model::BitImageProcessor proc(tiny_processor_config(32));
+  auto set = encode_latent_set(*vae, micro_data(), proc, 1, o.surface_points, o.num_tokens, 0);
+  ASSERT_EQ(set.points.sizes(), (std::vector<int64_t>{3, 1, 16, 3}));
+  auto batch = make_dit_batch(set, o, 4);
+  auto targets = alignment_targets(batch.points, o);  // [3, 16, 16]
+  EXPECT_EQ(targets.sizes(), (std::vector<int64_t>{3, 16, 16}));
+  auto params = named_parameters(*dit, "t.");
+  for (auto& p : named_parameters(*enc, "e.")) params.push_back(p);
+  AdamW opt(params);
+  double first = NAN, last = NAN;
+  for (int s = 0; s < 60; ++s) {
+    opt.zero_grad();
+    auto loss = dit_loss(*dit, *enc, batch, o);
+    ASSERT_TRUE(std::isfinite(loss.align));
+    loss.total.backward();
+    clip_grad_norm(params, 1.0);
+    opt.step(3e-3);
+    if (s == 0) first = loss.align;
+    last = loss.align;
+  }
+  // The cross-entropy of a uniform head is log(17) + ... ~ 2.8; a trained head gets close to the
+  // targets' own entropy.
+  const double target_entropy = -(targets * (targets + 1e-12).log()).sum(-1).mean().item<double>();
+  EXPECT_LT(last, first - 0.5) << "first " << first << " last " << last;
+  EXPECT_LT(last - target_entropy, 0.5 * (first - target_entropy));
+  // Outside the noise gate the term is off.
+  o.align_sigma_min = o.align_sigma_max = 1.0;  // no row has sigma exactly 1
+  EXPECT_TRUE(std::isnan(dit_loss(*dit, *enc, batch, o).align));
+}
+
+TEST(UnitDitTrain, RunWithEveryAidResumesBitForBitAndExportsTheEma) {
+  auto o = micro_dit();
+  o.steps = 4;
+  o.checkpoint_every = 2;
+  o.pos_init = "sincos";
+  o.ema_decay = 0.5;
+  o.schedule_kind = "constant";
+  o.cooldown = 2;
+  o.align_weight = 0.1;
+  o.export_dtype = "f32";
+  const std::string a = tmp_dir("dit_aids_a"), b = tmp_dir("dit_aids_b");
+  train_dit(a, micro_vae_model(), micro_data(), o, false);
+  auto half = o;
+  half.steps = 2;
+  train_dit(b, micro_vae_model(), micro_data(), half, false);
+  train_dit(b, micro_vae_model(), micro_data(), o, true);
+  io::SafeTensors ca(fs::join(a, "checkpoint.safetensors")),
+      cb(fs::join(b, "checkpoint.safetensors"));
+  ASSERT_EQ(ca.names(), cb.names());
+  for (const auto& n : ca.names()) EXPECT_TRUE(torch::equal(ca.load(n), cb.load(n))) << n;
+  // The exported transformer is the EMA, not the raw weights.
+  io::SafeTensors exported(fs::join(a, "model/transformer/diffusion_pytorch_model.safetensors"));
+  const std::string key = "proj_out.weight";
+  EXPECT_TRUE(torch::equal(exported.load(key), ca.load("ema.transformer." + key)));
+  EXPECT_FALSE(torch::equal(exported.load(key), ca.load("transformer." + key)));
+  // The log carries the gaps at checkpoints.
+  auto csv = fs::read_text(fs::join(a, "loss.csv"), "csv");
+  EXPECT_NE(csv.find("mse_permuted"), std::string::npos);
+  // Bad aid settings are usage errors naming the field.
+  auto bad = o;
+  bad.pos_init = "learned";
+  vecset::testing::expect_error(
+      [&] { train_dit(tmp_dir("dit_aids_bad"), micro_vae_model(), micro_data(), bad, false); },
+      ErrorCode::kUsage, "pos_init");
+}
+
+TEST(UnitDitTrain, InitFromStartsAtTheFoldersWeights) {
+  auto o = micro_dit();
+  o.steps = 1;
+  o.checkpoint_every = 1;
+  o.export_dtype = "f32";
+  const std::string a = tmp_dir("dit_init_a"), b = tmp_dir("dit_init_b");
+  train_dit(a, micro_vae_model(), micro_data(), o, false);
+  // With a zero learning rate nothing moves, so b's export is a's.
+  auto from = o;
+  from.lr = 0.0;
+  from.seed = 99;  // another random initialisation, overwritten by the folder's weights
+  from.init_from = fs::join(a, "model");
+  train_dit(b, micro_vae_model(), micro_data(), from, false);
+  for (const char* file : {"transformer/diffusion_pytorch_model.safetensors",
+                           "image_encoder_dinov2/model.safetensors"}) {
+    io::SafeTensors ta(fs::join(a, std::string("model/") + file)),
+        tb(fs::join(b, std::string("model/") + file));
+    for (const auto& n : ta.names()) EXPECT_TRUE(torch::equal(ta.load(n), tb.load(n))) << n;
+  }
+  // A folder of another architecture is refused.
+  auto wide = from;
+  wide.dit.width = 48;
+  vecset::testing::expect_error(
+      [&] { train_dit(tmp_dir("dit_init_c"), micro_vae_model(), micro_data(), wide, false); },
+      ErrorCode::kUsage, "--init-from");
+}
+
+TEST(UnitDitTrain, FrozenPretrainedEncoderStaysAsPretrained) {
+  auto o = micro_dit();
+  o.steps = 1;
+  o.checkpoint_every = 1;
+  o.export_dtype = "f32";
+  o.encoder_pretrain_steps = 5;
+  o.freeze_encoder = true;
+  const std::string run = tmp_dir("dit_frozen");
+  train_dit(run, micro_vae_model(), micro_data(), o, false);
+  const std::string enc_file = fs::join(run, "model/image_encoder_dinov2/model.safetensors");
+  const std::string dit_file =
+      fs::join(run, "model/transformer/diffusion_pytorch_model.safetensors");
+  io::SafeTensors e1(enc_file);
+  auto pos1 = e1.load("embeddings.position_embeddings");
+  auto proj1 = io::SafeTensors(dit_file).load("proj_out.weight");
+  auto pre = nlohmann::json::parse(fs::read_text(fs::join(run, "encoder_pretrain.json"), "json"));
+  EXPECT_EQ(pre.at("steps").get<int>(), 5);
+  // The pre-training moved the encoder away from its initialisation.
+  model::TripoSGDiT dit0{nullptr};
+  model::Dinov2Model enc0{nullptr};
+  make_dit_modules(o, &dit0, &enc0);
+  EXPECT_FALSE(torch::equal(pos1, enc0->embeddings->position_embeddings.detach()));
+  // Further DiT updates change the DiT, not the encoder.
+  o.steps = 3;
+  train_dit(run, micro_vae_model(), micro_data(), o, true);
+  EXPECT_TRUE(torch::equal(io::SafeTensors(enc_file).load("embeddings.position_embeddings"), pos1));
+  EXPECT_FALSE(torch::equal(io::SafeTensors(dit_file).load("proj_out.weight"), proj1));
 }
 
 }  // namespace
