@@ -243,10 +243,8 @@ class AlignmentLoss : public model::AttentionObserver {
 DitLoss dit_loss(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder, const DitBatch& b,
                  const DitTrainOptions& o) {
   torch::Tensor cond;
-  if (o.freeze_encoder) {
-    torch::NoGradGuard no_grad;
-    cond = encoder.forward(b.pixels) * b.keep.view({-1, 1, 1});
-  } else {
+  {
+    c10::AutoGradMode grad(!o.freeze_encoder);  // a frozen encoder builds no graph
     cond = encoder.forward(b.pixels) * b.keep.view({-1, 1, 1});
   }
   DitLoss out;
