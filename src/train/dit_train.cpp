@@ -270,6 +270,21 @@ DitLoss dit_loss(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder, co
   return out;
 }
 
+namespace {
+
+// The velocity MSE of x0 [B, T, C] noised to sigma with noise drawn from `noise_seed`, under
+// the condition `cond` (no gradient).
+double velocity_mse(model::TripoSGDiTImpl& dit, const torch::Tensor& x0, const torch::Tensor& cond,
+                    double sigma, uint64_t noise_seed) {
+  torch::NoGradGuard no_grad;
+  auto eps = torch::randn(x0.sizes(), at::detail::createCPUGenerator(noise_seed));
+  auto xt = (1 - sigma) * x0 + sigma * eps;
+  auto t = torch::full({x0.size(0)}, sigma * 1000.0);
+  return (dit.forward(xt, t, cond) - (x0 - eps)).pow(2).mean().item<double>();
+}
+
+}  // namespace
+
 nlohmann::json ConditionGaps::to_json() const {
   return {{"mse_true", mse_true}, {"mse_permuted", mse_permuted}, {"mse_other", mse_other},
           {"mse_zero", mse_zero}, {"cond_gap", cond_gap()},       {"pos_gap", pos_gap()}};
@@ -289,18 +304,11 @@ ConditionGaps condition_gaps(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl&
   auto c_zero = torch::zeros_like(c_true);
   ConditionGaps g{0, 0, 0, 0};
   for (double sigma : sigmas) {
-    auto gen = at::detail::createCPUGenerator(
-        toy::mix_seed(seed, static_cast<uint64_t>(std::llround(sigma * 1000))));
-    auto eps = torch::randn(x0.sizes(), gen);
-    auto xt = (1 - sigma) * x0 + sigma * eps;
-    auto t = torch::full({B}, sigma * 1000.0);
-    auto mse = [&](const torch::Tensor& c) {
-      return (dit.forward(xt, t, c) - (x0 - eps)).pow(2).mean().item<double>();
-    };
-    g.mse_true += mse(c_true);
-    g.mse_permuted += mse(c_perm);
-    g.mse_other += mse(c_other);
-    g.mse_zero += mse(c_zero);
+    const uint64_t noise = toy::mix_seed(seed, static_cast<uint64_t>(std::llround(sigma * 1000)));
+    g.mse_true += velocity_mse(dit, x0, c_true, sigma, noise);
+    g.mse_permuted += velocity_mse(dit, x0, c_perm, sigma, noise);
+    g.mse_other += velocity_mse(dit, x0, c_other, sigma, noise);
+    g.mse_zero += velocity_mse(dit, x0, c_zero, sigma, noise);
   }
   const double n = double(sigmas.size());
   g.mse_true /= n;
@@ -377,19 +385,13 @@ LatentSet cached_latents(const std::string& run_dir, const std::string& vae_weig
 double val_loss(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder, const LatentSet& val,
                 uint64_t seed) {
   torch::NoGradGuard no_grad;
-  const int64_t B = val.mean.size(0);
   auto x0 = val.mean.select(1, 0);
   double total = 0;
   int n = 0;
   auto cond = encoder.forward(val.pixels);
   for (double sigma : {0.1, 0.3, 0.5, 0.7, 0.9}) {
-    auto gen =
-        at::detail::createCPUGenerator(toy::mix_seed(seed, static_cast<uint64_t>(sigma * 10)));
-    auto eps = torch::randn(x0.sizes(), gen);
-    auto xt = (1 - sigma) * x0 + sigma * eps;
-    auto t = torch::full({B}, sigma * 1000.0);
-    auto v = dit.forward(xt, t, cond);
-    total += (v - (x0 - eps)).pow(2).mean().item<double>();
+    total +=
+        velocity_mse(dit, x0, cond, sigma, toy::mix_seed(seed, static_cast<uint64_t>(sigma * 10)));
     ++n;
   }
   return total / n;

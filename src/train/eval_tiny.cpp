@@ -250,6 +250,12 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
         std::vector<int> perm(T);
         std::iota(perm.begin(), perm.end(), 0);
         for (int64_t k = T - 1; k > 0; --k) std::swap(perm[k], perm[rng.index(int(k + 1))]);
+        // Whether image patch `cell` (row-major) lies within one patch (Chebyshev) of the
+        // projection of token j.
+        auto near = [&](int64_t cell, int64_t j) {
+          const int r = int(cell / gw), c = int(cell % gw);
+          return std::max(std::abs(r - prow[j]), std::abs(c - pcol[j])) <= 1;
+        };
         for (double sigma : o.locality_sigmas) {
           auto g = at::detail::createCPUGenerator(toy::mix_seed(seed, uint64_t(sigma * 1000)));
           auto eps = torch::randn(post.mean.sizes(), g);
@@ -261,9 +267,8 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
             const int64_t* tp = t.data_ptr<int64_t>();
             auto& a = loc[sigma][block];
             for (int64_t k = 0; k < T; ++k) {
-              const int r = int(tp[k] / gw), c = int(tp[k] % gw);
-              a[0] += std::max(std::abs(r - prow[k]), std::abs(c - pcol[k])) <= 1;
-              a[1] += std::max(std::abs(r - prow[perm[k]]), std::abs(c - pcol[perm[k]])) <= 1;
+              a[0] += near(tp[k], k);
+              a[1] += near(tp[k], perm[k]);
               a[2] += 1;
             }
           }
@@ -274,9 +279,7 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
             for (int64_t h = 0; h < H; ++h) {
               auto& a = loc_head[int(h)];
               for (int64_t k = 0; k < T; ++k) {
-                const int64_t cell = tp[h * T + k];
-                const int r = int(cell / gw), c = int(cell % gw);
-                a[0] += std::max(std::abs(r - prow[k]), std::abs(c - pcol[k])) <= 1;
+                a[0] += near(tp[h * T + k], k);
                 a[1] += 1;
               }
             }
