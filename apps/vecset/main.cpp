@@ -54,7 +54,20 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // Command-line mistakes are usage errors (exit 2), naming what was not understood.
+    std::string unknown;
+    for (CLI::App* a = &app; a != nullptr;) {
+      for (const auto& r : a->remaining()) unknown += (unknown.empty() ? "" : " ") + r;
+      const auto parsed = a->get_subcommands();
+      a = parsed.empty() ? nullptr : parsed.front();
+    }
+    if (!unknown.empty() && dynamic_cast<const CLI::RequiredError*>(&e))
+      std::fprintf(stderr, "vecset: usage error: unknown command '%s' (vecset --help lists them)\n",
+                   unknown.c_str());
+    else
+      std::fprintf(stderr, "vecset: usage error: %s (add --help for the options)\n", e.what());
+    return static_cast<int>(ErrorCode::kUsage);
   } catch (const Error& e) {
     std::fprintf(stderr, "vecset: %s: %s\n", error_code_name(e.code()), e.what());
     return e.exit_code();

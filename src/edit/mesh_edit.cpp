@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -52,6 +53,88 @@ geometry::Mesh with_grey(geometry::Mesh m) {
 }
 
 }  // namespace
+
+Image grow_mask(const Image& mask, int radius) {
+  const int W = mask.width, H = mask.height;
+  Image rows(W, H, 1), out(W, H, 1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      float m = 0;
+      for (int k = std::max(0, x - radius); k <= std::min(W - 1, x + radius); ++k)
+        m = std::max(m, mask.at(k, y, 0));
+      rows.at(x, y, 0) = m;
+    }
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      float m = 0;
+      for (int k = std::max(0, y - radius); k <= std::min(H - 1, y + radius); ++k)
+        m = std::max(m, rows.at(x, k, 0));
+      out.at(x, y, 0) = m > 0.5f ? 1.f : 0.f;
+    }
+  return out;
+}
+
+static float bilinear_grey(const Image& im, float px, float py) {
+  const float fx = std::clamp(px - 0.5f, 0.f, im.width - 1.f);
+  const float fy = std::clamp(py - 0.5f, 0.f, im.height - 1.f);
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  const int x1 = std::min(x0 + 1, im.width - 1), y1 = std::min(y0 + 1, im.height - 1);
+  const float ax = fx - x0, ay = fy - y0;
+  return (1 - ay) * ((1 - ax) * im.at(x0, y0, 0) + ax * im.at(x1, y0, 0)) +
+         ay * ((1 - ax) * im.at(x0, y1, 0) + ax * im.at(x1, y1, 0));
+}
+
+Image same_pixels(const Image& a, const Image& b, float tolerance) {
+  VECSET_CHECK(a.width == b.width && a.height == b.height, ErrorCode::kShape,
+               "same_pixels: the images differ in size");
+  Image out(a.width, a.height, 1);
+  const int ch = std::min({a.channels, b.channels, 3});
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      float d = 0;
+      for (int c = 0; c < ch; ++c) d = std::max(d, std::fabs(a.at(x, y, c) - b.at(x, y, c)));
+      out.at(x, y, 0) = d <= tolerance ? 1.f : 0.f;
+    }
+  return out;
+}
+
+Image view_foreground(const Image& view) {
+  const int W = view.width, H = view.height;
+  Image fg(W, H, 1);
+  bool has_alpha = view.channels == 4;
+  if (has_alpha) {
+    has_alpha = false;
+    for (int y = 0; y < H && !has_alpha; ++y)
+      for (int x = 0; x < W; ++x)
+        if (view.at(x, y, 3) < 0.5f) {
+          has_alpha = true;
+          break;
+        }
+  }
+  if (has_alpha) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) fg.at(x, y, 0) = view.at(x, y, 3) >= 0.5f ? 1.f : 0.f;
+    return fg;
+  }
+  // The background is the mean colour of the image's border.
+  const int ch = std::min(view.channels, 3);
+  float bg[3] = {0, 0, 0};
+  int64_t n = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (x != 0 && y != 0 && x != W - 1 && y != H - 1) continue;
+      for (int c = 0; c < ch; ++c) bg[c] += view.at(x, y, c);
+      ++n;
+    }
+  for (int c = 0; c < ch; ++c) bg[c] /= std::max<int64_t>(n, 1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      float d = 0;
+      for (int c = 0; c < ch; ++c) d = std::max(d, std::fabs(view.at(x, y, c) - bg[c]));
+      fg.at(x, y, 0) = d > 0.1f ? 1.f : 0.f;
+    }
+  return fg;
+}
 
 Image render_shaded(const geometry::Mesh& mesh, const render::Camera& camera) {
   return shaded_view(with_grey(mesh), camera);
@@ -235,6 +318,60 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   out.edited = geometry::transformed(decoded.mesh, to_user);
   const double t_decode = since(t0);
 
+  // Our addition: the source's own triangles outside the change region.
+  double t_keep = 0;
+  if (params.keep_source.enabled) {
+    t0 = Clock::now();
+    const int W = job.edited_view.width, H = job.edited_view.height;
+    const auto cam = view_camera(in, W, H);
+    const Image grown =
+        grow_mask(job.mask, static_cast<int>(std::ceil(params.keep_source.mask_grow * W)));
+    const Image foreground = view_foreground(job.edited_view);
+    // The pixel of a model-frame point in the edit view, or false when it falls outside.
+    auto pixel = [&](const geometry::Vec3& p_model, int* x, int* y) {
+      const auto q = cam.project(to_user.apply(p_model));
+      if (!(q.z() > 0)) return false;
+      *x = static_cast<int>(std::floor(q.x()));
+      *y = static_cast<int>(std::floor(q.y()));
+      return *x >= 0 && *y >= 0 && *x < W && *y < H;
+    };
+    EditViewTests view;
+    view.allowed = [&](const geometry::Vec3& p) {
+      int x, y;
+      return pixel(p, &x, &y) && grown.at(x, y, 0) > 0.5f;
+    };
+    view.silhouette = [&](const geometry::Vec3& p) {
+      const auto q = cam.project(to_user.apply(p));
+      if (!(q.z() > 0)) return 0.5f;
+      return bilinear_grey(foreground, q.x(), q.y()) - 0.5f;
+    };
+    // Where I_S is a grey render of the mesh (none was given), it cannot be compared with I_E.
+    const Image same =
+        job.source_rendered ? Image() : same_pixels(job.source_view, job.edited_view, 0.03f);
+    if (!same.empty())
+      view.seen_same = [&](const geometry::Vec3& p) {
+        int x, y;
+        return pixel(p, &x, &y) && same.at(x, y, 0) > 0.5f;
+      };
+    // The source's visible depth in the edit view.
+    const auto depth_render = render::render(job.mesh, cam);
+    view.depth_behind = [&](const geometry::Vec3& p) {
+      int x, y;
+      const geometry::Vec3 u = to_user.apply(p);
+      if (!pixel(p, &x, &y)) return std::numeric_limits<float>::infinity();
+      const float d = depth_render.depth[static_cast<size_t>(y) * W + x];
+      if (!std::isfinite(d)) return std::numeric_limits<float>::infinity();
+      return (cam.project(u).z() - d) * to_model.scale;
+    };
+    const auto roundtrip = pipe.decode_to_mesh(enc.latents, options.extract).mesh;
+    out.kept_source =
+        keep_source(job.mesh, decoded.mesh, roundtrip, to_model, view, params.keep_source);
+    out.edited = out.kept_source->region_empty
+                     ? job.mesh
+                     : merge_parts(out.kept_source->kept, out.kept_source->added);
+    t_keep = since(t0);
+  }
+
   if (options.diagnostics) {
     const float s = frame.to_model.scale;
     EditInputs front_in = in;
@@ -255,6 +392,13 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     const int W = job.edited_view.width, H = job.edited_view.height;
     auto result_view = shaded_view(with_grey(out.edited), view_camera(in, W, H));
     out.side_by_side = hstack({job.source_view, job.edited_view, job.mask, result_view});
+    if (out.kept_source) {
+      auto kept = out.kept_source->kept, added = out.kept_source->added;
+      kept.colors.assign(kept.vertices.size(), geometry::Vec3(0.72f, 0.72f, 0.72f));
+      added.colors.assign(added.vertices.size(), geometry::Vec3(1.f, 0.55f, 0.1f));
+      kept.texture.reset();
+      out.keep_overlay = shaded_view(merge_parts(kept, added), view_camera(in, W, H));
+    }
   }
 
   out.report = {
@@ -284,13 +428,25 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
       {"edit", out.result.report()},
       {"decode", decoded.to_json()},
       {"output", {{"vertices", out.edited.vertices.size()}, {"faces", out.edited.faces.size()}}}};
+  if (out.kept_source) out.report["keep_source"] = out.kept_source->to_json();
   out.report["seconds"] = {{"images", t_images},
                            {"encode", t_encode},
                            {"selection", out.report["edit"]["seconds"].value("selection", 0.0)},
                            {"repaint", out.report["edit"]["seconds"].value("repaint", 0.0)},
                            {"decode", t_decode},
+                           {"keep_source", t_keep},
                            {"total", since(t_all)}};
   return out;
+}
+
+void write_edited_mesh(const EditOutput& out, const std::string& path) {
+  const auto* ks = out.kept_source ? &*out.kept_source : nullptr;
+  const bool parts = ks && !ks->region_empty && ks->kept.has_texture() && !ks->added.empty() &&
+                     fs::extension_lower(path) == ".glb";
+  if (parts)  // the kept part with its own UVs and texture, the added part with vertex colours
+    io::write_glb_parts(path, {&ks->kept, &ks->added});
+  else
+    io::write_mesh(path, out.edited);
 }
 
 void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
@@ -299,13 +455,15 @@ void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::st
                                         job.inputs.edited_view_path, job.inputs.mask_path};
   fs::check_not_input(mesh_path, inputs);
   if (!report_path.empty()) fs::check_not_input(report_path, inputs);
-  io::write_mesh(mesh_path, out.edited);
+  write_edited_mesh(out, mesh_path);
   if (!diagnostics_dir.empty()) {
     fs::make_dirs(diagnostics_dir);
     if (!out.token_overlay.empty())
       write_png(fs::join(diagnostics_dir, "tokens.png"), out.token_overlay);
     if (!out.side_by_side.empty())
       write_png(fs::join(diagnostics_dir, "side_by_side.png"), out.side_by_side);
+    if (!out.keep_overlay.empty())
+      write_png(fs::join(diagnostics_dir, "kept_source.png"), out.keep_overlay);
     if (!out.editable_only.empty())
       io::write_glb(fs::join(diagnostics_dir, "editable_only.glb"), out.editable_only);
     if (!out.preserved_only.empty())

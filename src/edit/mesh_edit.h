@@ -68,7 +68,10 @@ struct EditOptions {
 };
 
 struct EditOutput {
-  geometry::Mesh edited;  // user frame
+  geometry::Mesh edited;  // user frame (with the source kept: kept_source's parts merged)
+  // When the source was kept outside the change region (EditParams::keep_source): the source's
+  // part and the decode's part, apart (the texture bake colours only the added part).
+  std::optional<KeptSource> kept_source;
   EditResult result;
   torch::Tensor query_points;  // [1, T, 3] the source tokens' query points, the edit's model frame
   nlohmann::json report;
@@ -77,6 +80,7 @@ struct EditOutput {
   geometry::Mesh editable_only;   // decoded from V_E alone (user frame)
   geometry::Mesh preserved_only;  // decoded from V_P alone (user frame)
   Image side_by_side;             // I_S | I_E | mask | result render
+  Image keep_overlay;             // result in the edit view: kept source grey, replaced orange
 };
 
 // Reads and checks every input; throws with the file or field named: missing or unreadable files,
@@ -87,10 +91,26 @@ EditJob load_edit_job(const EditInputs& inputs, int render_size = 512);
 EditOutput run_edit(sampling::Pipeline& pipeline, const EditJob& job, const EditOptions& options,
                     const EditProgress& progress = {});
 
-// Writes out.edited to `mesh_path` (atomically), the report to `report_path` when not empty and the
-// diagnostics into `diagnostics_dir` when not empty. Refuses to overwrite any input.
+// Writes the edited mesh atomically: out.edited, or, with the source kept and textured, a .glb of
+// two primitives (the kept part with its own UVs and texture, the added part with colours).
+void write_edited_mesh(const EditOutput& out, const std::string& path);
+
+// Writes the edited mesh to `mesh_path` (write_edited_mesh), the report to `report_path` when not
+// empty and the diagnostics into `diagnostics_dir` when not empty. Refuses to overwrite any input.
 void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
                         const std::string& report_path, const std::string& diagnostics_dir);
+
+// The object's pixels in a view: alpha >= 0.5 when the image has transparency, else the pixels
+// farther than 0.1 (any channel) from the mean colour of the image border (its background).
+Image view_foreground(const Image& view);
+
+// 1 where two images of one size agree within `tolerance` in every colour channel. The edit uses
+// 0.03: unchanged pixels of a faithful edit agree far closer, while a replacement of similar
+// colour differs at least by its shading.
+Image same_pixels(const Image& a, const Image& b, float tolerance);
+
+// The 2-D mask grown by `radius` pixels (square neighbourhood), binary.
+Image grow_mask(const Image& mask, int radius);
 
 // A white-background shaded render of `mesh` (grey when it has no colours or texture).
 Image render_shaded(const geometry::Mesh& mesh, const render::Camera& camera);

@@ -186,7 +186,8 @@ nlohmann::json EditParams::to_json() const {
           {"observed_blocks", observed_blocks},
           {"use_gating", use_gating},
           {"use_pruning", use_pruning},
-          {"max_editable_fraction", max_editable_fraction}};
+          {"max_editable_fraction", max_editable_fraction},
+          {"keep_source", keep_source.to_json()}};
 }
 
 namespace {
@@ -254,6 +255,21 @@ const std::vector<ParamEntry>& param_table() {
        -kBig,
        kBig,
        [](EditParams& p, double) { p.use_pruning = false; }},
+      {{"no-keep-source",
+        "return the whole decoded mesh instead of keeping the source outside "
+        "the edit (the paper's output)",
+        true, false},
+       -kBig,
+       kBig,
+       [](EditParams& p, double) { p.keep_source.enabled = false; }},
+      {{"keep-tau", "keep source: change threshold in the model frame (+-1 box)", false, false},
+       1e-6,
+       1,
+       [](EditParams& p, double v) { p.keep_source.tau = static_cast<float>(v); }},
+      {{"keep-margin", "keep source: voxels the change region grows by", false, true},
+       0,
+       64,
+       [](EditParams& p, double v) { p.keep_source.margin = static_cast<int>(v); }},
   };
   return table;
 }

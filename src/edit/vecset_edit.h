@@ -1,6 +1,6 @@
 // VecSet-Edit on latent token sets (paper §4.3 and Algorithm 1; official code: method doc §1-3).
 //
-//   EditParams::preset(Preset::kPaper | kOfficial)   the two documented parameter sets
+//   EditParams::preset_params(Preset::kPaper | kOfficial, blocks)   the two parameter sets
 //   edit_latents(dit, scheduler, V, cond_S, cond_E, mask_S, mask_E, params) -> EditResult
 //       V [1, N, C] clean latents of the source mesh; cond_* [1, M, D] image embeddings of the
 //       source view I_S and the edited view I_E; mask_* [P] patch masks (P = M - 1 image patches)
@@ -21,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "edit/keep_source.h"
 #include "edit/selection.h"
 #include "model/dit.h"
 #include "sampling/scheduler.h"
@@ -64,6 +65,9 @@ struct EditParams {
   bool use_pruning = true;
   // Selection sanity: fail when |V_E| is 0 or above this fraction of N.
   double max_editable_fraction = 0.98;
+  // Our addition: the source's own mesh outside the change region (edit/keep_source.h). Used by
+  // run_edit on meshes; the latent edit does not read it.
+  KeepSourceOptions keep_source;
 
   static EditParams preset_params(Preset preset, int num_dit_blocks);
   nlohmann::json to_json() const;

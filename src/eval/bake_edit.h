@@ -8,8 +8,16 @@
 
 namespace vecset::eval {
 
-// Replaces out->edited by its baked copy and returns the baking statistics.
+// Replaces out->edited by its baked copy and returns the baking statistics. When the edit kept the
+// source (out->kept_source), only the added part is baked and the kept part keeps its own colours.
 texture::BakeStats bake_edit_result(const edit::EditJob& job, edit::EditOutput* out,
                                     texture::BakeOptions options = {});
+
+// The result of an edit with colours: `result` baked as a whole, or, with the source kept, the
+// added part baked (written back into *kept) and merged with the kept part.
+geometry::Mesh bake_result(const geometry::Mesh& source, const geometry::Mesh& result,
+                           edit::KeptSource* kept, const Image& edited_view,
+                           const render::Camera& camera, const texture::BakeOptions& options,
+                           texture::BakeStats* stats);
 
 }  // namespace vecset::eval

@@ -16,6 +16,7 @@
 #include "core/log.h"
 #include "core/plot.h"
 #include "edit/mesh_edit.h"
+#include "eval/bake_edit.h"
 #include "eval/toy_edit.h"
 #include "geometry/frame.h"
 #include "io/mesh_io.h"
@@ -58,7 +59,8 @@ struct MethodResult {
   geometry::Mesh mesh;  // benchmark frame
   bool has_selection = false;
   edit::TokenSet selected;
-  torch::Tensor query_points;  // [1, T, 3] model frame
+  torch::Tensor query_points;            // [1, T, 3] model frame
+  std::optional<edit::KeptSource> kept;  // benchmark frame, when the edit kept the source
   json details = json::object();
 };
 
@@ -129,6 +131,7 @@ MethodResult run_method(const std::string& m, const toy::ToyCase& c, sampling::P
   }
   auto out = edit::run_edit(pipe, toy_edit_job(c), e);
   r.mesh = std::move(out.edited);
+  r.kept = std::move(out.kept_source);
   r.has_selection = true;
   r.selected = out.result.editable;
   r.query_points = out.query_points;
@@ -162,13 +165,14 @@ render::Camera thumb_camera(const toy::ToyCase& c, int size) {
 
 // The result baked with the source's colours and I_E, scored on the unedited pixels of the 16
 // benchmark views (the edit region's silhouette excluded), against the source.
-void score_texture(const toy::ToyCase& c, const geometry::Mesh& result, const BenchRunOptions& o,
-                   json& j) {
+void score_texture(const toy::ToyCase& c, MethodResult& r, const BenchRunOptions& o, json& j) {
   const auto cam =
       edit::view_camera(toy_edit_job(c).inputs, c.edited_view.width, c.edited_view.height);
   texture::BakeOptions bo;
   bo.frame_scale = toy::kModelScale;  // benchmark frame -> model frame
-  const auto baked = texture::bake_texture(c.source_mesh, result, c.edited_view, cam, bo);
+  texture::BakeStats stats;
+  const auto baked = bake_result(c.source_mesh, r.mesh, r.kept ? &*r.kept : nullptr, c.edited_view,
+                                 cam, bo, &stats);
   std::vector<Image> masks;
   render::RenderOptions ro;
   for (const auto& view : render::benchmark_views(o.texture_view_size))
@@ -177,10 +181,10 @@ void score_texture(const toy::ToyCase& c, const geometry::Mesh& result, const Be
   po.size = o.texture_view_size;
   po.supersample = 1;
   po.masks = &masks;
-  const auto pm = texture::measure_preservation(baked.mesh, c.source_mesh, po);
+  const auto pm = texture::measure_preservation(baked, c.source_mesh, po);
   j["psnr_masked"] = number(pm.psnr_masked);
   j["ssim_masked"] = number(pm.ssim_masked);
-  j["bake"] = baked.stats.to_json();
+  j["bake"] = stats.to_json();
 }
 
 void check_run_folder(const BenchRunOptions& o) {
@@ -292,10 +296,11 @@ int run_bench(const BenchRunOptions& o,
       } else {
         j["selection_precision"] = j["selection_recall"] = nullptr;
       }
-      if (o.texture) score_texture(c, r.mesh, o, j);
+      if (o.texture) score_texture(c, r, o, j);
       j["seconds"] = secs;
       j["peak_rss_mb"] = peak_rss_mb();
       j["details"] = r.details;
+      if (r.kept) j["details"]["keep_source"] = r.kept->to_json();
       io::write_glb(pair_path(o, names[i], m, ".glb"), r.mesh);
       write_png(pair_path(o, names[i], m, ".png"),
                 edit::render_shaded(r.mesh, thumb_camera(c, o.thumbnail)));

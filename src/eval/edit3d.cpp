@@ -82,7 +82,8 @@ nlohmann::json run_edit3d(sampling::Pipeline& pipe, const Edit3dOptions& o,
         auto out = edit::run_edit(pipe, job, eo);
         if (o.texture) r["texture"] = bake_edit_result(job, &out).to_json();
         fs::make_dirs(odir);
-        io::write_glb(fs::join(odir, "edit.glb"), out.edited);
+        edit::write_edited_mesh(out, fs::join(odir, "edit.glb"));
+        if (out.report.contains("keep_source")) r["keep_source"] = out.report["keep_source"];
         const std::string region_path = fs::join(pdir, "3d_edit_region.glb");
         if (fs::exists(region_path)) {
           const auto region = io::read_mesh(region_path, "3d_edit_region.glb");

@@ -1,6 +1,7 @@
 // glTF 2.0 binary writer (no dependency beyond nlohmann::json and the PNG encoder of core/image.h).
 // Layout: 12-byte header "glTF", version 2, total length; a JSON chunk padded with spaces to 4
-// bytes; a BIN chunk padded with zeros. Buffer views: positions, [uvs | colours], indices, [PNG].
+// bytes; a BIN chunk padded with zeros. Buffer views: per part positions, [uvs | colours],
+// indices; then one PNG per distinct texture.
 #include <cstring>
 
 #include <nlohmann/json.hpp>
@@ -32,13 +33,16 @@ void put_u32(std::vector<uint8_t>& v, uint32_t x) {
 }  // namespace
 
 std::vector<uint8_t> encode_glb(const Mesh& mesh, const GlbWriteOptions& options) {
-  geometry::validate(mesh, "mesh to write as .glb");
-  const bool texture = options.texture && mesh.has_texture();
-  const bool colors = !texture && options.colors && mesh.has_colors();
-  const size_t nv = mesh.vertices.size();
+  return encode_glb_parts({&mesh}, options);
+}
 
+std::vector<uint8_t> encode_glb_parts(const std::vector<const Mesh*>& parts,
+                                      const GlbWriteOptions& options) {
+  VECSET_CHECK(!parts.empty(), ErrorCode::kUsage, "encode_glb_parts: no part to write");
   std::vector<uint8_t> bin;
   nlohmann::json views = nlohmann::json::array(), accessors = nlohmann::json::array();
+  nlohmann::json primitives = nlohmann::json::array(), materials = nlohmann::json::array();
+  nlohmann::json images = nlohmann::json::array(), textures = nlohmann::json::array();
   auto add_view = [&](const void* data, size_t bytes, int target) {
     pad4(bin, 0);
     const size_t offset = bin.size();
@@ -49,78 +53,106 @@ std::vector<uint8_t> encode_glb(const Mesh& mesh, const GlbWriteOptions& options
     views.push_back(v);
     return static_cast<int>(views.size()) - 1;
   };
+  // Textured parts sharing one image share its texture.
+  std::vector<std::pair<const Image*, int>> texture_of;
+  std::vector<const Mesh*> textured_parts;
 
-  // POSITION with min/max (required by the specification).
-  std::vector<float> pos(nv * 3);
-  Eigen::Vector3f lo = mesh.vertices[0], hi = mesh.vertices[0];
-  for (size_t i = 0; i < nv; ++i) {
-    for (int k = 0; k < 3; ++k) pos[i * 3 + k] = mesh.vertices[i][k];
-    lo = lo.cwiseMin(mesh.vertices[i]);
-    hi = hi.cwiseMax(mesh.vertices[i]);
-  }
-  accessors.push_back({{"bufferView", add_view(pos.data(), pos.size() * 4, kArrayBuffer)},
-                       {"componentType", kFloat},
-                       {"count", nv},
-                       {"type", "VEC3"},
-                       {"min", {lo.x(), lo.y(), lo.z()}},
-                       {"max", {hi.x(), hi.y(), hi.z()}}});
-  nlohmann::json attributes = {{"POSITION", 0}};
-  if (texture) {
-    std::vector<float> uv(nv * 2);
+  for (size_t part = 0; part < parts.size(); ++part) {
+    const Mesh& mesh = *parts[part];
+    geometry::validate(mesh, parts.size() == 1
+                                 ? std::string("mesh to write as .glb")
+                                 : "part " + std::to_string(part) + " to write as .glb");
+    const bool texture = options.texture && mesh.has_texture();
+    const bool colors = !texture && options.colors && mesh.has_colors();
+    const size_t nv = mesh.vertices.size();
+
+    // POSITION with min/max (required by the specification).
+    std::vector<float> pos(nv * 3);
+    Eigen::Vector3f lo = mesh.vertices[0], hi = mesh.vertices[0];
     for (size_t i = 0; i < nv; ++i) {
-      uv[i * 2] = mesh.uvs[i].x();
-      uv[i * 2 + 1] = mesh.uvs[i].y();
+      for (int k = 0; k < 3; ++k) pos[i * 3 + k] = mesh.vertices[i][k];
+      lo = lo.cwiseMin(mesh.vertices[i]);
+      hi = hi.cwiseMax(mesh.vertices[i]);
     }
-    accessors.push_back({{"bufferView", add_view(uv.data(), uv.size() * 4, kArrayBuffer)},
+    accessors.push_back({{"bufferView", add_view(pos.data(), pos.size() * 4, kArrayBuffer)},
                          {"componentType", kFloat},
                          {"count", nv},
-                         {"type", "VEC2"}});
-    attributes["TEXCOORD_0"] = accessors.size() - 1;
-  } else if (colors) {
-    std::vector<float> col(nv * 3);
-    for (size_t i = 0; i < nv; ++i)
-      for (int k = 0; k < 3; ++k) col[i * 3 + k] = mesh.colors[i][k];
-    accessors.push_back({{"bufferView", add_view(col.data(), col.size() * 4, kArrayBuffer)},
-                         {"componentType", kFloat},
-                         {"count", nv},
-                         {"type", "VEC3"}});
-    attributes["COLOR_0"] = accessors.size() - 1;
-  }
-  std::vector<uint32_t> idx(mesh.faces.size() * 3);
-  for (size_t f = 0; f < mesh.faces.size(); ++f)
-    for (int k = 0; k < 3; ++k) idx[f * 3 + k] = static_cast<uint32_t>(mesh.faces[f][k]);
-  accessors.push_back({{"bufferView", add_view(idx.data(), idx.size() * 4, kElementArrayBuffer)},
-                       {"componentType", kUint},
-                       {"count", idx.size()},
-                       {"type", "SCALAR"}});
-  const int indices = static_cast<int>(accessors.size()) - 1;
+                         {"type", "VEC3"},
+                         {"min", {lo.x(), lo.y(), lo.z()}},
+                         {"max", {hi.x(), hi.y(), hi.z()}}});
+    nlohmann::json attributes = {{"POSITION", accessors.size() - 1}};
+    if (texture) {
+      std::vector<float> uv(nv * 2);
+      for (size_t i = 0; i < nv; ++i) {
+        uv[i * 2] = mesh.uvs[i].x();
+        uv[i * 2 + 1] = mesh.uvs[i].y();
+      }
+      accessors.push_back({{"bufferView", add_view(uv.data(), uv.size() * 4, kArrayBuffer)},
+                           {"componentType", kFloat},
+                           {"count", nv},
+                           {"type", "VEC2"}});
+      attributes["TEXCOORD_0"] = accessors.size() - 1;
+    } else if (colors) {
+      std::vector<float> col(nv * 3);
+      for (size_t i = 0; i < nv; ++i)
+        for (int k = 0; k < 3; ++k) col[i * 3 + k] = mesh.colors[i][k];
+      accessors.push_back({{"bufferView", add_view(col.data(), col.size() * 4, kArrayBuffer)},
+                           {"componentType", kFloat},
+                           {"count", nv},
+                           {"type", "VEC3"}});
+      attributes["COLOR_0"] = accessors.size() - 1;
+    }
+    std::vector<uint32_t> idx(mesh.faces.size() * 3);
+    for (size_t f = 0; f < mesh.faces.size(); ++f)
+      for (int k = 0; k < 3; ++k) idx[f * 3 + k] = static_cast<uint32_t>(mesh.faces[f][k]);
+    accessors.push_back({{"bufferView", add_view(idx.data(), idx.size() * 4, kElementArrayBuffer)},
+                         {"componentType", kUint},
+                         {"count", idx.size()},
+                         {"type", "SCALAR"}});
+    const int indices = static_cast<int>(accessors.size()) - 1;
 
-  const Eigen::Vector4f factor = colors ? Eigen::Vector4f(1, 1, 1, 1) : mesh.base_color;
-  nlohmann::json pbr = {{"baseColorFactor", {factor[0], factor[1], factor[2], factor[3]}},
-                        {"metallicFactor", 0.0},
-                        {"roughnessFactor", 1.0}};
+    const Eigen::Vector4f factor = colors ? Eigen::Vector4f(1, 1, 1, 1) : mesh.base_color;
+    nlohmann::json pbr = {{"baseColorFactor", {factor[0], factor[1], factor[2], factor[3]}},
+                          {"metallicFactor", 0.0},
+                          {"roughnessFactor", 1.0}};
+    if (texture) {
+      int tex = -1;
+      for (const auto& [image, id] : texture_of)
+        if (image == mesh.texture.get()) tex = id;
+      if (tex < 0) {
+        tex = static_cast<int>(texture_of.size());
+        texture_of.emplace_back(mesh.texture.get(), tex);
+        textured_parts.push_back(&mesh);
+      }
+      pbr["baseColorTexture"] = {{"index", tex}, {"texCoord", 0}};
+    }
+    nlohmann::json material = {{"pbrMetallicRoughness", pbr}};
+    if (mesh.base_color[3] < 1.f && !colors) material["alphaMode"] = "BLEND";
+    materials.push_back(material);
+    primitives.push_back(
+        {{"attributes", attributes}, {"indices", indices}, {"material", part}, {"mode", 4}});
+  }
+  // The images after every part's geometry.
+  for (size_t t = 0; t < textured_parts.size(); ++t) {
+    const std::vector<uint8_t> png = encode_png(*textured_parts[t]->texture);
+    const int view = add_view(png.data(), png.size(), 0);
+    images.push_back({{"bufferView", view}, {"mimeType", "image/png"}});
+    textures.push_back({{"source", t}, {"sampler", 0}});
+  }
+
   nlohmann::json gltf = {{"asset", {{"version", "2.0"}, {"generator", options.generator}}},
                          {"scene", 0},
                          {"scenes", {{{"nodes", {0}}}}},
                          {"nodes", {{{"mesh", 0}}}}};
-  if (texture) {
-    const std::vector<uint8_t> png = encode_png(*mesh.texture);
-    const int view = add_view(png.data(), png.size(), 0);
-    gltf["images"] = {{{"bufferView", view}, {"mimeType", "image/png"}}};
+  if (!images.empty()) {
+    gltf["images"] = images;
     // Repeat wrap and linear filtering, as geometry::surface_color samples.
     gltf["samplers"] = {
         {{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 10497}, {"wrapT", 10497}}};
-    gltf["textures"] = {{{"source", 0}, {"sampler", 0}}};
-    pbr["baseColorTexture"] = {{"index", 0}, {"texCoord", 0}};
+    gltf["textures"] = textures;
   }
-  if (mesh.base_color[3] < 1.f && !colors) {
-    gltf["materials"] = {{{"pbrMetallicRoughness", pbr}, {"alphaMode", "BLEND"}}};
-  } else {
-    gltf["materials"] = {{{"pbrMetallicRoughness", pbr}}};
-  }
-  gltf["meshes"] = {
-      {{"primitives",
-        {{{"attributes", attributes}, {"indices", indices}, {"material", 0}, {"mode", 4}}}}}};
+  gltf["materials"] = materials;
+  gltf["meshes"] = {{{"primitives", primitives}}};
   pad4(bin, 0);
   gltf["buffers"] = {{{"byteLength", bin.size()}}};
   gltf["bufferViews"] = views;
@@ -144,6 +176,12 @@ std::vector<uint8_t> encode_glb(const Mesh& mesh, const GlbWriteOptions& options
 
 void write_glb(const std::string& path, const Mesh& mesh, const GlbWriteOptions& options) {
   const std::vector<uint8_t> bytes = encode_glb(mesh, options);
+  fs::write_bytes_atomic(path, bytes.data(), bytes.size());
+}
+
+void write_glb_parts(const std::string& path, const std::vector<const Mesh*>& parts,
+                     const GlbWriteOptions& options) {
+  const std::vector<uint8_t> bytes = encode_glb_parts(parts, options);
   fs::write_bytes_atomic(path, bytes.data(), bytes.size());
 }
 

@@ -67,6 +67,13 @@ struct GlbWriteOptions {
 // a PNG baseColorTexture with baseColorFactor = mesh.base_color. Else with colours: COLOR_0 and a
 // white factor. Else baseColorFactor = mesh.base_color. Metallic 0, roughness 1, double-sided off.
 std::vector<uint8_t> encode_glb(const geometry::Mesh& mesh, const GlbWriteOptions& options = {});
+// Several meshes as the primitives of one glTF mesh, each with its own material (and texture,
+// shared between parts that use the same image): what a part holds is written exactly as
+// encode_glb would write it alone. Reading the file back merges the parts (see above).
+std::vector<uint8_t> encode_glb_parts(const std::vector<const geometry::Mesh*>& parts,
+                                      const GlbWriteOptions& options = {});
+void write_glb_parts(const std::string& path, const std::vector<const geometry::Mesh*>& parts,
+                     const GlbWriteOptions& options = {});
 // Writes encode_glb(mesh) atomically.
 void write_glb(const std::string& path, const geometry::Mesh& mesh,
                const GlbWriteOptions& options = {});

@@ -104,3 +104,22 @@ TEST_F(E2EEditCli, BadParameterValueIsAUsageErrorBeforeAnythingIsLoaded) {
 }
 
 }  // namespace
+
+namespace {
+
+// Command-line mistakes are usage errors (exit 2) that name what was not understood.
+TEST(E2ECli, UnknownCommandsAndMissingOptionsAreUsageErrors) {
+  if (!stdfs::exists(VECSET_BINARY)) GTEST_SKIP() << "vecset binary not built";
+  auto r = vecset::testing::run_vecset("frobnicate");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("unknown command 'frobnicate'"), std::string::npos) << r.out;
+  r = vecset::testing::run_vecset("bench frob");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("unknown command 'frob'"), std::string::npos) << r.out;
+  r = vecset::testing::run_vecset("edit --model x");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--mesh is required"), std::string::npos) << r.out;
+  EXPECT_EQ(vecset::testing::run_vecset("--help").code, 0);
+}
+
+}  // namespace

@@ -125,6 +125,11 @@ TEST(UnitEditParams, SetParamChangesOneFieldAndChecksItsValue) {
   EXPECT_TRUE(p.use_gating);
   edit::set_param(p, "no-gating", 1);
   EXPECT_FALSE(p.use_gating);
+  EXPECT_TRUE(p.keep_source.enabled);
+  edit::set_param(p, "no-keep-source", 1);
+  EXPECT_FALSE(p.keep_source.enabled);
+  edit::set_param(p, "keep-margin", 3);
+  EXPECT_EQ(p.keep_source.margin, 3);
   // The rest of the preset is untouched.
   const auto ref = edit::EditParams::preset_params(edit::Preset::kOfficial, 21);
   EXPECT_EQ(p.edit_guidance, ref.edit_guidance);
@@ -136,6 +141,8 @@ TEST(UnitEditParams, SetParamChangesOneFieldAndChecksItsValue) {
                                 "strength: 1.5 is out of range");
   vecset::testing::expect_error([&] { edit::set_param(p, "guidance", NAN); }, ErrorCode::kUsage,
                                 "guidance");
+  vecset::testing::expect_error([&] { edit::set_param(p, "keep-tau", 0); }, ErrorCode::kUsage,
+                                "keep-tau: 0 is out of range");
   vecset::testing::expect_error([&] { edit::set_param(p, "dup", 1); }, ErrorCode::kUsage,
                                 "unknown edit parameter 'dup' (known: steps,");
   // Every listed parameter can be set (1 is in range for each).

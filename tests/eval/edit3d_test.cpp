@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 
 #include "core/error.h"
@@ -40,7 +41,7 @@ TEST(UnitEdit3d, MissingMetadataIsNamed) {
 
 TEST(E2EEdit3d, WritesPredictionsInTheBenchmarkLayout) {
   ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
-  ASSERT_TRUE(fs::exists(kChicken + "/model.glb")) << kChicken;
+  if (!fs::exists(kChicken + "/model.glb")) GTEST_SKIP() << "no sample data at " << kChicken;
   const std::string root = bench_tree();
   const auto samples = eval::list_edit3d_samples(root + "/data");
   ASSERT_EQ(samples.size(), 1u);
@@ -65,6 +66,19 @@ TEST(E2EEdit3d, WritesPredictionsInTheBenchmarkLayout) {
   ASSERT_TRUE(r["unedited_chamfer"].is_number());
   EXPECT_GT(r["unedited_chamfer"].get<double>(), 0.0);
   EXPECT_EQ(summary["unedited_chamfer_samples"].get<int>(), 1);
+  // The source is kept outside the change region; the chicken is textured, so edit.glb holds the
+  // kept part with its own UVs and image and the added part with vertex colours.
+  ASSERT_TRUE(r.contains("keep_source"));
+  if (!r["keep_source"]["region_empty"].get<bool>()) {
+    const auto glb = fs::read_bytes(pred + "/edit.glb", "edit.glb");
+    uint32_t len = 0;
+    std::memcpy(&len, glb.data() + 12, 4);
+    const auto j = nlohmann::json::parse(std::string(glb.begin() + 20, glb.begin() + 20 + len));
+    ASSERT_EQ(j["meshes"][0]["primitives"].size(), 2u);
+    EXPECT_TRUE(j["meshes"][0]["primitives"][0]["attributes"].contains("TEXCOORD_0"));
+    EXPECT_EQ(j["images"].size(), 1u);
+    EXPECT_GT(r["keep_source"]["source_faces_kept"].get<int64_t>(), 0);
+  }
   EXPECT_TRUE(summary["errors"].empty());
   // A second run reuses the result instead of editing again.
   const auto again = eval::run_edit3d(pipe, o);

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <map>
+#include <tuple>
 
 #include "core/fs.h"
 #include "eval/toy_edit.h"
@@ -20,6 +22,8 @@ const std::string kTiny = [] {
   return m && *m ? std::string(m) : std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
 }();
 
+// The latent edit's properties are tested on the decoded mesh (the paper's output): `opt` does not
+// keep the source; KeepingTheSource* turns it on.
 struct Fixture {
   sampling::Pipeline pipe{kTiny};
   edit::EditOptions opt;
@@ -30,6 +34,7 @@ struct Fixture {
     opt.encode.surface_points = 20480;
     opt.extract.resolutions = sampling::resolution_ladder(64);
     opt.mask_patch_threshold = 0.25f;  // as `vecset demo`: the tiny model's 8 x 8 patch grid
+    opt.params.keep_source.enabled = false;
   }
 };
 
@@ -178,6 +183,55 @@ TEST(E2ETinyEdit, WithTheRegionsTokensTheRestStaysNearTheRoundTripFloor) {
   region.params.duplicate_editable = 1;
   const Sums s = edit_against_floor(f, region, /*oracle=*/true);
   EXPECT_LT(s.kept, 2.0 * s.floor);
+}
+
+// Keeping the source (on by default): outside the change region the result is the source's own
+// mesh, vertex for vertex and colour for colour; outside the true edit region it is nearer the
+// source than the decoded mesh of the same edit, and the edit inside is not made worse. (Near the
+// round-trip floor or below it is what the toy benchmark reports, docs/benchmarks.md: the change
+// region still takes in the decode's drift behind unchanged pixels.)
+TEST(E2ETinyEdit, KeepingTheSourceReturnsItsOwnTrianglesAndBeatsTheDecode) {
+  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  Fixture f;
+  ASSERT_TRUE(edit::EditParams::preset_params(edit::Preset::kOfficial, 1).keep_source.enabled);
+  edit::EditOptions keep = f.opt, decoded = f.opt;
+  keep.params.keep_source.enabled = true;
+  double kept = 0, plain = 0, moved = 0, moved_plain = 0;
+  for (int k = 0; k < 2; ++k) {
+    const auto c = make_case(k);
+    const auto job = eval::toy_edit_job(c);
+    const auto out = edit::run_edit(f.pipe, job, keep);
+    ASSERT_TRUE(out.kept_source.has_value()) << c.name;
+    EXPECT_TRUE(out.report.contains("keep_source"));
+    const auto& ks = *out.kept_source;
+    // Every kept vertex not made by the cut is a source vertex with the source's colour.
+    std::map<std::tuple<float, float, float>, geometry::Vec3> src;
+    for (size_t v = 0; v < c.source_mesh.vertices.size(); ++v) {
+      const auto& p = c.source_mesh.vertices[v];
+      src[{p.x(), p.y(), p.z()}] = c.source_mesh.colors[v];
+    }
+    size_t found = 0;
+    for (size_t v = 0; v < ks.kept.vertices.size(); ++v) {
+      const auto& p = ks.kept.vertices[v];
+      auto it = src.find({p.x(), p.y(), p.z()});
+      if (it == src.end()) continue;
+      ++found;
+      EXPECT_EQ(it->second, ks.kept.colors[v]);
+    }
+    EXPECT_GE(found + 3 * static_cast<size_t>(ks.source_faces_cut), ks.kept.vertices.size());
+    EXPECT_EQ(ks.loops_open, 0) << c.name;
+    const auto e_keep = eval::score_toy_edit(c, out.edited);
+    const auto e_plain = eval::score_toy_edit(c, edit::run_edit(f.pipe, job, decoded).edited);
+    std::printf("%s: unedited, source kept %.4f, decoded %.4f; to target %.4f / %.4f\n",
+                c.name.c_str(), e_keep.kept.chamfer, e_plain.kept.chamfer, e_keep.moved.chamfer,
+                e_plain.moved.chamfer);
+    kept += e_keep.kept.chamfer;
+    plain += e_plain.kept.chamfer;
+    moved += e_keep.moved.chamfer;
+    moved_plain += e_plain.moved.chamfer;
+  }
+  EXPECT_LT(kept, 0.8 * plain);
+  EXPECT_LT(moved, 1.25 * moved_plain);  // the edit itself is not made worse
 }
 
 // The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model).

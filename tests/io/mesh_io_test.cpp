@@ -150,6 +150,38 @@ TEST(UnitMeshIo, GlbRoundTripWithColoursIsExact) {
   EXPECT_EQ(r.base_color, Eigen::Vector4f(1, 1, 1, 1));
 }
 
+// The JSON chunk of a .glb.
+json glb_json(const std::vector<uint8_t>& glb) {
+  uint32_t len = 0;
+  std::memcpy(&len, glb.data() + 12, 4);
+  return json::parse(std::string(glb.begin() + 20, glb.begin() + 20 + len));
+}
+
+TEST(UnitMeshIo, GlbPartsKeepEachPartsOwnMaterialAndOnePartIsThePlainFile) {
+  Mesh tex = make_box(Vec3(-0.5f, -0.5f, -0.5f), Vec3(0.5f, 0.25f, 0.5f));
+  for (size_t i = 0; i < tex.vertices.size(); ++i) tex.uvs.emplace_back(0.1f * i, 1.f - 0.05f * i);
+  tex.texture = checker(204 / 255.f, 102 / 255.f);
+  Mesh col = make_icosphere(1, 0.3f, Vec3(0, 1, 0));
+  col.colors.assign(col.vertices.size(), Vec3(0.9f, 0.5f, 0.1f));
+  EXPECT_EQ(io::encode_glb_parts({&tex}), io::encode_glb(tex));
+  const auto bytes = io::encode_glb_parts({&tex, &col, &tex});
+  const json j = glb_json(bytes);
+  ASSERT_EQ(j["meshes"][0]["primitives"].size(), 3u);
+  EXPECT_EQ(j["materials"].size(), 3u);
+  EXPECT_EQ(j["images"].size(), 1u);  // the two textured parts share one image
+  EXPECT_TRUE(j["materials"][0]["pbrMetallicRoughness"].contains("baseColorTexture"));
+  EXPECT_FALSE(j["materials"][1]["pbrMetallicRoughness"].contains("baseColorTexture"));
+  EXPECT_TRUE(j["meshes"][0]["primitives"][1]["attributes"].contains("COLOR_0"));
+  EXPECT_TRUE(j["meshes"][0]["primitives"][2]["attributes"].contains("TEXCOORD_0"));
+  // Read back: the parts merged in order, positions exact.
+  const Mesh r = io::read_glb_bytes(bytes);
+  ASSERT_EQ(r.vertices.size(), 2 * tex.vertices.size() + col.vertices.size());
+  for (size_t v = 0; v < tex.vertices.size(); ++v) EXPECT_EQ(r.vertices[v], tex.vertices[v]);
+  for (size_t v = 0; v < col.vertices.size(); ++v)
+    EXPECT_EQ(r.vertices[tex.vertices.size() + v], col.vertices[v]);
+  EXPECT_THROW(io::encode_glb_parts({}), Error);
+}
+
 TEST(UnitMeshIo, GlbRoundTripWithTextureIsExact) {
   Mesh m = make_box(Vec3(-0.5f, -0.5f, -0.5f), Vec3(0.5f, 0.25f, 0.5f));
   for (size_t i = 0; i < m.vertices.size(); ++i) m.uvs.emplace_back(0.1f * i, 1.f - 0.05f * i);
