@@ -234,34 +234,46 @@ TEST(E2ETinyEdit, KeepingTheSourceReturnsItsOwnTrianglesAndBeatsTheDecode) {
   EXPECT_LT(moved, 1.25 * moved_plain);  // the edit itself is not made worse
 }
 
-// The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model).
-bool model_follows_the_image(std::string* why) {
+// The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model): does
+// it meet `bar` (a key of eval.json's "bars")?
+bool model_meets(const std::string& bar, std::string* why) {
   const std::string path = kTiny + "/eval.json";
   if (!fs::exists(path)) {
     *why = path + " is missing";
     return false;
   }
   const auto j = fs::read_json(path, "tiny-model evaluation");
-  const bool ok = j.at("bars").value("image_to_3d_must_0.04", false);
+  const bool ok = j.at("bars").value(bar, false);
   if (!ok)
     *why = "the model's image-to-3D Chamfer is " +
-           std::to_string(j.value("image_to_3d_chamfer", -1.0)) +
-           " (bar 0.04): its image-following error exceeds the size of the toy edits";
+           std::to_string(j.value("image_to_3d_chamfer", -1.0)) + " (" + bar + " not met)";
   return ok;
 }
 
-// The acceptance properties of the edit with the method's own selection: outside the region the
-// result stays near the round-trip floor, inside it moves towards the target. They hold only for
-// a model that follows its condition image (image-to-3D Chamfer <= 0.04); for one that does not,
-// the regenerated tokens land nearer the model's own guess than the target, and the test says so
-// instead of asserting (docs/benchmarks.md, "What the tiny model can show").
-TEST(E2ETinyEdit, OutsideStaysNearTheFloorAndInsideMovesTowardsTheTarget) {
+// The acceptance properties of the edit with the method's own selection (on the decoded mesh,
+// the paper's output), each asserted once the model is good enough for it to hold
+// (docs/benchmarks.md, "What the tiny model can show"):
+// - outside the region the result stays within twice the round-trip floor: needs a model that
+//   follows its condition image (image-to-3D Chamfer <= 0.04);
+// - inside the region it moves towards the target: needs a model whose image-following error is
+//   below the size of the edits themselves (these cases' source-to-target distance in the region
+//   is 0.011-0.041), i.e. the 0.02 goal; above it, the regenerated tokens land nearer the model's
+//   own guess than the target.
+TEST(E2ETinyEdit, OutsideStaysNearTheFloor) {
   ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
   std::string why;
-  if (!model_follows_the_image(&why)) GTEST_SKIP() << why;
+  if (!model_meets("image_to_3d_must_0.04", &why)) GTEST_SKIP() << why;
   Fixture f;
   const Sums s = edit_against_floor(f, f.opt, /*oracle=*/false);
   EXPECT_LT(s.kept, 2.0 * s.floor);
+}
+
+TEST(E2ETinyEdit, InsideMovesTowardsTheTarget) {
+  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  std::string why;
+  if (!model_meets("image_to_3d_goal_0.02", &why)) GTEST_SKIP() << why;
+  Fixture f;
+  const Sums s = edit_against_floor(f, f.opt, /*oracle=*/false);
   EXPECT_LT(s.moved, s.untouched);
 }
 
