@@ -498,10 +498,9 @@ KeptSource keep_source(const Mesh& source_user, const Mesh& edited_model,
     for (size_t j = 0; j < loops_e.size(); ++j) {
       if (used[j]) continue;
       const auto [worst, mean] = loop_distance(ps, pts_e[j]);
-      const auto [worst_back, mean_back] = loop_distance(pts_e[j], ps);
+      const double mean_back = loop_distance(pts_e[j], ps).second;
       if (mean > max_gap_user || mean_back > max_gap_user) continue;
       if (mean < best_mean) best = static_cast<int>(j), best_mean = mean, best_worst = worst;
-      (void)worst_back;
     }
     if (best < 0) {  // nothing to join: a fan about the centroid closes it
       const int base = static_cast<int>(ks.added.vertices.size());

@@ -327,12 +327,14 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     const Image grown =
         grow_mask(job.mask, static_cast<int>(std::ceil(params.keep_source.mask_grow * W)));
     const Image foreground = view_foreground(job.edited_view);
-    // The pixel of a model-frame point in the edit view, or false when it falls outside.
-    auto pixel = [&](const geometry::Vec3& p_model, int* x, int* y) {
+    // The pixel and view depth of a model-frame point in the edit view, or false when it falls
+    // outside.
+    auto pixel = [&](const geometry::Vec3& p_model, int* x, int* y, float* depth = nullptr) {
       const auto q = cam.project(to_user.apply(p_model));
       if (!(q.z() > 0)) return false;
       *x = static_cast<int>(std::floor(q.x()));
       *y = static_cast<int>(std::floor(q.y()));
+      if (depth) *depth = q.z();
       return *x >= 0 && *y >= 0 && *x < W && *y < H;
     };
     EditViewTests view;
@@ -357,11 +359,11 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     const auto depth_render = render::render(job.mesh, cam);
     view.depth_behind = [&](const geometry::Vec3& p) {
       int x, y;
-      const geometry::Vec3 u = to_user.apply(p);
-      if (!pixel(p, &x, &y)) return std::numeric_limits<float>::infinity();
+      float depth = 0;
+      if (!pixel(p, &x, &y, &depth)) return std::numeric_limits<float>::infinity();
       const float d = depth_render.depth[static_cast<size_t>(y) * W + x];
       if (!std::isfinite(d)) return std::numeric_limits<float>::infinity();
-      return (cam.project(u).z() - d) * to_model.scale;
+      return (depth - d) * to_model.scale;
     };
     const auto roundtrip = pipe.decode_to_mesh(enc.latents, options.extract).mesh;
     out.kept_source =
