@@ -48,7 +48,7 @@ struct KeepSourceOptions {
   bool enabled = true;
   float tau = 0.02f;         // change threshold, model frame (the decode box is +-1)
   int grid = 64;             // change-region voxels per axis over the decode box
-  int margin = 1;            // voxels the marked region grows by (chosen on validation cases)
+  int margin = 1;            // voxels the marked region grows by (docs/benchmarks.md: 1 beat 2)
   float mask_grow = 0.03f;   // the 2-D mask grows by this fraction of the view's width
   float max_gap = 0.1f;      // model frame: cut loops farther apart than this are not zipped
   float depth_band = 0.04f;  // model frame: "on the visible surface" along the view ray
