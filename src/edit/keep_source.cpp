@@ -284,7 +284,8 @@ PosKey pos_key(const Vec3& p) {
 
 }  // namespace
 
-std::vector<std::vector<int>> cut_loops(const Mesh& mesh, const std::vector<uint8_t>& cut) {
+std::vector<std::vector<int>> cut_loops(const Mesh& mesh, const std::vector<uint8_t>& cut,
+                                        int* open_chains) {
   VECSET_CHECK(cut.size() == mesh.vertices.size(), ErrorCode::kShape,
                "cut_loops: cut flags do not match the vertices");
   // Weld by position.
@@ -304,9 +305,17 @@ std::vector<std::vector<int>> cut_loops(const Mesh& mesh, const std::vector<uint
       if (directed.count({weld[b], weld[a]})) continue;
       next.emplace(weld[a], std::make_pair(a, weld[b]));
     }
+  // Chains are traced from their first point (a start no edge ends at), loops from anywhere.
+  std::map<int, int> incoming;
+  for (const auto& [from, e] : next) ++incoming[e.second];
   std::vector<std::vector<int>> loops;
   while (!next.empty()) {
     auto it = next.begin();
+    for (auto c = next.begin(); c != next.end(); ++c)
+      if (incoming[c->first] == 0) {
+        it = c;
+        break;
+      }
     const int start = it->first;
     std::vector<int> loop;
     int at = start;
@@ -316,13 +325,17 @@ std::vector<std::vector<int>> cut_loops(const Mesh& mesh, const std::vector<uint
       if (e == next.end()) break;
       loop.push_back(e->second.first);
       at = e->second.second;
+      --incoming[at];
       next.erase(e);
       if (at == start) {
         closed = true;
         break;
       }
     }
-    if (closed && loop.size() >= 3) loops.push_back(std::move(loop));
+    if (closed && loop.size() >= 3)
+      loops.push_back(std::move(loop));
+    else if (open_chains)
+      ++*open_chains;
   }
   return loops;
 }
@@ -484,8 +497,8 @@ KeptSource keep_source(const Mesh& source_user, const Mesh& edited_model,
   ks.added.base_color = source_user.base_color;
 
   // Zip each cut loop of the kept part to the nearest unused cut loop of the added part.
-  const auto loops_s = cut_loops(ks.kept, cut_s);
-  const auto loops_e = cut_loops(ks.added, cut_e);
+  const auto loops_s = cut_loops(ks.kept, cut_s, &ks.loops_open);
+  const auto loops_e = cut_loops(ks.added, cut_e, &ks.loops_open);
   std::vector<std::vector<Vec3>> pts_e;
   for (const auto& l : loops_e) pts_e.push_back(points_of(ks.added, l));
   std::vector<uint8_t> used(loops_e.size(), 0);

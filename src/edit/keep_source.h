@@ -103,8 +103,9 @@ geometry::Mesh clip_mesh(const geometry::Mesh& mesh, const std::vector<float>& p
 
 // Closed loops of boundary edges between cut vertices, as vertex indices in the order of the
 // mesh's boundary half-edges. Vertices at the same position are one point (UV seams).
-std::vector<std::vector<int>> cut_loops(const geometry::Mesh& mesh,
-                                        const std::vector<uint8_t>& cut);
+// Chains that do not close are left out and counted in *open_chains when given.
+std::vector<std::vector<int>> cut_loops(const geometry::Mesh& mesh, const std::vector<uint8_t>& cut,
+                                        int* open_chains = nullptr);
 
 // The bridge between loop a (of one mesh) and loop b (of the other, opposite orientation):
 // triangles over the points a[0..n) then b[0..m) (indices n + j), oriented like both meshes.
@@ -115,7 +116,8 @@ struct KeptSource {
   geometry::Mesh kept;   // the source's part (user frame, its own attributes)
   geometry::Mesh added;  // the edited decode's part and the bridges (user frame, no colours)
   int64_t source_faces_kept = 0, source_faces_cut = 0, source_faces = 0;
-  int loops_zipped = 0, loops_capped = 0, loops_open = 0;
+  int loops_zipped = 0, loops_capped = 0;
+  int loops_open = 0;        // cut chains on either side that do not close (left open)
   int64_t carved_faces = 0;  // faces of the decode inside R that I_E's silhouette cut or removed
   double seam_length = 0;    // user frame, the kept side's cut loops
   double max_gap = 0;        // user frame: farthest kept-loop point from the other side's loop

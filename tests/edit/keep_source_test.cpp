@@ -70,7 +70,9 @@ TEST(UnitKeepSource, ClipKeepsWholeFacesAndCutsTheRestOnTheZero) {
   }
   EXPECT_NEAR(area, 0.33, 1e-5);  // the cut is exact for a linear field
   // The kept side's boundary along the cut is one open chain, not a loop.
-  EXPECT_TRUE(cut_loops(out, cut).empty());
+  int open = 0;
+  EXPECT_TRUE(cut_loops(out, cut, &open).empty());
+  EXPECT_EQ(open, 1);
 }
 
 TEST(UnitKeepSource, ClipOfTheOtherSideIsTheComplement) {
