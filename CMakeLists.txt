@@ -33,6 +33,18 @@ endif()
 # Header-only third-party search paths (stb, tinygltf, nanoflann, CLI11, httplib).
 set(VECSET_THIRD_PARTY_INCLUDE /usr/include/stb CACHE STRING "extra include dirs for header-only libs")
 
+# The sources that parse LibTorch (the others build without its precompiled header).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  execute_process(COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/torch_sources.py
+                          ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE _torch_sources RESULT_VARIABLE _torch_sources_rc
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(_torch_sources_rc EQUAL 0)
+    string(REPLACE "\n" ";" VECSET_TORCH_SOURCES "${_torch_sources}")
+  endif()
+endif()
+
 include(cmake/VecsetTarget.cmake)
 
 add_subdirectory(src)

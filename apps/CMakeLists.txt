@@ -1,10 +1,18 @@
+# The vecset program: the product commands over the public library only (vecset_api: include/
+# and nothing of src/), plus the research tier's commands (vecset_lab, <vecset/lab.h>).
 file(GLOB _cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vecset/*.cpp)
-add_executable(vecset ${_cli_srcs})
-target_link_libraries(vecset PRIVATE vecset_train)
+add_executable(vecset ${_cli_srcs} $<TARGET_OBJECTS:vecset_lab>)
+# The research objects' libraries are linked, not used: their include paths (src/) stay out of the
+# program's, which sees include/ and the CLI11 header only.
+target_link_libraries(vecset PRIVATE vecset_api $<LINK_ONLY:vecset_train>)
 target_compile_options(vecset PRIVATE -Wall -Wextra -Wno-unused-parameter)
-# -fPIC (not -fPIE) so that the shared precompiled header of the libraries stays valid.
-  target_compile_options(vecset PRIVATE -fPIC)
-vecset_use_pch(vecset)
 # The program lands at build/vecset.
 set_target_properties(vecset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-target_compile_definitions(vecset PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The library examples (examples/): built with every build so that they keep compiling, from
+# include/ alone.
+add_executable(edit_with_the_library ${PROJECT_SOURCE_DIR}/examples/edit_with_the_library.cpp)
+target_link_libraries(edit_with_the_library PRIVATE vecset_api)
+target_compile_options(edit_with_the_library PRIVATE -Wall -Wextra)
+add_executable(minimal_edit ${PROJECT_SOURCE_DIR}/examples/minimal_edit.cpp)
+target_link_libraries(minimal_edit PRIVATE vecset_api)

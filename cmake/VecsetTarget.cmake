@@ -1,6 +1,6 @@
 # vecset_library(NAME <layer> DEPS <targets...> [DEFS <definitions...>]): one static library per folder of src/, built from
-# every .cpp in it. Dependencies point one way: core <- io <- geometry <- render <- toy;
-# io <- model <- sampling <- edit; render <- texture; edit/texture/toy <- eval <- train.
+# every .cpp in it. Dependencies point one way (src/CMakeLists.txt; scripts/check_layers.py). The
+# research tier's folders (src/research/<layer>) are included as "<layer>/..." too.
 function(vecset_library)
   cmake_parse_arguments(ARG "" "NAME" "DEPS;DEFS" ${ARGN})
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
@@ -15,6 +15,9 @@ function(vecset_library)
   endif()
   add_library(${_target} STATIC ${_srcs})
   target_include_directories(${_target} PUBLIC ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/include)
+  if(CMAKE_CURRENT_SOURCE_DIR MATCHES "/src/research/")
+    target_include_directories(${_target} PUBLIC ${PROJECT_SOURCE_DIR}/src/research)
+  endif()
   target_include_directories(${_target} SYSTEM PUBLIC ${VECSET_THIRD_PARTY_INCLUDE})
   target_link_libraries(${_target} PUBLIC ${ARG_DEPS})
   target_compile_definitions(${_target} PUBLIC ${ARG_DEFS})
@@ -24,9 +27,24 @@ function(vecset_library)
 endfunction()
 
 # Every target shares the one precompiled header of vecset_core (LibTorch, JSON, STL): building it
-# once per build folder instead of once per target saves minutes on a small machine.
+# once per build folder instead of once per target saves minutes on a small machine. Only the files
+# that parse LibTorch use it (VECSET_TORCH_SOURCES, from scripts/torch_sources.py at configure time):
+# loading the 600 MB header costs a file that does not need it 10-15 s on a 2-core machine.
 function(vecset_use_pch target)
   if(NOT target STREQUAL "vecset_core")
     target_precompile_headers(${target} REUSE_FROM vecset_core)
   endif()
+  if(NOT VECSET_TORCH_SOURCES)
+    return()
+  endif()
+  get_target_property(_srcs ${target} SOURCES)
+  foreach(_src ${_srcs})
+    if(_src MATCHES "^\\$<")
+      continue()
+    endif()
+    get_filename_component(_abs ${_src} ABSOLUTE)
+    if(NOT _abs IN_LIST VECSET_TORCH_SOURCES)
+      set_source_files_properties(${_src} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+    endif()
+  endforeach()
 endfunction()

@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build}
-PKGS=(cmake ninja-build g++ pkg-config
+PKGS=(cmake ninja-build g++ pkg-config python3
       libtorch-dev libopenblas0-pthread
       nlohmann-json3-dev libstb-dev libcli11-dev libtinygltf-dev libassimp-dev
       libembree-dev libnanoflann-dev libeigen3-dev libspdlog-dev libfmt-dev

@@ -1,13 +1,16 @@
-# Tests mirror src/: tests/<layer>/*_test.cpp, one executable per layer. Test names carry their
+# Tests mirror src/: tests/<layer>/*_test.cpp (tests/research/<layer> for the research tier), one
+# executable per layer. Test names carry their
 # tier as a label: unit (fast, no data), parity (golden data), e2e (whole commands).
 include(GoogleTest)
-function(vecset_test_dir layer)
-  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*_test.cpp)
+function(vecset_test_dir folder)
+  get_filename_component(layer ${folder} NAME)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   if(NOT _srcs)
     return()
   endif()
   add_executable(test_${layer} ${_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
-  target_link_libraries(test_${layer} PRIVATE vecset_${layer} GTest::gtest GTest::gmock)
+  # Tests of the layers below io read and write their fixtures with it.
+  target_link_libraries(test_${layer} PRIVATE vecset_${layer} vecset_io GTest::gtest GTest::gmock)
   target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(test_${layer} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   # -fPIC (not -fPIE) so that the shared precompiled header of the libraries stays valid.
@@ -21,6 +24,25 @@ function(vecset_test_dir layer)
   # Labels come from the test-suite name prefix: Unit*, Parity*, E2E*.
   gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
 endfunction()
-foreach(layer core io model sampling geometry render toy edit texture eval train)
-  vecset_test_dir(${layer})
+foreach(folder core geometry io render model sampling texture edit research/toy research/eval
+               research/train)
+  vecset_test_dir(${folder})
 endforeach()
+
+# The public library as a host program sees it: <vecset/...> headers only, vecset_api only (no
+# precompiled LibTorch header, no src/ include path).
+add_executable(test_api ${CMAKE_CURRENT_SOURCE_DIR}/api/api_test.cpp
+                        ${CMAKE_CURRENT_SOURCE_DIR}/api/api_main.cpp)
+target_link_libraries(test_api PRIVATE vecset_api GTest::gtest)
+target_compile_options(test_api PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_compile_definitions(test_api PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(test_api DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+
+# The layer graph (scripts/check_layers.py): every include points down it, and the check fails on
+# a tree with deliberate upward includes.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME UnitLayers.EveryIncludePointsDownTheGraph
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py
+                 ${PROJECT_SOURCE_DIR})
+add_test(NAME UnitLayers.TheCheckFailsOnUpwardIncludes
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py --self-test)

@@ -1,5 +1,6 @@
-// The vecset program: git-style subcommands, each defined in its own cmd_*.cpp and registered at
-// start-up. Commands throw vecset::Error; main() turns it into a message and an exit code.
+// The vecset program: git-style subcommands over the public library (<vecset/vecset.h>), each
+// defined in its own cmd_*.cpp and registered at start-up; the research commands come from
+// <vecset/lab.h>. Commands throw vecset::Error; main() turns it into a message and an exit code.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -8,7 +9,8 @@
 #include <map>
 #include <memory>
 #include <string>
-#include <vector>
+
+#include <vecset/vecset.h>
 
 namespace vecset::cli {
 
@@ -26,16 +28,18 @@ using Setup = std::function<void(CLI::App& root)>;
 struct Registrar {
   Registrar(const char* name, Setup setup);
 };
+void add_commands(CLI::App& root);
 
-// The command group `name` (e.g. "bench") under root: created on first use, shared by the files
-// that add subcommands to it.
-CLI::App* group(CLI::App& root, const std::string& name, const std::string& description);
+// The option groups that several commands share, declared once:
+//   model   --model (required), --device, --dtype
+//   encode  --surface-points, --tokens, --latent mean|sample (--sample: the same as sample)
+//   extract --resolution, --octree-depth, --dense, --reference-scale (none: the model's default)
+void add_model_options(CLI::App* cmd, EngineOptions& options);
+void add_encode_options(CLI::App* cmd, EncodeSettings& encode);
+void add_extract_options(CLI::App* cmd, ExtractSettings& extract);
 
-// The single edit parameters (edit::param_specs(): --duplicate, --no-gating, ...) as options of
-// `cmd`; the values given land in `given` (name -> value; switches 1).
-using EditParamValues = std::map<std::string, double>;
-void add_edit_param_options(CLI::App* cmd, const std::shared_ptr<EditParamValues>& given);
-// The same values as command-line arguments, for child processes.
-std::vector<std::string> edit_param_args(const EditParamValues& given);
+// The single edit parameters (vecset::edit_parameters(): --duplicate, --no-gating, ...) as
+// options of `cmd`; the values given land in `given` (name -> value; switches 1).
+void add_edit_param_options(CLI::App* cmd, std::map<std::string, double>& given);
 
 }  // namespace vecset::cli

@@ -1,43 +1,16 @@
-#include <torch/torch.h>
-
+// The vecset program: the product commands (cli.h) and the research tier's (<vecset/lab.h>);
+// every error becomes a message and an exit code here, once (docs/cli.md).
 #include <cstdio>
-#include <map>
+#include <string>
+
+#include <vecset/lab.h>
+#include <vecset/vecset.h>
 
 #include "cli.h"
-#include "core/allocator.h"
-#include "core/error.h"
-#include "core/log.h"
-#include "core/threads.h"
-
-namespace vecset::cli {
-
-Globals& globals() {
-  static Globals g;
-  return g;
-}
-
-static std::map<std::string, Setup>& registry() {
-  static std::map<std::string, Setup> r;
-  return r;
-}
-
-Registrar::Registrar(const char* name, Setup setup) {
-  registry()[name] = std::move(setup);
-}
-
-CLI::App* group(CLI::App& root, const std::string& name, const std::string& description) {
-  for (auto* sub : root.get_subcommands([](CLI::App*) { return true; }))
-    if (sub->get_name() == name) return sub;
-  auto* g = root.add_subcommand(name, description);
-  g->require_subcommand(1);
-  return g;
-}
-
-}  // namespace vecset::cli
 
 int main(int argc, char** argv) {
   using namespace vecset;
-  keep_freed_memory_for_reuse();  // before the first large tensor (core/allocator.h)
+  keep_freed_memory_for_reuse();  // before the first large tensor
   CLI::App app{"vecset: VecSet 3D generative models and VecSet-Edit, native C++"};
   app.require_subcommand(1);
   auto& g = cli::globals();
@@ -45,12 +18,13 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", g.verbose, "debug logging");
   app.add_flag("-q,--quiet", g.quiet, "warnings and errors only");
   app.parse_complete_callback([&g] {
-    if (g.verbose) log::set_level(log::Level::kDebug);
-    if (g.quiet) log::set_level(log::Level::kWarn);
-    // Every core unless told otherwise, shared between LibTorch and its BLAS (core/threads.h).
-    set_cpu_threads(g.threads);
+    if (g.verbose) set_log_level(LogLevel::kDebug);
+    if (g.quiet) set_log_level(LogLevel::kWarn);
+    // Every core unless told otherwise, shared between LibTorch and its BLAS.
+    set_threads(g.threads);
   });
-  for (auto& [name, setup] : cli::registry()) setup(app);
+  cli::add_commands(app);
+  lab::add_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -71,11 +45,12 @@ int main(int argc, char** argv) {
   } catch (const Error& e) {
     std::fprintf(stderr, "vecset: %s: %s\n", error_code_name(e.code()), e.what());
     return e.exit_code();
-  } catch (const c10::Error& e) {
-    std::fprintf(stderr, "vecset: tensor error: %s\n", e.what_without_backtrace());
-    return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "vecset: error: %s\n", e.what());
+    // The message without a backtrace (LibTorch appends one after "Exception raised from").
+    std::string what = e.what();
+    const auto cut = what.find("\nException raised from");
+    if (cut != std::string::npos) what.resize(cut);
+    std::fprintf(stderr, "vecset: error: %s\n", what.c_str());
     return 1;
   }
   return 0;

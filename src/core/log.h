@@ -2,6 +2,7 @@
 #pragma once
 
 #include <chrono>
+#include <functional>
 #include <string>
 
 #include "core/error.h"
@@ -13,6 +14,10 @@ enum class Level { kDebug = 0, kInfo = 1, kWarn = 2, kError = 3, kQuiet = 4 };
 void set_level(Level level);
 Level level();
 void write(Level level, const std::string& message);
+// Where messages go: a host program's function, or stderr ("vecset <level>: <message>") when
+// empty. Called under a lock, one message at a time.
+using Sink = std::function<void(Level level, const std::string& message)>;
+void set_sink(Sink sink);
 
 template <typename... Args>
 void debug(Args&&... args) {

@@ -168,43 +168,73 @@ render::Camera view_camera(const EditInputs& in, int w, int h, float scale) {
 }
 
 EditJob load_edit_job(const EditInputs& in, int render_size) {
-  EditJob job;
-  job.inputs = in;
   fs::require_file(in.mesh_path, "--mesh");
   fs::require_file(in.edited_view_path, "--edited-view");
   fs::require_file(in.mask_path, "--mask");
   if (!in.source_view_path.empty()) fs::require_file(in.source_view_path, "--source-view");
+  check_edit_camera(in);
+  geometry::Mesh mesh = io::read_mesh(in.mesh_path, "--mesh");
+  Image edited = read_image(in.edited_view_path, "--edited-view");
+  Image mask = read_image(in.mask_path, "--mask");
+  Image source;
+  if (!in.source_view_path.empty()) source = read_image(in.source_view_path, "--source-view");
+  (void)render_size;
+  return make_edit_job(in, std::move(mesh), std::move(source), std::move(edited), std::move(mask));
+}
+
+void check_edit_camera(const EditInputs& in) {
   VECSET_CHECK(std::isfinite(in.azimuth_deg) && std::isfinite(in.elevation_deg), ErrorCode::kUsage,
                "--azimuth and --elevation must be finite numbers");
   VECSET_CHECK(std::fabs(in.elevation_deg) < 90.f, ErrorCode::kUsage,
                "--elevation must lie strictly between -90 and 90 degrees, got ", in.elevation_deg);
+  VECSET_CHECK(std::isfinite(in.distance) && in.distance > 0.f, ErrorCode::kUsage,
+               "--distance must be a positive number, got ", in.distance);
+  VECSET_CHECK(
+      in.orthographic || (std::isfinite(in.fov_deg) && in.fov_deg > 0.f && in.fov_deg < 180.f),
+      ErrorCode::kUsage, "--fov must lie strictly between 0 and 180 degrees, got ", in.fov_deg);
+  VECSET_CHECK(!in.orthographic || (std::isfinite(in.ortho_half) && in.ortho_half > 0.f),
+               ErrorCode::kUsage, "--ortho-half must be a positive number, got ", in.ortho_half);
+}
 
-  job.mesh = io::read_mesh(in.mesh_path, "--mesh");
-  geometry::validate(job.mesh, "--mesh " + in.mesh_path);
-  job.edited_view = read_image(in.edited_view_path, "--edited-view");
+EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_view,
+                      Image edited_view, Image mask_image) {
+  // Inputs are named by their option and file, or by their field when they came from memory.
+  auto label = [](const char* option, const char* field, const std::string& path) {
+    return path.empty() ? std::string(field) : str(option, " ", path);
+  };
+  const std::string mesh_name = label("--mesh", "mesh", in.mesh_path);
+  const std::string edited_name = label("--edited-view", "edited view", in.edited_view_path);
+  const std::string mask_name = label("--mask", "mask", in.mask_path);
+  check_edit_camera(in);
+  EditJob job;
+  job.inputs = in;
+  job.mesh = std::move(mesh);
+  geometry::validate(job.mesh, mesh_name);
+  job.edited_view = std::move(edited_view);
   const int W = job.edited_view.width, H = job.edited_view.height;
-  VECSET_CHECK(W > 0 && H > 0, ErrorCode::kInvalidInput, "--edited-view ", in.edited_view_path,
+  VECSET_CHECK(W > 0 && H > 0 && !job.edited_view.empty(), ErrorCode::kInvalidInput, edited_name,
                " is empty");
+  VECSET_CHECK(mask_image.width > 0 && mask_image.height > 0 && !mask_image.empty(),
+               ErrorCode::kInvalidInput, mask_name, " is empty (no pixels)");
 
-  Image mask = to_grey(read_image(in.mask_path, "--mask"));
+  Image mask = to_grey(mask_image);
   const double view_aspect = static_cast<double>(W) / H;
   const double mask_aspect = static_cast<double>(mask.width) / mask.height;
   if (std::fabs(view_aspect - mask_aspect) > 1e-3 * view_aspect)
-    fail(ErrorCode::kShape, "--mask ", in.mask_path, " is ", mask.width, "x", mask.height,
-         " (aspect ", mask_aspect, ") but the views are ", W, "x", H, " (aspect ", view_aspect,
+    fail(ErrorCode::kShape, mask_name, " is ", mask.width, "x", mask.height, " (aspect ",
+         mask_aspect, ") but the views are ", W, "x", H, " (aspect ", view_aspect,
          "): the mask must have the views' aspect ratio");
   if (mask.width != W || mask.height != H) mask = resize_bilinear(mask, W, H);
   int64_t on = 0;
   for (auto& v : mask.data) {
-    VECSET_CHECK(std::isfinite(v), ErrorCode::kInvalidInput, "--mask has non-finite values");
+    VECSET_CHECK(std::isfinite(v), ErrorCode::kInvalidInput, mask_name, " has non-finite values");
     v = v > 0.5f ? 1.f : 0.f;
     on += v > 0;
   }
   job.mask = mask;
-  if (on == 0)
-    fail(ErrorCode::kInvalidInput, "--mask ", in.mask_path, " is empty: nothing to edit");
+  if (on == 0) fail(ErrorCode::kInvalidInput, mask_name, " is empty: nothing to edit");
   if (on == static_cast<int64_t>(W) * H)
-    fail(ErrorCode::kInvalidInput, "--mask ", in.mask_path,
+    fail(ErrorCode::kInvalidInput, mask_name,
          " covers the whole view: a local edit needs a mask of part of the object (use "
          "`vecset generate` to create a new shape)");
 
@@ -216,21 +246,19 @@ EditJob load_edit_job(const EditInputs& in, int render_size) {
   for (size_t i = 0; i < mask.data.size(); ++i)
     overlap += mask.data[i] > 0 && sil.mask.data[i] > 0.5f;
   if (overlap == 0)
-    fail(ErrorCode::kInvalidInput, "--mask ", in.mask_path,
-         " touches no part of the object seen from azimuth ", in.azimuth_deg, ", elevation ",
-         in.elevation_deg, " (check the camera and the mask)");
+    fail(ErrorCode::kInvalidInput, mask_name, " touches no part of the object seen from azimuth ",
+         in.azimuth_deg, ", elevation ", in.elevation_deg, " (check the camera and the mask)");
 
-  if (!in.source_view_path.empty()) {
-    job.source_view = read_image(in.source_view_path, "--source-view");
+  if (!source_view.empty()) {
+    job.source_view = std::move(source_view);
     if (job.source_view.width != W || job.source_view.height != H)
-      fail(ErrorCode::kShape, "--source-view is ", job.source_view.width, "x",
-           job.source_view.height, " but --edited-view is ", W, "x", H,
-           ": both views must have the same size");
+      fail(ErrorCode::kShape, label("--source-view", "source view", in.source_view_path), " is ",
+           job.source_view.width, "x", job.source_view.height, " but ", edited_name, " is ", W, "x",
+           H, ": both views must have the same size");
   } else {
     job.source_view = shaded_view(with_grey(job.mesh), cam);
     job.source_rendered = true;
   }
-  (void)render_size;
   return job;
 }
 

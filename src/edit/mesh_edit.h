@@ -87,6 +87,13 @@ struct EditOutput {
 // views of different sizes, a mask of another aspect ratio than the views (resized when only the
 // resolution differs), a mask that is empty, full, or touches no part of the object.
 EditJob load_edit_job(const EditInputs& inputs, int render_size = 512);
+// The same checks on inputs already in memory (an empty source view: rendered from the camera);
+// the paths in `inputs` may be empty and only name the inputs in messages.
+EditJob make_edit_job(const EditInputs& inputs, geometry::Mesh mesh, Image source_view,
+                      Image edited_view, Image mask);
+// Throws kUsage naming the option for a camera that cannot be (non-finite angles, |elevation| >=
+// 90, a non-positive distance, field of view or orthographic half height).
+void check_edit_camera(const EditInputs& inputs);
 
 EditOutput run_edit(sampling::Pipeline& pipeline, const EditJob& job, const EditOptions& options,
                     const EditProgress& progress = {});

@@ -22,25 +22,18 @@ struct DitRunner {
   model::TripoSGDiT& dit;
   int forwards = 0;
 
-  // Guided velocity v = v_u + g (v_c - v_u) (TripoSG CFG, all-zero unconditional embedding);
-  // `observer` (optional) sees the conditional row only.
+  // Guided velocity v = v_u + g (v_c - v_u) (TripoSG CFG, all-zero unconditional embedding: the
+  // sampler's own guided_velocity); `observer` (optional) sees the conditional row only.
   torch::Tensor guided(const torch::Tensor& x, float t, const torch::Tensor& cond, double g,
                        model::AttentionObserver* observer) {
     torch::NoGradGuard ng;
     ++forwards;
-    if (g > 1.0) {
-      if (observer) observer->cond_batch_index = 1;
-      auto xx = torch::cat({x, x}, 0);
-      auto cc = torch::cat({torch::zeros_like(cond), cond}, 0);
-      auto tt =
-          torch::full({2}, t, torch::TensorOptions().dtype(torch::kFloat32).device(x.device()));
-      auto v = dit->forward(xx, tt, cc, observer);
-      auto vu = v.slice(0, 0, 1), vc = v.slice(0, 1, 2);
-      return vu + g * (vc - vu);
-    }
-    if (observer) observer->cond_batch_index = 0;
-    auto tt = torch::full({1}, t, torch::TensorOptions().dtype(torch::kFloat32).device(x.device()));
-    return dit->forward(x, tt, cond, observer);
+    if (observer) observer->cond_batch_index = g > 1.0 ? 1 : 0;
+    const sampling::VelocityFn velocity = [&](const torch::Tensor& xx, const torch::Tensor& tt,
+                                              const torch::Tensor& cc) {
+      return dit->forward(xx, tt, cc, observer);
+    };
+    return sampling::guided_velocity(velocity, x, t, cond, g);
   }
 
   // A conditional-only forward for statistics (the cond row of a CFG batch sees the same maps).
@@ -374,6 +367,27 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   return sel;
 }
 
+TokenSet pruned_tokens(const TokenSet& conflict, const TokenSet& condition, int64_t n_fixed,
+                       int64_t n_now) {
+  // V_E <- V_E \ (V_conflict \ V_cond), over the editable positions [n_fixed, n_now).
+  TokenSet flex_pos(static_cast<size_t>(std::max<int64_t>(0, n_now - n_fixed)));
+  std::iota(flex_pos.begin(), flex_pos.end(), n_fixed);
+  auto remove = set_intersection(flex_pos, set_difference(conflict, condition));
+  if (!flex_pos.empty() && remove.size() == flex_pos.size()) {
+    log::warn("pruning would remove every editable token; keeping them");
+    remove.clear();
+  }
+  return remove;
+}
+
+torch::Tensor repaint_paste(const sampling::RectifiedFlowScheduler& sched, int i, int num_steps,
+                            const torch::Tensor& x, const torch::Tensor& x0,
+                            const torch::Tensor& eps, const torch::Tensor& flex) {
+  // V_P^(t - dt) = (1 - sigma') V_P + sigma' eps_P; clean V_P after the last step.
+  auto y = (i + 1 < num_steps) ? sched.scale_noise(x0, sched.timestep(i + 1), eps) : x0;
+  return flex * x + (1 - flex) * y;
+}
+
 EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
                         const torch::Tensor& V, const torch::Tensor& cond_S,
                         const torch::Tensor& cond_E, const torch::Tensor& mask_S,
@@ -456,11 +470,7 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
                            maps_now ? fan.get() : nullptr);
     x = sched.step(v, i, x);  // V_E^(t - dt) = V_E^(t) + (sigma_i - sigma_{i+1}) u  (all tokens)
 
-    auto paste = [&]() {
-      // V_P^(t - dt) = (1 - sigma') V_P + sigma' eps_P; clean V_P after the last step.
-      auto y = (i + 1 < p.num_steps) ? sched.scale_noise(x0, sched.timestep(i + 1), eps) : x0;
-      x = flex * x + (1 - flex) * y;
-    };
+    auto paste = [&]() { x = repaint_paste(sched, i, p.num_steps, x, x0, eps, flex); };
 
     if (prune_now && nP > 0) {
       // Drift-aware Token Pruning (eq. pruning): V_E <- V_E \ (V_conflict \ V_cond).
@@ -486,15 +496,9 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
       auto conflict = token_gating(self_fixed->stats(), fixed_pos, p.pruning_gating).tokens;
       r.stats_bytes_peak = std::max(r.stats_bytes_peak, cross->bytes() + self_fixed->bytes());
       r.explicit_maps_bytes += cross->explicit_bytes() + self_fixed->explicit_bytes();
-      TokenSet flex_pos(n_now - nP);
-      std::iota(flex_pos.begin(), flex_pos.end(), nP);
-      auto remove = set_intersection(flex_pos, set_difference(conflict, cond_set));
+      auto remove = pruned_tokens(conflict, cond_set, nP, n_now);
       r.pruning_conflict = conflict;
       r.pruning_condition = cond_set;
-      if (static_cast<int64_t>(remove.size()) == n_now - nP) {
-        log::warn("pruning would remove every editable token; keeping them");
-        remove.clear();
-      }
       r.pruned = static_cast<int64_t>(remove.size());
       if (!remove.empty()) {
         auto keep = index_tensor(complement(remove, n_now), dev);

@@ -128,6 +128,19 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
                         const torch::Tensor& mask_source, const EditParams& params,
                         const EditProgress& progress = {});
 
+// Drift-aware Token Pruning's set algebra (paper eq. pruning): the positions of the edit loop's
+// token list [V_P ; V_E copies] to remove, V_E <- V_E \ (V_conflict \ V_cond), restricted to the
+// editable positions [n_fixed, n_now). Empty (with a warning) when it would remove every one.
+TokenSet pruned_tokens(const TokenSet& conflict, const TokenSet& condition, int64_t n_fixed,
+                       int64_t n_now);
+
+// RePaint's paste after step i of the loop (paper eq. repaint): the preserved rows (flex 0) take
+// the source re-noised to the next timestep, (1 - sigma') x0 + sigma' eps, or x0 itself after the
+// last step; the editable rows (flex 1) keep the sampler's update.
+torch::Tensor repaint_paste(const sampling::RectifiedFlowScheduler& scheduler, int step,
+                            int num_steps, const torch::Tensor& latents, const torch::Tensor& clean,
+                            const torch::Tensor& noise, const torch::Tensor& flex);
+
 // The whole edit. `editable_override` replaces token selection (oracle baselines, tests).
 EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
                         const torch::Tensor& latents, const torch::Tensor& cond_source,

@@ -1,1 +1,1 @@
-vecset_library(NAME geometry DEPS vecset_io Eigen3::Eigen)
+vecset_library(NAME geometry DEPS vecset_core Eigen3::Eigen)

@@ -1,7 +1,5 @@
-vecset_library(NAME io DEPS vecset_core)
-# Mesh I/O (io/mesh_io.h) uses the mesh type and its checks from the geometry layer; the two static
-# libraries reference each other, which CMake resolves at link time.
-target_link_libraries(vecset_io PUBLIC vecset_geometry)
+# Mesh I/O (io/mesh_io.h) reads and writes the geometry layer's mesh type.
+vecset_library(NAME io DEPS vecset_geometry)
 # glTF: Debian's shared libtinygltf when present, else the single header compiled here, else the
 # reader of our own (io/gltf_native.cpp); writing .glb needs no library.
 find_path(VECSET_TINYGLTF_HEADER tiny_gltf.h PATHS ${VECSET_THIRD_PARTY_INCLUDE})

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "expect_error.h"
+#include "sampling/sampler.h"
 
 namespace {
 using namespace vecset;
@@ -95,6 +96,94 @@ TEST(UnitVecsetEdit, OracleOverrideSkipsSelection) {
   EXPECT_EQ(r.editable, (edit::TokenSet{3, 4, 5}));
   EXPECT_EQ(r.dit_forwards, 9);
   EXPECT_EQ(r.latents.size(1), 24);
+}
+
+// The edit loop conditions on the edited view I_E alone: another source view changes nothing
+// once the tokens are chosen, another edited view changes the editable tokens, and the editable
+// tokens do not come back as the source's.
+TEST(UnitVecsetEdit, TheLoopFollowsTheEditedViewAndNotTheSourceView) {
+  TinySetup s;
+  auto p = s.params(edit::Preset::kOfficial);
+  p.use_pruning = false;
+  p.duplicate_editable = 1;
+  const edit::TokenSet chosen{3, 4, 5, 9};
+  auto run = [&](const torch::Tensor& cond_s, const torch::Tensor& cond_e) {
+    return edit::edit_latents(s.dit, s.scheduler, s.V, cond_s, cond_e, s.mask, s.mask, p, chosen)
+        .latents;
+  };
+  torch::manual_seed(5);
+  const auto other_source = torch::randn({1, 10, 16});
+  const auto other_edit = torch::randn({1, 10, 16});
+  const auto base = run(s.cond_s, s.cond_e);
+  EXPECT_TRUE(torch::equal(run(other_source, s.cond_e), base));
+  const int64_t nP = 24 - static_cast<int64_t>(chosen.size());
+  const auto editable = base.slice(1, nP);
+  const auto moved = run(s.cond_s, other_edit).slice(1, nP);
+  EXPECT_GT((moved - editable).abs().max().item<float>(), 1e-3f);
+  const auto source_rows =
+      s.V.index_select(1, torch::tensor(std::vector<int64_t>(chosen.begin(), chosen.end())));
+  EXPECT_GT((editable - source_rows).abs().max().item<float>(), 1e-3f);
+}
+
+// The RePaint loop restated from the paper's equations with the DiT as a black-box velocity:
+// x_T = (1 - s) x0 + s eps over [V_P ; V_E]; each step v = v_u + g (v_c - v_u),
+// x <- x + (sigma_i - sigma_{i+1}) v, then the preserved rows <- (1 - sigma_{i+1}) x0 +
+// sigma_{i+1} eps (x0 after the last step).
+TEST(UnitVecsetEdit, TheEditLoopIsRePaintInTokenSpace) {
+  TinySetup s;
+  auto p = s.params(edit::Preset::kOfficial);
+  p.use_pruning = false;
+  p.duplicate_editable = 1;
+  const edit::TokenSet chosen{2, 7, 8, 15, 20};
+  const auto r =
+      edit::edit_latents(s.dit, s.scheduler, s.V, s.cond_s, s.cond_e, s.mask, s.mask, p, chosen);
+
+  torch::NoGradGuard ng;
+  const auto preserved = edit::complement(chosen, 24);
+  auto idx = [](const edit::TokenSet& t) {
+    return torch::tensor(std::vector<int64_t>(t.begin(), t.end()));
+  };
+  const auto x0 =
+      torch::cat({s.V.index_select(1, idx(preserved)), s.V.index_select(1, idx(chosen))}, 1);
+  const int64_t nP = static_cast<int64_t>(preserved.size());
+  auto sched = s.scheduler;
+  sched.set_timesteps(p.num_steps);
+  const int start =
+      sampling::RectifiedFlowScheduler::img2img_start(p.num_steps, p.repaint_strength);
+  const auto eps = sampling::seeded_noise(x0.sizes(), p.edit_seed, x0.options());
+  const float n_train = static_cast<float>(s.scheduler.config().num_train_timesteps);
+  auto noised = [&](int i) {
+    const float sig = sched.timestep(i) / n_train;
+    return (1 - sig) * x0 + sig * eps;
+  };
+  auto x = noised(start);
+  for (int i = start; i < p.num_steps; ++i) {
+    const auto t = torch::full({1}, sched.timestep(i));
+    const auto v_c = s.dit->forward(x, t, s.cond_e);
+    const auto v_u = s.dit->forward(x, t, torch::zeros_like(s.cond_e));
+    const auto v = v_u + p.edit_guidance * (v_c - v_u);
+    x = x + (sched.sigma(i) - sched.sigma(i + 1)) * v;
+    const auto y = i + 1 < p.num_steps ? noised(i + 1) : x0;
+    x = torch::cat({y.slice(1, 0, nP), x.slice(1, nP)}, 1);
+  }
+  ASSERT_EQ(r.latents.sizes(), x.sizes());
+  EXPECT_TRUE(torch::allclose(r.latents, x, 1e-4, 1e-5))
+      << "max difference " << (r.latents - x).abs().max().item<float>();
+}
+
+// Drift-aware pruning's set algebra on hand-made sets: V_E <- V_E \ (V_conflict \ V_cond) over the
+// editable positions only.
+TEST(UnitPruning, RemovesTheEditableTokensThatConflictAndAreNotConditioned) {
+  // Token list [V_P: 0..3 ; V_E copies: 4..9].
+  EXPECT_EQ(edit::pruned_tokens({1, 4, 5, 7, 9}, {5, 9}, 4, 10), (edit::TokenSet{4, 7}));
+  // Conflicting preserved positions are never removed.
+  EXPECT_EQ(edit::pruned_tokens({0, 1, 2, 3}, {}, 4, 10), (edit::TokenSet{}));
+  // No conflict: nothing removed; everything conditioned: nothing removed.
+  EXPECT_EQ(edit::pruned_tokens({}, {4}, 4, 10), (edit::TokenSet{}));
+  EXPECT_EQ(edit::pruned_tokens({4, 5, 6}, {4, 5, 6}, 4, 10), (edit::TokenSet{}));
+  // Removing every editable token is refused (the edit would have nothing left to change).
+  EXPECT_EQ(edit::pruned_tokens({4, 5, 6, 7, 8, 9}, {}, 4, 10), (edit::TokenSet{}));
+  EXPECT_EQ(edit::pruned_tokens({4, 5, 6, 7, 8}, {}, 4, 10), (edit::TokenSet{4, 5, 6, 7, 8}));
 }
 
 TEST(UnitVecsetEdit, EmptyMaskIsRejectedClearly) {

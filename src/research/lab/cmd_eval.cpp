@@ -1,4 +1,5 @@
-// vecset eval tiny: held-out figures of a small TripoSG-layout model (src/train/eval_tiny.h).
+// vecset eval tiny: held-out figures of a small TripoSG-layout model
+// (src/research/train/eval_tiny.h).
 #include <torch/torch.h>
 
 #include <cmath>
@@ -6,11 +7,13 @@
 #include <memory>
 #include <string>
 
-#include "cli.h"
+#include <vecset/vecset.h>
+
 #include "core/fs.h"
 #include "core/image.h"
 #include "core/log.h"
 #include "core/threads.h"
+#include "lab/lab_cli.h"
 #include "train/eval_tiny.h"
 
 namespace {
@@ -28,7 +31,7 @@ struct EvalArgs {
   bool no_generation = false, no_sampling = false, no_locality = false;
 };
 
-vecset::cli::Registrar reg("eval", [](CLI::App& root) {
+vecset::lab::Registrar reg("eval", [](CLI::App& root) {
   auto* ev = root.add_subcommand("eval", "evaluation of trained models");
   ev->require_subcommand(1);
   auto a = std::make_shared<EvalArgs>();
@@ -51,7 +54,7 @@ vecset::cli::Registrar reg("eval", [](CLI::App& root) {
               "no image-to-3D sampling: VAE, token locality and conditioning gaps only (fast)");
   t->add_flag("--no-locality", a->no_locality, "skip the token locality figure");
   t->callback([a] {
-    if (cli::globals().threads <= 0) set_cpu_threads(2);
+    if (vecset::threads() <= 0) set_cpu_threads(2);
     fs::check_not_input(a->json, {a->model});
     train::TinyEvalOptions o = a->o;
     o.generation = !a->no_generation;

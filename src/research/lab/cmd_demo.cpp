@@ -3,13 +3,13 @@
 #include <cmath>
 #include <memory>
 
-#include "cli.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
 #include "edit/mesh_edit.h"
 #include "eval/toy_edit.h"
 #include "io/mesh_io.h"
+#include "lab/lab_cli.h"
 #include "toy/cases.h"
 
 namespace {
@@ -72,7 +72,7 @@ void run(const DemoArgs& a) {
             " (source: ", fig.untouched.chamfer, "); see ", fs::join(a.out, "side_by_side.png"));
 }
 
-vecset::cli::Registrar reg("demo", [](CLI::App& root) {
+vecset::lab::Registrar reg("demo", [](CLI::App& root) {
   auto a = std::make_shared<DemoArgs>();
   auto* c = root.add_subcommand("demo", "edit a toy object with the bundled vecset-tiny model");
   c->add_option("-o,--output", a->out, "output folder");

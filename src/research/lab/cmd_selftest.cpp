@@ -5,9 +5,9 @@
 #include <cstdio>
 #include <string>
 
-#include "cli.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "lab/lab_cli.h"
 #include "model/golden.h"
 
 namespace {
@@ -46,7 +46,7 @@ void run(const SelftestArgs& a) {
                " tensors outside tolerance in ", a.dir);
 }
 
-vecset::cli::Registrar reg("selftest", [](CLI::App& root) {
+vecset::lab::Registrar reg("selftest", [](CLI::App& root) {
   auto* cmd = root.add_subcommand("selftest", "check this build against reference data");
   cmd->require_subcommand(1);
   auto args = std::make_shared<SelftestArgs>();

@@ -17,7 +17,6 @@
 #include <thread>
 #include <vector>
 
-#include "cli.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
@@ -25,6 +24,7 @@
 #include "eval/bench_run.h"
 #include "eval/edit3d.h"
 #include "eval/toy_edit.h"
+#include "lab/lab_cli.h"
 #include "toy/cases.h"
 
 extern char** environ;
@@ -37,7 +37,7 @@ struct RunArgs {
   std::string methods = "all";
   std::string json, report, work, shard;
   int jobs = 1;
-  std::shared_ptr<cli::EditParamValues> params = std::make_shared<cli::EditParamValues>();
+  std::shared_ptr<lab::EditParamValues> params = std::make_shared<lab::EditParamValues>();
 };
 
 std::string self_exe() {
@@ -89,7 +89,7 @@ void run_children(const RunArgs& a) {
                                      "--shard",
                                      std::to_string(k) + "/" + std::to_string(a.jobs)};
     if (a.o.texture) args.insert(args.end() - 2, "--texture");
-    const auto extra = cli::edit_param_args(*a.params);
+    const auto extra = lab::edit_param_args(*a.params);
     args.insert(args.end() - 2, extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
@@ -146,8 +146,8 @@ void run(RunArgs a) {
     log::warn("bench run: ", summary["missing"].size(), " (case, method) pairs have no result");
 }
 
-vecset::cli::Registrar reg("bench_run", [](CLI::App& root) {
-  CLI::App* bench = vecset::cli::group(root, "bench", "measure performance on this machine");
+vecset::lab::Registrar reg("bench_run", [](CLI::App& root) {
+  CLI::App* bench = vecset::lab::group(root, "bench", "measure performance on this machine");
   auto a = std::make_shared<RunArgs>();
   a->o.model_dir = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
   auto* c = bench->add_subcommand("run", "run edit methods on toy cases and score them");
@@ -172,7 +172,7 @@ vecset::cli::Registrar reg("bench_run", [](CLI::App& root) {
               "bake each result and score psnr_masked / ssim_masked on the unedited pixels");
   c->add_option("--texture-size", a->o.texture_view_size, "pixels of the 16 scoring views")
       ->check(CLI::Range(32, 2048));
-  cli::add_edit_param_options(c, a->params);
+  lab::add_edit_param_options(c, a->params);
   c->callback([a] {
     RunArgs args = *a;
     args.o.work_dir = a->work;
@@ -223,9 +223,9 @@ void run_property(const PropertyArgs& a) {
   std::printf("%s\n", out["share_under"].dump(2).c_str());
 }
 
-vecset::cli::Registrar reg_property("bench_property", [](CLI::App& root) {
+vecset::lab::Registrar reg_property("bench_property", [](CLI::App& root) {
   auto a = std::make_shared<PropertyArgs>();
-  auto* c = vecset::cli::group(root, "bench", "measure performance on this machine")
+  auto* c = vecset::lab::group(root, "bench", "measure performance on this machine")
                 ->add_subcommand("geometry-property",
                                  "decode from the tokens in each case's edit region alone and "
                                  "compare with the full decode there (paper Table 1)");
@@ -248,9 +248,9 @@ struct Edit3dArgs {
   int resolution = 0;
 };
 
-vecset::cli::Registrar reg_edit3d("bench_edit3d", [](CLI::App& root) {
+vecset::lab::Registrar reg_edit3d("bench_edit3d", [](CLI::App& root) {
   auto a = std::make_shared<Edit3dArgs>();
-  auto* c = vecset::cli::group(root, "bench", "measure performance on this machine")
+  auto* c = vecset::lab::group(root, "bench", "measure performance on this machine")
                 ->add_subcommand("edit3d",
                                  "edit every Edit3D-Bench sample and write edit.glb where the "
                                  "benchmark's evaluation reads it");

@@ -1,10 +1,34 @@
-// The edit parameter options shared by `vecset edit` and `vecset bench run`.
+#include "lab/lab_cli.h"
+
+#include <vecset/lab.h>
+
 #include <sstream>
 
-#include "cli.h"
 #include "edit/vecset_edit.h"
 
-namespace vecset::cli {
+namespace vecset::lab {
+namespace {
+std::map<std::string, Setup>& registry() {
+  static std::map<std::string, Setup> r;
+  return r;
+}
+}  // namespace
+
+Registrar::Registrar(const char* name, Setup setup) {
+  registry()[name] = std::move(setup);
+}
+
+void add_commands(CLI::App& root) {
+  for (auto& [name, setup] : registry()) setup(root);
+}
+
+CLI::App* group(CLI::App& root, const std::string& name, const std::string& description) {
+  for (auto* sub : root.get_subcommands([](CLI::App*) { return true; }))
+    if (sub->get_name() == name) return sub;
+  auto* g = root.add_subcommand(name, description);
+  g->require_subcommand(1);
+  return g;
+}
 
 void add_edit_param_options(CLI::App* cmd, const std::shared_ptr<EditParamValues>& given) {
   for (const auto& s : edit::param_specs()) {
@@ -34,4 +58,4 @@ std::vector<std::string> edit_param_args(const EditParamValues& given) {
   return args;
 }
 
-}  // namespace vecset::cli
+}  // namespace vecset::lab

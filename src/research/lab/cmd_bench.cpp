@@ -9,10 +9,10 @@
 #include <memory>
 #include <string>
 
-#include "cli.h"
 #include "core/fs.h"
 #include "core/log.h"
 #include "eval/metrics.h"
+#include "lab/lab_cli.h"
 #include "toy/cases.h"
 
 namespace {
@@ -69,9 +69,9 @@ void run_score(const ScoreArgs& a) {
   std::printf("%s\n", out["methods"].dump(2).c_str());
 }
 
-vecset::cli::Registrar reg("bench_toy", [](CLI::App& root) {
+vecset::lab::Registrar reg("bench_toy", [](CLI::App& root) {
   auto args = std::make_shared<MakeToyArgs>();
-  auto* cmd = vecset::cli::group(root, "bench", "measure performance on this machine")
+  auto* cmd = vecset::lab::group(root, "bench", "measure performance on this machine")
                   ->add_subcommand("make-toy",
                                    "write held-out toy edit cases with ground truth into a folder");
   cmd->add_option("--seed-base", args->seed_base,
@@ -93,7 +93,7 @@ vecset::cli::Registrar reg("bench_toy", [](CLI::App& root) {
 
   auto score = std::make_shared<ScoreArgs>();
   auto* sc =
-      vecset::cli::group(root, "bench", "measure performance on this machine")
+      vecset::lab::group(root, "bench", "measure performance on this machine")
           ->add_subcommand(
               "score-toy",
               "score the no-edit and oracle results of toy cases (metric floor and ceiling)");

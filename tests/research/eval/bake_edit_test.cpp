@@ -1,9 +1,10 @@
-// Texture after an edit (eval/bake_edit.h): the edit's frame scale and camera reach the baker, and
-// an edit that left the geometry alone gets the source's colours back.
+// Texture after an edit (edit/bake_edit.h; on toy cases, so it lives with the evaluation tests):
+// the edit's frame scale and camera reach the baker, and an edit that left the geometry alone gets
+// the source's colours back.
 #include <gtest/gtest.h>
 
 #include "core/error.h"
-#include "eval/bake_edit.h"
+#include "edit/bake_edit.h"
 #include "eval/toy_edit.h"
 #include "expect_error.h"
 
@@ -24,7 +25,7 @@ TEST(UnitBakeEdit, UnchangedGeometryKeepsTheSourceColours) {
   out.edited = job.mesh;
   out.edited.colors.clear();
   out.report["frame"]["scale"] = 1.0f;
-  const auto stats = eval::bake_edit_result(job, &out);
+  const auto stats = edit::bake_edit_result(job, &out);
   ASSERT_TRUE(out.edited.has_colors());
   EXPECT_EQ(stats.vertices, job.mesh.vertices.size());
   EXPECT_FLOAT_EQ(stats.frame_scale, 1.0f);
@@ -40,7 +41,7 @@ TEST(UnitBakeEdit, OutputWithoutAFrameIsRefused) {
   const auto job = eval::toy_edit_job(c);
   edit::EditOutput out;
   out.edited = job.mesh;
-  vecset::testing::expect_error([&] { eval::bake_edit_result(job, &out); }, ErrorCode::kUsage,
+  vecset::testing::expect_error([&] { edit::bake_edit_result(job, &out); }, ErrorCode::kUsage,
                                 "frame");
 }
 

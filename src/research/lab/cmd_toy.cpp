@@ -2,10 +2,10 @@
 #include <cstdio>
 #include <string>
 
-#include "cli.h"
 #include "core/fs.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "lab/lab_cli.h"
 #include "toy/cases.h"
 #include "toy/samples.h"
 #include "toy/world.h"
@@ -30,7 +30,7 @@ struct CasesArgs {
   std::string out;
 };
 
-vecset::cli::Registrar reg("toy", [](CLI::App& root) {
+vecset::lab::Registrar reg("toy", [](CLI::App& root) {
   auto* toy =
       root.add_subcommand("toy", "procedural toy world: shapes, training samples, edit cases");
   toy->require_subcommand(1);

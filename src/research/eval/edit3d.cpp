@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
-#include "eval/bake_edit.h"
+#include "edit/bake_edit.h"
 #include "eval/metrics.h"
 #include "io/mesh_io.h"
 
@@ -80,7 +80,7 @@ nlohmann::json run_edit3d(sampling::Pipeline& pipe, const Edit3dOptions& o,
         in.elevation_deg = o.elevation_deg;
         const auto job = edit::load_edit_job(in);
         auto out = edit::run_edit(pipe, job, eo);
-        if (o.texture) r["texture"] = bake_edit_result(job, &out).to_json();
+        if (o.texture) r["texture"] = edit::bake_edit_result(job, &out).to_json();
         fs::make_dirs(odir);
         edit::write_edited_mesh(out, fs::join(odir, "edit.glb"));
         if (out.report.contains("keep_source")) r["keep_source"] = out.report["keep_source"];

@@ -1,8 +1,8 @@
-#include "eval/bake_edit.h"
+#include "edit/bake_edit.h"
 
 #include "core/error.h"
 
-namespace vecset::eval {
+namespace vecset::edit {
 
 texture::BakeStats bake_edit_result(const edit::EditJob& job, edit::EditOutput* out,
                                     texture::BakeOptions options) {
@@ -36,4 +36,4 @@ geometry::Mesh bake_result(const geometry::Mesh& source, const geometry::Mesh& r
   return edit::merge_parts(kept->kept, kept->added);
 }
 
-}  // namespace vecset::eval
+}  // namespace vecset::edit

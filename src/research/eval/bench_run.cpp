@@ -15,8 +15,8 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/plot.h"
+#include "edit/bake_edit.h"
 #include "edit/mesh_edit.h"
-#include "eval/bake_edit.h"
 #include "eval/toy_edit.h"
 #include "geometry/frame.h"
 #include "io/mesh_io.h"
@@ -171,8 +171,8 @@ void score_texture(const toy::ToyCase& c, MethodResult& r, const BenchRunOptions
   texture::BakeOptions bo;
   bo.frame_scale = toy::kModelScale;  // benchmark frame -> model frame
   texture::BakeStats stats;
-  const auto baked = bake_result(c.source_mesh, r.mesh, r.kept ? &*r.kept : nullptr, c.edited_view,
-                                 cam, bo, &stats);
+  const auto baked = edit::bake_result(c.source_mesh, r.mesh, r.kept ? &*r.kept : nullptr,
+                                       c.edited_view, cam, bo, &stats);
   std::vector<Image> masks;
   render::RenderOptions ro;
   for (const auto& view : render::benchmark_views(o.texture_view_size))

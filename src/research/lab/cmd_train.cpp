@@ -1,15 +1,18 @@
-// vecset train data | vae | dit: the vecset-tiny training pipeline (src/train, docs/training.md).
+// vecset train data | vae | dit: the vecset-tiny training pipeline (src/research/train,
+// docs/training.md).
 #include <torch/torch.h>
 
 #include <cstdio>
 #include <memory>
 #include <string>
 
-#include "cli.h"
+#include <vecset/vecset.h>
+
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
 #include "core/threads.h"
+#include "lab/lab_cli.h"
 #include "train/dit_train.h"
 #include "train/export.h"
 #include "train/run.h"
@@ -53,7 +56,7 @@ train::ToyData load_data(const DataArgs& a) {
 }
 
 void default_threads() {
-  if (cli::globals().threads <= 0) {
+  if (vecset::threads() <= 0) {
     set_cpu_threads(2);
     torch::set_num_interop_threads(1);
   }
@@ -65,7 +68,7 @@ void report(const char* what, const train::TrainSummary& s, const std::string& o
               train::format_duration(s.seconds).c_str(), s.last_loss, out.c_str());
 }
 
-vecset::cli::Registrar reg("train", [](CLI::App& root) {
+vecset::lab::Registrar reg("train", [](CLI::App& root) {
   auto* tr = root.add_subcommand("train", "train vecset-tiny on the procedural toy world");
   tr->require_subcommand(1);
 

@@ -6,7 +6,7 @@
 #include "edit/mesh_edit.h"
 #include "texture/bake.h"
 
-namespace vecset::eval {
+namespace vecset::edit {
 
 // Replaces out->edited by its baked copy and returns the baking statistics. When the edit kept the
 // source (out->kept_source), only the added part is baked and the kept part keeps its own colours.
@@ -20,4 +20,4 @@ geometry::Mesh bake_result(const geometry::Mesh& source, const geometry::Mesh& r
                            const render::Camera& camera, const texture::BakeOptions& options,
                            texture::BakeStats* stats);
 
-}  // namespace vecset::eval
+}  // namespace vecset::edit

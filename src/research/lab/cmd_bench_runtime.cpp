@@ -3,15 +3,15 @@
 #include <cstdio>
 #include <string>
 
-#include "cli.h"
 #include "core/fs.h"
+#include "lab/lab_cli.h"
 #include "sampling/runtime_bench.h"
 
 namespace {
 
-vecset::cli::Registrar reg("bench_runtime", [](CLI::App& root) {
+vecset::lab::Registrar reg("bench_runtime", [](CLI::App& root) {
   auto* cmd =
-      vecset::cli::group(root, "bench", "measure performance on this machine")
+      vecset::lab::group(root, "bench", "measure performance on this machine")
           ->add_subcommand(
               "runtime",
               "SGEMM GFLOP/s, one released-size DiT forward, VAE encoder/decoder speed, peak RSS");

@@ -5,10 +5,10 @@
 #include <memory>
 #include <string>
 
-#include "cli.h"
 #include "core/fs.h"
 #include "eval/metrics.h"
 #include "io/mesh_io.h"
+#include "lab/lab_cli.h"
 #include "render/camera.h"
 #include "render/renderer.h"
 #include "texture/measure.h"
@@ -49,9 +49,9 @@ void run(const ScoreEditArgs& a) {
   std::printf("%s\n", out.dump(2).c_str());
 }
 
-vecset::cli::Registrar reg("bench_score_edit", [](CLI::App& root) {
+vecset::lab::Registrar reg("bench_score_edit", [](CLI::App& root) {
   auto a = std::make_shared<ScoreEditArgs>();
-  auto* c = vecset::cli::group(root, "bench", "measure performance on this machine")
+  auto* c = vecset::lab::group(root, "bench", "measure performance on this machine")
                 ->add_subcommand("score-edit",
                                  "unedited Chamfer and masked PSNR/SSIM of one edit result "
                                  "against its source, outside an edit-region volume");

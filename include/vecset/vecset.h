@@ -1,0 +1,341 @@
+// vecset: VecSet 3D generative models (TripoSG: VAE + diffusion transformer + DINOv2) and
+// VecSet-Edit, as a C++ library. This header is the whole public API; it needs nothing but the C++
+// standard library (no LibTorch, no JSON library), and the `vecset` program is built on it alone.
+//
+// Load a model folder once into an Engine and run as many jobs as you like on it:
+//
+//   vecset::Engine engine({"models/vecset-tiny"});                 // or a TripoSG folder
+//   vecset::EditRequest req;
+//   req.mesh = vecset::load_mesh("chair.glb");                     // or fill MeshBuffer arrays
+//   req.edited_view = vecset::load_image("chair_edited.png");      // 8-bit RGB(A)
+//   req.mask = vecset::load_image("chair_mask.png");               // white = edit
+//   req.camera.azimuth_deg = 30;                                   // the views' camera, degrees
+//   vecset::JobControl ctl;
+//   ctl.on_progress = [](const vecset::Progress& p) { ... p.stage, p.step, p.steps ... };
+//   ctl.cancel = &my_atomic_bool;                                   // checked between steps
+//   vecset::EditResult out = engine.edit(req, ctl);
+//   vecset::save_mesh_parts("chair_edited.glb", out.parts);         // or use out.mesh
+//
+// Errors: every function throws vecset::Error (<vecset/error.h>) with a stable code and a message
+// that names the field or file and what was expected; a cancelled job throws ErrorCode::kCancelled
+// and has written nothing. Meshes and images cross the API as plain arrays (below). Results are
+// deterministic for a seed on one machine and thread count.
+//
+// Threads: set_threads() sets the CPU threads of every later job (0: all cores). An Engine runs one
+// job at a time; share it between threads only with your own lock.
+// Logging: messages go to stderr unless set_log_sink() gives them a function of yours.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <vecset/error.h>
+
+namespace vecset {
+
+// The library's version, its LibTorch version and whether CUDA is usable.
+std::string version_string();
+
+// ---------------------------------------------------------------------------------------------
+// Process-wide settings
+enum class LogLevel { kDebug = 0, kInfo = 1, kWarn = 2, kError = 3, kQuiet = 4 };
+using LogSink = std::function<void(LogLevel level, const std::string& message)>;
+void set_log_sink(LogSink sink);  // empty: stderr
+void set_log_level(LogLevel level);
+// Writes one message through the sink, when `level` passes the threshold.
+void write_log(LogLevel level, const std::string& message);
+void set_threads(int threads);  // CPU threads of LibTorch and its BLAS; 0: every core
+int threads();
+// Makes glibc keep freed large blocks for reuse instead of unmapping them (3x faster CPU decodes
+// on this kind of machine; docs in src/core/allocator.h). Process-wide, so a host program opts in;
+// call it before the first Engine. Leaves a user-tuned allocator alone; returns whether it is on.
+bool keep_freed_memory_for_reuse();
+
+// ---------------------------------------------------------------------------------------------
+// Plain data
+
+// 8-bit image, rows top to bottom, channels interleaved (1 grey/mask, 3 RGB, 4 RGBA).
+struct ImageBuffer {
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+  std::vector<uint8_t> pixels;  // height * width * channels
+  bool empty() const { return pixels.empty(); }
+};
+
+// Triangle mesh; every array is flat. Colours, UVs and texture are optional.
+struct MeshBuffer {
+  std::vector<float> positions;    // 3 per vertex
+  std::vector<int32_t> triangles;  // 3 vertex indices per face, counter-clockwise from outside
+  std::vector<float> colors;       // empty or 3 per vertex, RGB in [0, 1]
+  std::vector<float> uvs;          // empty or 2 per vertex (glTF convention: v down)
+  ImageBuffer texture;             // baseColor texture (with uvs)
+  float base_color[4] = {1, 1, 1, 1};
+  size_t vertex_count() const { return positions.size() / 3; }
+  size_t triangle_count() const { return triangles.size() / 3; }
+  bool empty() const { return triangles.empty(); }
+};
+
+// The camera of a view, looking at the origin: azimuth 0 looks from +Z (the front), 90 from +X;
+// elevation from above is positive. The defaults are Edit3D-Bench's camera.
+struct ViewCamera {
+  float azimuth_deg = 0.f;
+  float elevation_deg = 0.f;
+  float distance = 1.8f;
+  float fov_deg = 49.13f;     // vertical, perspective views
+  bool orthographic = false;  // orthographic views: ortho_half is half the view height
+  float ortho_half = 0.5f;
+};
+
+// Files. Reading: .glb/.gltf/.obj/.ply (meshes), PNG/JPEG/BMP/TGA (images); errors name `what`.
+// Writing: to a temporary name, then renamed (no half-written file on failure).
+MeshBuffer load_mesh(const std::string& path, const std::string& what = "mesh");
+ImageBuffer load_image(const std::string& path, const std::string& what = "image");
+void save_mesh(const std::string& path, const MeshBuffer& mesh);  // .glb, .obj or .ply
+// One .glb with one primitive per part (each with its own texture or colours).
+void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& parts);
+void save_png(const std::string& path, const ImageBuffer& image);
+void save_text(const std::string& path, const std::string& text);
+// Throws kUsage when `output` is one of `inputs` (no job overwrites its own input).
+void check_not_input(const std::string& output, const std::vector<std::string>& inputs);
+
+// ---------------------------------------------------------------------------------------------
+// Jobs: progress and cancel
+struct Progress {
+  std::string stage;  // "encode", "repaint", "decode", ...
+  int step = 0;
+  int steps = 0;
+};
+struct JobControl {
+  std::function<void(const Progress&)> on_progress;
+  // When set and true, the job stops at its next step (between diffusion steps, between stages)
+  // and throws Error(kCancelled).
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+// Encoding a mesh into latent tokens.
+// Defaults marked "the model's" come from the model folder's vecset_defaults.json when it states
+// them (models/vecset-tiny does: a coarse extraction ladder, fewer surface samples, a lower mask
+// threshold for its 8 x 8 patches), else from TripoSG's pipeline.
+struct EncodeSettings {
+  int64_t surface_points = 0;     // surface samples given to the VAE encoder (0: the model's,
+                                  // TripoSG: 204800)
+  int64_t tokens = 0;             // latent tokens (0: the model's)
+  bool sample_posterior = false;  // sample the posterior instead of taking its mean
+};
+
+// Surface extraction: a coarse-to-fine ladder of grids up to `resolution` cells, or the model
+// folder's default when 0 (vecset-tiny: 48 -> 96; TripoSG: its octree ladder 63 -> 504).
+struct ExtractSettings {
+  int resolution = 0;
+  int octree_depth = 0;          // TripoSG ladder depth instead of a resolution (0: unused)
+  bool dense = false;            // one dense grid at the finest resolution
+  bool reference_scale = false;  // reproduce the reference's vertex scale quirk
+};
+
+// One tunable of the edit (docs/edit-presets.md): name, meaning, switch or number.
+struct EditParameter {
+  std::string name;
+  std::string help;
+  bool is_switch = false;
+  bool is_integer = false;
+};
+std::vector<EditParameter> edit_parameters();
+
+struct EditSettings {
+  std::string preset = "official";       // "official" (the authors' code) or "paper"
+  std::map<std::string, double> params;  // on top of the preset (edit_parameters(); switches 1)
+  uint64_t seed = 42;                    // every random draw of the job
+  std::string frame = "auto";            // auto | bench | normalize | model
+  float mask_threshold = -1.f;   // share of an image patch the mask must cover (< 0: the model's,
+                                 // TripoSG: 0.5)
+  bool full_frame_mask = false;  // map the mask from the full frame (the reference)
+  EncodeSettings encode;
+  ExtractSettings extract;
+  bool texture = false;      // bake the source's colours where unchanged, I_E's where changed
+  bool diagnostics = false;  // token overlay, V_E / V_P meshes, side-by-side picture
+};
+
+// VecSet-Edit: the source mesh, one view of it (rendered from the camera when empty), that view
+// edited, and a 2-D mask of the edit (white = edit; the views' aspect ratio).
+struct EditRequest {
+  MeshBuffer mesh;
+  ImageBuffer source_view;
+  ImageBuffer edited_view;
+  ImageBuffer mask;
+  ViewCamera camera;
+  EditSettings settings;
+};
+
+// The same job from files; outputs are written only when the job succeeds (report and diagnostics
+// when their paths are given). No output may be one of the inputs.
+struct EditFiles {
+  std::string mesh, source_view, edited_view, mask;  // source_view may be empty
+  std::string output;                                // edited mesh (.glb)
+  std::string report;                                // JSON report (optional)
+  std::string diagnostics;                           // folder (optional)
+  ViewCamera camera;
+  EditSettings settings;
+};
+
+struct EditResult {
+  MeshBuffer mesh;                // the edited mesh in the input's frame
+  std::vector<MeshBuffer> parts;  // kept source and added part when the source was kept, else
+                                  // the one mesh (write_mesh_parts keeps their own textures)
+  int64_t source_tokens = 0;
+  int64_t editable_tokens = 0;
+  int64_t pruned_tokens = 0;
+  double seconds = 0.0;
+  std::string report_json;  // everything measured (docs/cli.md, docs/keep-source.md)
+  std::map<std::string, ImageBuffer> images;  // diagnostics: tokens, side_by_side, kept_source
+  std::map<std::string, MeshBuffer> meshes;   // diagnostics: editable_only, preserved_only
+};
+
+// Image to 3D.
+struct GenerateSettings {
+  int steps = 50;
+  double guidance = 7.0;  // classifier-free guidance (<= 1: off)
+  uint64_t seed = 42;     // the initial noise
+  int64_t tokens = 0;     // latent tokens (0: the model's)
+  ExtractSettings extract;
+};
+struct GenerateRequest {
+  ImageBuffer image;  // RGBA composited over white
+  GenerateSettings settings;
+};
+struct GenerateFiles {
+  std::string image;
+  std::string output;   // .glb, .obj or .ply
+  std::string latents;  // optional .safetensors with the latents [1, T, C]
+  std::string report;   // optional JSON
+  GenerateSettings settings;
+};
+struct GenerateResult {
+  MeshBuffer mesh;             // model frame (+Y up, front +Z)
+  std::vector<float> latents;  // row-major, latent_shape [1, tokens, channels]
+  std::vector<int64_t> latent_shape;
+  std::string report_json;
+};
+
+// Encode a mesh and decode it again (the VAE's round trip), in the input's frame.
+struct RoundtripSettings {
+  std::string frame = "auto";  // auto | bench (x2) | normalize | model (identity)
+  uint64_t seed = 42;          // surface sampling, token subset, posterior sample
+  EncodeSettings encode;
+  ExtractSettings extract;
+};
+struct RoundtripRequest {
+  MeshBuffer mesh;
+  RoundtripSettings settings;
+};
+struct RoundtripFiles {
+  std::string mesh;
+  std::string output;  // .glb, .obj or .ply
+  std::string report;  // optional JSON (timings, Chamfer to the input)
+  RoundtripSettings settings;
+};
+struct RoundtripResult {
+  MeshBuffer mesh;
+  std::string report_json;
+};
+
+struct EngineOptions {
+  std::string model_dir;       // a TripoSG folder as downloaded, or vecset-tiny
+  std::string device = "cpu";  // cpu | cuda | cuda:N
+  std::string dtype = "fp32";  // fp32 | fp16 | bf16 (CUDA)
+};
+
+class Engine {
+ public:
+  // Checks the options; the model folder opens at the first job (so that a job's own inputs are
+  // checked first) or at load(). Each module loads on first use, strictly: a missing, unexpected
+  // or mis-shaped weight is an error naming its key.
+  explicit Engine(const EngineOptions& options);
+  ~Engine();
+  Engine(Engine&&) noexcept;
+  Engine& operator=(Engine&&) noexcept;
+
+  EditResult edit(const EditRequest& request, const JobControl& control = {});
+  EditResult edit(const EditFiles& files, const JobControl& control = {});
+  GenerateResult generate(const GenerateRequest& request, const JobControl& control = {});
+  GenerateResult generate(const GenerateFiles& files, const JobControl& control = {});
+  RoundtripResult roundtrip(const RoundtripRequest& request, const JobControl& control = {});
+  RoundtripResult roundtrip(const RoundtripFiles& files, const JobControl& control = {});
+
+  // Opens the folder and loads every module now (a server does this at start-up): kNotFound,
+  // kCorrupt or kShape name the file or key.
+  void load();
+
+  // The model folder, device and dtype as loaded, and the transformer's block count.
+  std::string describe_json() const;
+  int transformer_blocks() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Jobs without a model
+
+// Ray-cast passes: "color" (RGBA), "normal", "depth", "mask", "face".
+struct RenderSettings {
+  ViewCamera camera;  // Edit3D-Bench's elevation and distance by default
+  int size = 512;     // width and height in pixels
+  std::string pass = "color";
+  int benchmark_view = -1;  // 0..15: Edit3D-Bench's view instead of `camera`
+  int supersample = 1;      // samples per pixel along each axis
+  bool unlit = false;       // surface colour without shading
+  bool smooth = false;      // interpolated vertex normals
+  RenderSettings();
+};
+ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& settings);
+// Reads `mesh_path`, renders and writes the PNG `output`.
+void render_view_file(const std::string& mesh_path, const std::string& output,
+                      const RenderSettings& settings);
+
+// Detail-preserving texture baking (docs/texture.md): colours an edited mesh with the source's
+// colours where the geometry is unchanged and with the edited view where it changed.
+struct BakeSettings {
+  ViewCamera camera;                // the edited view's camera
+  float tau = 0.f;                  // change threshold in the meshes' frame (0: tau_model / scale)
+  float tau_model = 0.005f;         // change threshold in the +-1 model frame
+  float frame_scale = 0.f;          // user -> model scale (0: the source's bounds to +-0.95)
+  std::string detect = "distance";  // distance | render (six-view position masks)
+  int shrink = 1;                   // rings the changed region is first shrunk by
+  int grow = 2;                     // rings it is then grown by
+  std::string mv_command;           // optional multi-view generator, run as CMD <folder>
+  std::string mv_folder;            // keep the multi-view exchange folder here
+  bool measure = false;             // masked PSNR/SSIM of 16 renders against the source
+};
+struct BakeFiles {
+  std::string source, edited, edited_view;
+  std::string output;  // .glb with vertex colours
+  std::string report;  // optional JSON
+  BakeSettings settings;
+};
+struct BakeResult {
+  MeshBuffer mesh;
+  std::string report_json;
+  std::string summary;  // one line: changed / projected / multiview / filled fractions
+};
+BakeResult bake(const MeshBuffer& source, const MeshBuffer& edited, const ImageBuffer& edited_view,
+                const BakeSettings& settings);
+BakeResult bake(const BakeFiles& files);
+
+// Describes a model folder (components, configs, dtypes, missing files) as JSON and as a short
+// text; with `load`, every module is also built and loaded strictly.
+struct ModelDescription {
+  std::string json;
+  std::string text;
+};
+ModelDescription describe_model(const std::string& model_dir, bool load = false,
+                                const std::string& device = "cpu",
+                                const std::string& dtype = "f32");
+
+}  // namespace vecset

@@ -1,0 +1,52 @@
+// Conversions between the public plain types (<vecset/vecset.h>) and the library's own.
+#pragma once
+
+#include <c10/util/Exception.h>
+
+#include <vecset/vecset.h>
+
+#include "core/image.h"
+#include "core/log.h"
+#include "edit/mesh_edit.h"
+#include "geometry/mesh.h"
+#include "render/camera.h"
+
+namespace vecset::api {
+
+// 8-bit <-> [0, 1] floats: an image read from a file converts to exactly the values the library's
+// own reader gives (v / 255), so a job from buffers matches the same job from files bit for bit.
+Image to_image(const ImageBuffer& buffer, const std::string& what);
+ImageBuffer to_buffer(const Image& image);
+
+// Checks sizes (3 floats per vertex, indices in range, optional arrays of the right length) and
+// throws kInvalidInput naming `what` and the array.
+geometry::Mesh to_mesh(const MeshBuffer& buffer, const std::string& what);
+MeshBuffer to_buffer(const geometry::Mesh& mesh);
+
+edit::EditInputs to_inputs(const ViewCamera& camera);
+// The camera of a render of size x size pixels.
+render::Camera to_camera(const ViewCamera& camera, int width, int height);
+
+// What a model folder states for itself in vecset_defaults.json (every key optional), over
+// TripoSG's pipeline defaults.
+struct ModelDefaults {
+  int extract_resolution = 0;       // finest cells of the ladder; 0: TripoSG's (octree depth 9)
+  int64_t surface_points = 204800;  // VAE encoder input
+  float mask_threshold = 0.5f;      // share of a patch the edit mask must cover
+};
+ModelDefaults model_defaults(const std::string& model_dir);
+
+// Resolutions of an extraction: the settings', else the model's default ladder.
+std::vector<int> extract_resolutions(const ExtractSettings& settings, const ModelDefaults& model);
+
+// At the API boundary, LibTorch's own errors become vecset::Error (kRuntime, the message without
+// its backtrace), so that a host program catches one type.
+[[noreturn]] void rethrow_tensor_error(const std::exception& e);
+
+}  // namespace vecset::api
+
+// Closes a function-try-block of a public function: `R f(...) try { ... } VECSET_API_CATCH`.
+#define VECSET_API_CATCH                    \
+  catch (const c10::Error& e) {             \
+    ::vecset::api::rethrow_tensor_error(e); \
+  }

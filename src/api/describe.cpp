@@ -1,0 +1,124 @@
+// describe_model: the components of a model folder, and with `load` each module built and loaded
+// strictly (the API behind `vecset inspect`).
+#include <torch/torch.h>
+
+#include <chrono>
+
+#include <vecset/vecset.h>
+
+#include "api/convert.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "io/state_dict.h"
+#include "model/checkpoint.h"
+
+namespace vecset {
+namespace {
+
+torch::TensorOptions load_options(const std::string& device, const std::string& dtype) {
+  using vecset::ErrorCode;
+  torch::ScalarType dt = torch::kFloat32;
+  if (dtype == "f16")
+    dt = torch::kFloat16;
+  else if (dtype == "bf16")
+    dt = torch::kBFloat16;
+  else
+    VECSET_CHECK(dtype == "f32", ErrorCode::kUsage, "--dtype must be f32, f16 or bf16, got ",
+                 dtype);
+  VECSET_CHECK(device == "cpu" || device == "cuda", ErrorCode::kUsage,
+               "--device must be cpu or cuda, got ", device);
+  VECSET_CHECK(device == "cpu" || torch::cuda::is_available(), ErrorCode::kUnsupported,
+               "--device cuda: CUDA is not available in this build");
+  return torch::TensorOptions().dtype(dt).device(device == "cuda" ? torch::kCUDA : torch::kCPU);
+}
+
+}  // namespace
+
+ModelDescription describe_model(const std::string& model_dir, bool load, const std::string& device,
+                                const std::string& dtype) try {
+  model::ModelFolder folder(model_dir);
+  auto m = folder.manifest();
+  auto& comps = m["components"];
+  for (auto& [name, c] : comps.items()) {
+    if (c.contains("num_params")) c["params"] = c["num_params"];
+  }
+  if (load) {
+    torch::NoGradGuard no_grad;
+    const auto opts = load_options(device, dtype);
+    using clock = std::chrono::steady_clock;
+    auto since = [](clock::time_point t0) {
+      return std::chrono::duration<double>(clock::now() - t0).count();
+    };
+    auto loaded = [&](const std::string& name, const torch::nn::Module& mod, double seconds) {
+      comps[name]["loaded"] = true;
+      comps[name]["params"] = io::count_parameters(mod);
+      comps[name]["load_seconds"] = seconds;
+      log::info("inspect: ", name, " built and loaded strictly (", io::count_parameters(mod),
+                " parameters, ", seconds, " s)");
+    };
+    log::Progress progress("inspect --load", 3, 0.0);
+    long done = 0;
+    if (folder.has(model::kTransformer)) {
+      const auto t0 = clock::now();
+      auto dit = model::load_transformer(folder, opts);
+      loaded(model::kTransformer, *dit, since(t0));
+    }
+    progress.step(++done, "transformer");
+    if (folder.has(model::kVae)) {
+      const auto t0 = clock::now();
+      auto vae = model::load_vae(folder, opts);
+      loaded(model::kVae, *vae, since(t0));
+    }
+    progress.step(++done, "vae");
+    if (folder.has(model::kImageEncoderDinov2)) {
+      const auto t0 = clock::now();
+      auto enc = model::load_image_encoder(folder, opts);
+      loaded(model::kImageEncoderDinov2, *enc, since(t0));
+    }
+    progress.step(++done, "image_encoder_dinov2");
+  }
+
+  std::string text = str("model folder ", model_dir, "\n");
+  for (const auto& name : model::component_names()) {
+    const auto& c = comps.at(name);
+    if (!c.at("present").get<bool>()) {
+      text +=
+          str("  ", name, std::string(name.size() < 26 ? 26 - name.size() : 0, ' '), " absent\n");
+      continue;
+    }
+    std::string line = "  " + name;
+    line.resize(28, ' ');
+    if (c.contains("params")) line += str(c["params"].get<int64_t>(), " params");
+    if (c.contains("dtypes")) {
+      line += " [";
+      bool first = true;
+      for (const auto& [dt, n] : c["dtypes"].items()) {
+        line += str(first ? "" : ", ", dt, " x", n.get<int64_t>());
+        first = false;
+      }
+      line += "]";
+    }
+    if (c.value("loaded", false)) line += " loaded";
+    text += line + "\n";
+    if (c.contains("weights_file"))
+      text += "      weights " + c["weights_file"].get<std::string>() + "\n";
+    if (c.contains("config")) {
+      std::string cfg;
+      for (const auto& [k, v] : c["config"].items())
+        if (k.empty() || k[0] != '_') cfg += str(cfg.empty() ? "" : ", ", k, "=", v.dump());
+      text += "      config  " + cfg + "\n";
+    }
+    for (const char* err : {"config_error", "weights_error"})
+      if (c.contains(err)) text += "      error   " + c[err].get<std::string>() + "\n";
+  }
+  const auto missing = m["missing"].get<std::vector<std::string>>();
+  if (!missing.empty()) {
+    text += "missing:";
+    for (const auto& f : missing) text += " " + f;
+    text += "\n";
+  }
+  return {m.dump(2), text};
+}
+VECSET_API_CATCH
+
+}  // namespace vecset

@@ -1,0 +1,451 @@
+// vecset::Engine: one loaded model folder and the jobs that need it (edit, generate, round trip).
+#include <chrono>
+
+#include "api/convert.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "edit/bake_edit.h"
+#include "edit/mesh_edit.h"
+#include "geometry/metrics.h"
+#include "geometry/sample.h"
+#include "io/mesh_io.h"
+#include "io/safetensors.h"
+#include "sampling/pipeline.h"
+
+namespace vecset {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Forwards progress to the caller and stops the job when its cancel flag is set.
+struct Control {
+  const JobControl& ctl;
+  void check() const {
+    if (ctl.cancel && ctl.cancel->load())
+      fail(ErrorCode::kCancelled, "the job was cancelled; nothing was written");
+  }
+  void report(const std::string& stage, long step, long steps) const {
+    if (ctl.on_progress) ctl.on_progress({stage, static_cast<int>(step), static_cast<int>(steps)});
+    check();
+  }
+};
+
+bool is_mesh_output(const std::string& path) {
+  const std::string ext = fs::extension_lower(path);
+  return ext == ".glb" || ext == ".ply" || ext == ".obj";
+}
+
+sampling::FrameMode frame_mode(const std::string& name) {
+  return sampling::parse_frame_mode(name);
+}
+
+EditResult to_result(const edit::EditOutput& out) {
+  EditResult r;
+  r.mesh = api::to_buffer(out.edited);
+  const auto* ks = out.kept_source ? &*out.kept_source : nullptr;
+  if (ks && !ks->region_empty && !ks->added.empty()) {
+    r.parts.push_back(api::to_buffer(ks->kept));
+    r.parts.push_back(api::to_buffer(ks->added));
+  } else {
+    r.parts.push_back(r.mesh);
+  }
+  const auto& t = out.report["edit"]["tokens"];
+  r.source_tokens = t.value("source", int64_t{0});
+  r.editable_tokens = t.value("editable", int64_t{0});
+  r.pruned_tokens = t.value("pruned", int64_t{0});
+  r.seconds = out.report["seconds"].value("total", 0.0);
+  r.report_json = out.report.dump(2);
+  if (!out.token_overlay.empty()) r.images["tokens"] = api::to_buffer(out.token_overlay);
+  if (!out.side_by_side.empty()) r.images["side_by_side"] = api::to_buffer(out.side_by_side);
+  if (!out.keep_overlay.empty()) r.images["kept_source"] = api::to_buffer(out.keep_overlay);
+  if (!out.editable_only.empty()) r.meshes["editable_only"] = api::to_buffer(out.editable_only);
+  if (!out.preserved_only.empty()) r.meshes["preserved_only"] = api::to_buffer(out.preserved_only);
+  return r;
+}
+
+sampling::EncodeOptions encode_options(const EncodeSettings& e, uint64_t seed,
+                                       const api::ModelDefaults& defaults) {
+  VECSET_CHECK(e.surface_points >= 0, ErrorCode::kUsage,
+               "--surface-points must be positive (0: the model's), got ", e.surface_points);
+  VECSET_CHECK(e.tokens >= 0, ErrorCode::kUsage, "--tokens must be positive (0: the model's), got ",
+               e.tokens);
+  sampling::EncodeOptions eo;
+  eo.surface_points = e.surface_points > 0 ? e.surface_points : defaults.surface_points;
+  eo.tokens = e.tokens;
+  eo.seed = seed;
+  eo.latent = e.sample_posterior ? sampling::LatentChoice::kSample : sampling::LatentChoice::kMean;
+  return eo;
+}
+
+}  // namespace
+
+// The settings that need no model, checked before any input is read or the model opened.
+void check_edit_settings(const EditSettings& s) {
+  edit::check_params(edit::parse_preset(s.preset), s.params);
+  frame_mode(s.frame);
+  VECSET_CHECK(s.mask_threshold < 1.f, ErrorCode::kUsage,
+               "--mask-threshold must be in [0, 1) (negative: the model's), got ",
+               s.mask_threshold);
+  encode_options(s.encode, s.seed, {});
+  api::extract_resolutions(s.extract, {});
+}
+
+struct Engine::Impl {
+  EngineOptions options;
+  sampling::PipelineOptions pipeline_options;
+  std::unique_ptr<sampling::Pipeline> pipeline;  // opened on first use
+  api::ModelDefaults model_defaults;
+
+  explicit Impl(const EngineOptions& o) : options(o) {
+    pipeline_options.device = sampling::parse_device(o.device);
+    pipeline_options.dtype = sampling::parse_dtype(o.dtype);
+    VECSET_CHECK(!o.model_dir.empty(), ErrorCode::kUsage, "the model folder is empty");
+  }
+
+  sampling::Pipeline& pipe() {
+    if (!pipeline) {
+      fs::require_dir(options.model_dir, "model folder");
+      auto p = std::make_unique<sampling::Pipeline>(options.model_dir, pipeline_options);
+      model_defaults = api::model_defaults(options.model_dir);
+      pipeline = std::move(p);
+    }
+    return *pipeline;
+  }
+  const api::ModelDefaults& defaults() {
+    pipe();
+    return model_defaults;
+  }
+
+  // While alive, routes the pipeline's own stage events (load, encode, sample, decode) through
+  // `c` (its cancel check included).
+  struct Attached {
+    sampling::Pipeline& pipe;
+    Attached(sampling::Pipeline& p, const Control& c) : pipe(p) {
+      pipe.set_progress(
+          [&c](const sampling::ProgressEvent& e) { c.report(e.stage, e.step, e.total); });
+    }
+    ~Attached() { pipe.set_progress({}); }
+  };
+
+  int blocks() { return static_cast<int>(pipe().transformer()->blocks.size()); }
+
+  edit::EditOptions edit_options(const EditSettings& s) {
+    check_edit_settings(s);
+    const auto preset = edit::parse_preset(s.preset);
+    const auto& d = defaults();
+    edit::EditOptions opt;
+    opt.params = edit::EditParams::preset_params(preset, blocks());
+    opt.params.edit_seed = s.seed;
+    edit::set_params(opt.params, s.params);
+    opt.frame = frame_mode(s.frame);
+    opt.encode = encode_options(s.encode, s.seed, d);
+    opt.extract.resolutions = api::extract_resolutions(s.extract, d);
+    opt.extract.reference_scale = s.extract.reference_scale;
+    opt.mask_mapping =
+        s.full_frame_mask ? model::MaskMapping::kFullFrame : model::MaskMapping::kCropAligned;
+    opt.mask_patch_threshold = s.mask_threshold >= 0.f ? s.mask_threshold : d.mask_threshold;
+    opt.diagnostics = s.diagnostics;
+    return opt;
+  }
+
+  edit::EditOutput run_edit(const edit::EditJob& job, const EditSettings& s, const Control& c) {
+    const auto opt = edit_options(s);
+    c.check();
+    const Attached attached(pipe(), c);
+    auto out = edit::run_edit(
+        pipe(), job, opt,
+        [&c](const std::string& stage, int step, int steps) { c.report(stage, step, steps); });
+    if (s.texture) {
+      c.report("texture", 0, 1);
+      out.report["texture"] = edit::bake_edit_result(job, &out).to_json();
+      c.report("texture", 1, 1);
+    }
+    return out;
+  }
+};
+
+Engine::Engine(const EngineOptions& options) try : impl_(std::make_unique<Impl>(options)) {}
+VECSET_API_CATCH
+Engine::~Engine() = default;
+Engine::Engine(Engine&&) noexcept = default;
+Engine& Engine::operator=(Engine&&) noexcept = default;
+
+int Engine::transformer_blocks() const {
+  return impl_->blocks();
+}
+
+void Engine::load() try { impl_->pipe().load_all(); }
+VECSET_API_CATCH
+
+std::string Engine::describe_json() const {
+  nlohmann::json j;
+  j["model"] = impl_->options.model_dir;
+  j["device"] = impl_->pipe().options().device.str();
+  j["dtype"] = sampling::dtype_label(impl_->pipe().options().dtype);
+  j["transformer_blocks"] = impl_->blocks();
+  j["tokens"] = impl_->pipe().default_tokens();
+  return j.dump(2);
+}
+
+EditResult Engine::edit(const EditRequest& r, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  check_edit_settings(r.settings);  // parameters before the inputs
+  const auto job = edit::make_edit_job(api::to_inputs(r.camera), api::to_mesh(r.mesh, "mesh"),
+                                       api::to_image(r.source_view, "source_view"),
+                                       api::to_image(r.edited_view, "edited_view"),
+                                       api::to_image(r.mask, "mask"));
+  return to_result(impl_->run_edit(job, r.settings, c));
+}
+VECSET_API_CATCH
+
+EditResult Engine::edit(const EditFiles& f, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  VECSET_CHECK(!f.output.empty(), ErrorCode::kUsage, "the output path is empty");
+  VECSET_CHECK(is_mesh_output(f.output), ErrorCode::kUsage, "output ", f.output,
+               ": expected a .glb, .ply or .obj file");
+  check_edit_settings(f.settings);  // parameters before any file is read or the model opened
+  edit::EditInputs in = api::to_inputs(f.camera);
+  in.mesh_path = f.mesh;
+  in.source_view_path = f.source_view;
+  in.edited_view_path = f.edited_view;
+  in.mask_path = f.mask;
+  const auto job = edit::load_edit_job(in);
+  const auto out = impl_->run_edit(job, f.settings, c);
+  c.check();  // the last chance to stop before anything is written
+  edit::write_edit_outputs(out, job, f.output, f.report, f.diagnostics);
+  return to_result(out);
+}
+VECSET_API_CATCH
+
+namespace {
+
+sampling::GenerateOptions generate_options(const GenerateSettings& s,
+                                           const api::ModelDefaults& model) {
+  VECSET_CHECK(s.steps >= 1 && s.steps <= 1000, ErrorCode::kUsage, "steps ", s.steps,
+               " must be in 1..1000");
+  VECSET_CHECK(s.tokens >= 0, ErrorCode::kUsage, "tokens must be positive (0: the model's)");
+  sampling::GenerateOptions go;
+  go.steps = s.steps;
+  go.guidance = s.guidance;
+  go.seed = s.seed;
+  go.tokens = s.tokens;
+  go.extract.resolutions = api::extract_resolutions(s.extract, model);
+  go.extract.reference_scale = s.extract.reference_scale;
+  return go;
+}
+
+nlohmann::json generate_report(const sampling::Pipeline& pipe, const GenerateSettings& s,
+                               const sampling::GenerateResult& r) {
+  nlohmann::json j;
+  j["command"] = "generate";
+  j["device"] = pipe.options().device.str();
+  j["dtype"] = sampling::dtype_label(pipe.options().dtype);
+  j["steps"] = s.steps;
+  j["guidance"] = s.guidance;
+  j["seed"] = s.seed;
+  j["tokens"] = r.latents.size(1);
+  j["condition_tokens"] = r.cond.size(1);
+  j["encode_image_seconds"] = r.encode_image_seconds;
+  j["sample_seconds"] = r.sample_seconds;
+  j["decode"] = r.decoded.to_json();
+  return j;
+}
+
+GenerateResult to_result(const sampling::GenerateResult& r, const nlohmann::json& report) {
+  GenerateResult out;
+  out.mesh = api::to_buffer(r.decoded.mesh);
+  const auto lat = r.latents.to(torch::kCPU).to(torch::kFloat32).contiguous();
+  out.latent_shape.assign(lat.sizes().begin(), lat.sizes().end());
+  out.latents.assign(lat.data_ptr<float>(), lat.data_ptr<float>() + lat.numel());
+  out.report_json = report.dump(2);
+  return out;
+}
+
+}  // namespace
+
+GenerateResult Engine::generate(const GenerateRequest& r, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  const auto t0 = Clock::now();
+  const auto go = generate_options(r.settings, impl_->defaults());
+  const Image image = api::to_image(r.image, "image");
+  VECSET_CHECK(!image.empty(), ErrorCode::kInvalidInput, "image is empty");
+  sampling::GenerateResult g;
+  {
+    const Impl::Attached attached(impl_->pipe(), c);
+    g = impl_->pipe().generate(image, go);
+  }
+  VECSET_CHECK(!g.decoded.mesh.empty(), ErrorCode::kInvalidInput,
+               "the generated field has no surface inside the decode box (", g.decoded.queries,
+               " queries)");
+  auto report = generate_report(impl_->pipe(), r.settings, g);
+  report["seconds"] = seconds_since(t0);
+  return to_result(g, report);
+}
+VECSET_API_CATCH
+
+GenerateResult Engine::generate(const GenerateFiles& f, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  const auto t0 = Clock::now();
+  fs::require_file(f.image, "--image");
+  fs::check_not_input(f.output, {f.image});
+  if (!f.latents.empty()) fs::check_not_input(f.latents, {f.image, f.output});
+  if (!f.report.empty()) fs::check_not_input(f.report, {f.image, f.output, f.latents});
+  VECSET_CHECK(is_mesh_output(f.output), ErrorCode::kUsage, "-o ", f.output,
+               ": expected a .glb, .ply or .obj output");
+  VECSET_CHECK(f.latents.empty() || fs::extension_lower(f.latents) == ".safetensors",
+               ErrorCode::kUsage, "--latents ", f.latents, ": expected a .safetensors file");
+  const auto go = generate_options(f.settings, impl_->defaults());
+  const Image image = read_image(f.image, "--image");
+  sampling::GenerateResult g;
+  {
+    const Impl::Attached attached(impl_->pipe(), c);
+    g = impl_->pipe().generate(image, go);
+  }
+  c.check();
+  const auto& s = f.settings;
+  if (!f.latents.empty()) {
+    io::save_safetensors(f.latents, {{"latents", g.latents.to(torch::kCPU)}},
+                         {{"seed", std::to_string(s.seed)},
+                          {"steps", std::to_string(s.steps)},
+                          {"guidance", std::to_string(s.guidance)},
+                          {"image", f.image}});
+    log::info("generate: latents ", g.latents.sizes(), " -> ", f.latents);
+  }
+  VECSET_CHECK(!g.decoded.mesh.empty(), ErrorCode::kInvalidInput,
+               "the generated field has no surface inside the decode box (", g.decoded.queries,
+               " queries); nothing written to ", f.output);
+  io::write_mesh(f.output, g.decoded.mesh);
+  const double total = seconds_since(t0);
+  log::info("generate: wrote ", f.output, " (", g.decoded.mesh.vertices.size(), " vertices, ",
+            g.decoded.mesh.faces.size(), " faces) in ", total, " s");
+  auto report = generate_report(impl_->pipe(), s, g);
+  report["model"] = impl_->options.model_dir;
+  report["image"] = f.image;
+  report["output"] = f.output;
+  report["seconds"] = total;
+  if (!f.report.empty()) fs::write_json_atomic(f.report, report);
+  return to_result(g, report);
+}
+VECSET_API_CATCH
+
+namespace {
+
+struct RoundtripRun {
+  int64_t surface_points = 0;
+  sampling::FrameChoice frame;
+  sampling::EncodedMesh enc;
+  sampling::DecodeResult dec;
+  geometry::Mesh output;  // user frame
+};
+
+RoundtripRun roundtrip_mesh(sampling::Pipeline& pipe, const api::ModelDefaults& defaults,
+                            const geometry::Mesh& input, const RoundtripSettings& s,
+                            const std::string& name) {
+  const sampling::EncodeOptions eo = encode_options(s.encode, s.seed, defaults);
+  const sampling::FrameMode mode = frame_mode(s.frame);
+  geometry::ExtractOptions extract;
+  extract.resolutions = api::extract_resolutions(s.extract, defaults);
+  extract.reference_scale = s.extract.reference_scale;
+  RoundtripRun r;
+  r.frame = sampling::choose_frame(input, mode);
+  log::info("roundtrip: ", name, " (", input.vertices.size(), " vertices, ", input.faces.size(),
+            " faces), frame ", sampling::frame_mode_name(r.frame.mode), " (scale ",
+            r.frame.to_model.scale, ")");
+  const geometry::Mesh model_mesh = geometry::transformed(input, r.frame.to_model);
+  r.surface_points = eo.surface_points;
+  r.enc = pipe.encode_mesh(model_mesh, eo);
+  r.dec = pipe.decode_to_mesh(r.enc.latents, extract);
+  VECSET_CHECK(!r.dec.mesh.empty(), ErrorCode::kInvalidInput,
+               "the decoded field has no surface inside the decode box (", r.dec.queries,
+               " queries)");
+  r.output = geometry::transformed(r.dec.mesh, r.frame.to_user());
+  return r;
+}
+
+nlohmann::json roundtrip_report(const sampling::Pipeline& pipe, const geometry::Mesh& input,
+                                const RoundtripSettings& s, const RoundtripRun& r) {
+  // The surface points used (the model's default when the settings left it 0).
+  nlohmann::json j;
+  j["command"] = "roundtrip";
+  j["device"] = pipe.options().device.str();
+  j["dtype"] = sampling::dtype_label(pipe.options().dtype);
+  j["seed"] = s.seed;
+  j["tokens"] = r.enc.latents.size(1);
+  j["latent_channels"] = r.enc.latents.size(2);
+  j["surface_points"] = r.surface_points;
+  j["latent"] = s.encode.sample_posterior ? "posterior_sample" : "posterior_mean";
+  j["frame"] = r.frame.to_json();
+  j["input_mesh"] = {{"vertices", input.vertices.size()}, {"faces", input.faces.size()}};
+  j["encode"] = {{"sample_seconds", r.enc.sample_seconds},
+                 {"select_seconds", r.enc.select_seconds},
+                 {"encode_seconds", r.enc.encode_seconds}};
+  j["decode"] = r.dec.to_json();
+  // Chamfer distance between input and output in the input's frame (20,480 seeded surface
+  // samples each, 0.5 * (mean NN a->b + mean NN b->a), not squared).
+  const auto sa = geometry::sample_surface(input, 20480, s.seed);
+  const auto sb = geometry::sample_surface(r.output, 20480, s.seed + 1);
+  j["chamfer_input_frame"] = geometry::chamfer_distance(sa.points, sb.points);
+  return j;
+}
+
+}  // namespace
+
+RoundtripResult Engine::roundtrip(const RoundtripRequest& req, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  const auto t0 = Clock::now();
+  const geometry::Mesh input = api::to_mesh(req.mesh, "mesh");
+  geometry::validate(input, "mesh");
+  RoundtripRun r;
+  {
+    const Impl::Attached attached(impl_->pipe(), c);
+    r = roundtrip_mesh(impl_->pipe(), impl_->defaults(), input, req.settings, "mesh");
+  }
+  auto report = roundtrip_report(impl_->pipe(), input, req.settings, r);
+  report["seconds"] = seconds_since(t0);
+  return {api::to_buffer(r.output), report.dump(2)};
+}
+VECSET_API_CATCH
+
+RoundtripResult Engine::roundtrip(const RoundtripFiles& f, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  const auto t0 = Clock::now();
+  fs::require_file(f.mesh, "--mesh");
+  fs::check_not_input(f.output, {f.mesh});
+  if (!f.report.empty()) fs::check_not_input(f.report, {f.mesh, f.output});
+  VECSET_CHECK(is_mesh_output(f.output), ErrorCode::kUsage, "-o ", f.output,
+               ": expected a .glb, .ply or .obj output");
+  const geometry::Mesh input = io::read_mesh(f.mesh, "--mesh");
+  RoundtripRun r;
+  {
+    const Impl::Attached attached(impl_->pipe(), c);
+    r = roundtrip_mesh(impl_->pipe(), impl_->defaults(), input, f.settings, f.mesh);
+  }
+  c.check();
+  io::write_mesh(f.output, r.output);
+  const double total = seconds_since(t0);
+  log::info("roundtrip: wrote ", f.output, " (", r.output.vertices.size(), " vertices, ",
+            r.output.faces.size(), " faces) in ", total, " s");
+  auto report = roundtrip_report(impl_->pipe(), input, f.settings, r);
+  report["model"] = impl_->options.model_dir;
+  report["input"] = f.mesh;
+  report["output"] = f.output;
+  report["seconds"] = total;
+  if (!f.report.empty()) {
+    fs::write_json_atomic(f.report, report);
+    log::info("roundtrip: report ", f.report, " (chamfer ",
+              report["chamfer_input_frame"].get<double>(), ")");
+  }
+  return {api::to_buffer(r.output), report.dump(2)};
+}
+VECSET_API_CATCH
+
+}  // namespace vecset

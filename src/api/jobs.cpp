@@ -1,0 +1,233 @@
+// The public API's functions that need no model: files, settings, rendering, baking and the
+// description of a model folder.
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "api/convert.h"
+#include "core/allocator.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/threads.h"
+#include "io/mesh_io.h"
+#include "io/state_dict.h"
+#include "model/checkpoint.h"
+#include "render/renderer.h"
+#include "texture/bake.h"
+#include "texture/measure.h"
+
+namespace vecset {
+
+std::string version_string() {
+  return str("vecset 0.1.0 (LibTorch ", TORCH_VERSION, ", CUDA ",
+             torch::cuda::is_available() ? "available" : "not available", ", ",
+             torch::get_num_threads(), " threads)");
+}
+
+void set_log_sink(LogSink sink) {
+  if (!sink) {
+    log::set_sink({});
+    return;
+  }
+  log::set_sink([sink = std::move(sink)](log::Level l, const std::string& m) {
+    sink(static_cast<LogLevel>(l), m);
+  });
+}
+void set_log_level(LogLevel level) {
+  log::set_level(static_cast<log::Level>(level));
+}
+void write_log(LogLevel level, const std::string& message) {
+  const auto l = static_cast<log::Level>(level);
+  if (log::level() <= l) log::write(l, message);
+}
+
+namespace {
+int g_threads = 0;
+}
+void set_threads(int n) {
+  VECSET_CHECK(n >= 0, ErrorCode::kUsage, "threads must be >= 0 (0: every core), got ", n);
+  g_threads = n;
+  set_cpu_threads(n);
+}
+int threads() {
+  return g_threads;
+}
+bool keep_freed_memory_for_reuse() {
+  return vecset::keep_freed_memory_for_reuse(std::size_t(1) << 30);
+}
+
+MeshBuffer load_mesh(const std::string& path, const std::string& what) {
+  return api::to_buffer(io::read_mesh(path, what));
+}
+ImageBuffer load_image(const std::string& path, const std::string& what) {
+  return api::to_buffer(vecset::read_image(path, what));
+}
+void save_mesh(const std::string& path, const MeshBuffer& mesh) {
+  io::write_mesh(path, api::to_mesh(mesh, "mesh"));
+}
+void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& parts) {
+  VECSET_CHECK(!parts.empty(), ErrorCode::kUsage, "save_mesh_parts: no parts");
+  VECSET_CHECK(fs::extension_lower(path) == ".glb" || parts.size() == 1, ErrorCode::kUsage, path,
+               ": a mesh of ", parts.size(), " parts needs a .glb file");
+  if (parts.size() == 1) return save_mesh(path, parts[0]);
+  std::vector<geometry::Mesh> meshes;
+  for (size_t i = 0; i < parts.size(); ++i)
+    meshes.push_back(api::to_mesh(parts[i], str("parts[", i, "]")));
+  std::vector<const geometry::Mesh*> ptrs;
+  for (const auto& m : meshes) ptrs.push_back(&m);
+  io::write_glb_parts(path, ptrs);
+}
+void save_png(const std::string& path, const ImageBuffer& image) {
+  vecset::write_png(path, api::to_image(image, "image"));
+}
+void save_text(const std::string& path, const std::string& text) {
+  fs::write_text_atomic(path, text);
+}
+void check_not_input(const std::string& output, const std::vector<std::string>& inputs) {
+  fs::check_not_input(output, inputs);
+}
+
+std::vector<EditParameter> edit_parameters() {
+  std::vector<EditParameter> out;
+  for (const auto& s : edit::param_specs()) out.push_back({s.name, s.help, s.flag, s.integer});
+  return out;
+}
+
+RenderSettings::RenderSettings() {
+  camera.elevation_deg = render::kBenchElevationDeg;
+  camera.ortho_half = 0.55f;
+  size = render::kBenchSize;
+}
+
+namespace {
+render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSettings& s) {
+  VECSET_CHECK(s.size > 0 && s.size <= 16384, ErrorCode::kUsage, "--size ", s.size,
+               " must be in 1..16384");
+  render::Camera cam;
+  if (s.benchmark_view >= 0) {
+    VECSET_CHECK(s.benchmark_view < 16, ErrorCode::kUsage, "--view ", s.benchmark_view,
+                 " must be in 0..15");
+    cam = render::benchmark_views(s.size)[s.benchmark_view];
+  } else {
+    cam = api::to_camera(s.camera, s.size, s.size);
+  }
+  render::RenderOptions opt;
+  opt.supersample = s.supersample;
+  opt.shading = !s.unlit;
+  opt.smooth_normals = s.smooth;
+  opt.threads = threads();
+  return render::render(mesh, cam, opt);
+}
+}  // namespace
+
+ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& s) try {
+  const render::Pass pass = render::parse_pass(s.pass);
+  return api::to_buffer(render_mesh(api::to_mesh(mesh, "mesh"), s).pass_image(pass));
+}
+VECSET_API_CATCH
+
+void render_view_file(const std::string& mesh_path, const std::string& output,
+                      const RenderSettings& s) try {
+  const render::Pass pass = render::parse_pass(s.pass);
+  fs::require_file(mesh_path, "--mesh");
+  fs::check_not_input(output, {mesh_path});
+  const geometry::Mesh mesh = io::read_mesh(mesh_path, "--mesh");
+  log::Progress progress("render", 1, 0.0);
+  const render::RenderResult r = render_mesh(mesh, s);
+  vecset::write_png(output, r.pass_image(pass));
+  progress.step(1, str(output, " (", s.pass, ", ", s.size, " px)"));
+}
+VECSET_API_CATCH
+
+namespace {
+texture::BakeOptions bake_options(const BakeSettings& s) {
+  texture::BakeOptions opt;
+  if (s.detect == "distance")
+    opt.detection = texture::ChangeDetection::kSurfaceDistance;
+  else if (s.detect == "render")
+    opt.detection = texture::ChangeDetection::kRenderSpace;
+  else
+    fail(ErrorCode::kUsage, "--detect ", s.detect, ": expected distance or render");
+  opt.tau = s.tau;
+  opt.tau_model = s.tau_model;
+  opt.frame_scale = s.frame_scale;
+  opt.shrink_rings = s.shrink;
+  opt.grow_rings = s.grow;
+  opt.mv_command = s.mv_command;
+  opt.mv_folder = s.mv_folder;
+  return opt;
+}
+
+struct Baked {
+  texture::BakeResult result;
+  nlohmann::json report;
+};
+
+Baked bake_meshes(const geometry::Mesh& source, const geometry::Mesh& edited, const Image& view,
+                  const BakeSettings& s, nlohmann::json report) {
+  const auto opt = bake_options(s);
+  const auto& c = s.camera;
+  const render::Camera cam = texture::edit_camera(c.azimuth_deg, c.elevation_deg, c.distance,
+                                                  c.fov_deg, view.width, view.height);
+  Baked b{texture::bake_texture(source, edited, view, cam, opt), std::move(report)};
+  b.report["camera"] = {{"azimuth", c.azimuth_deg},
+                        {"elevation", c.elevation_deg},
+                        {"distance", c.distance},
+                        {"fov", c.fov_deg}};
+  b.report["detection"] = s.detect;
+  b.report["stats"] = b.result.stats.to_json();
+  if (s.measure)
+    b.report["preservation"] = texture::measure_preservation(b.result.mesh, source).to_json();
+  return b;
+}
+
+BakeResult to_result(const Baked& b) {
+  BakeResult out;
+  out.mesh = api::to_buffer(b.result.mesh);
+  out.report_json = b.report.dump(2);
+  const auto& st = b.result.stats;
+  char line[200];
+  std::snprintf(line, sizeof(line),
+                "changed %.4f projected %.4f multiview %.4f filled %.4f (tau %.6g user, %.6g "
+                "model)",
+                st.changed_fraction, st.projected_fraction, st.multiview_fraction,
+                st.filled_fraction, st.tau_user, st.tau_model);
+  out.summary = line;
+  return out;
+}
+}  // namespace
+
+BakeResult bake(const MeshBuffer& source, const MeshBuffer& edited, const ImageBuffer& view,
+                const BakeSettings& s) try {
+  return to_result(bake_meshes(api::to_mesh(source, "source"), api::to_mesh(edited, "edited"),
+                               api::to_image(view, "edited_view"), s, nlohmann::json::object()));
+}
+VECSET_API_CATCH
+
+BakeResult bake(const BakeFiles& f) try {
+  fs::require_file(f.source, "--source");
+  fs::require_file(f.edited, "--edited");
+  fs::require_file(f.edited_view, "--edited-view");
+  fs::check_not_input(f.output, {f.source, f.edited, f.edited_view});
+  if (!f.report.empty())
+    fs::check_not_input(f.report, {f.source, f.edited, f.edited_view, f.output});
+  VECSET_CHECK(fs::extension_lower(f.output) == ".glb", ErrorCode::kUsage, "-o ", f.output,
+               ": the output must be a .glb");
+  bake_options(f.settings);  // settings before the files are read
+  const geometry::Mesh source = io::read_mesh(f.source, "--source");
+  const geometry::Mesh edited = io::read_mesh(f.edited, "--edited");
+  const Image view = vecset::read_image(f.edited_view, "--edited-view");
+  nlohmann::json report = {{"source", f.source},
+                           {"edited", f.edited},
+                           {"edited_view", f.edited_view},
+                           {"output", f.output}};
+  const Baked b = bake_meshes(source, edited, view, f.settings, report);
+  io::write_glb(f.output, b.result.mesh);
+  log::info("bake: wrote ", f.output);
+  if (!f.report.empty()) fs::write_json_atomic(f.report, b.report);
+  return to_result(b);
+}
+VECSET_API_CATCH
+
+}  // namespace vecset

@@ -1,0 +1,4 @@
+add_subdirectory(toy)
+add_subdirectory(eval)
+add_subdirectory(train)
+add_subdirectory(lab)

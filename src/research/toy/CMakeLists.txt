@@ -1,0 +1,1 @@
+vecset_library(NAME toy DEPS vecset_render vecset_io)

@@ -1,1 +1,0 @@
-vecset_library(NAME toy DEPS vecset_render)

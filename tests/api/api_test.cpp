@@ -1,0 +1,268 @@
+// The public library as a host program sees it: this file includes only <vecset/...> headers and
+// links only vecset_api. An edit on the bundled vecset-tiny from buffers, with progress and cancel;
+// the same edit from files; bad buffers named by their field.
+#include <gtest/gtest.h>
+
+#include <vecset/vecset.h>
+
+#include <algorithm>
+#include <atomic>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace {
+namespace stdfs = std::filesystem;
+using namespace vecset;
+
+// An axis-aligned box as a MeshBuffer (12 outward triangles).
+void add_box(MeshBuffer& m, float x0, float y0, float z0, float x1, float y1, float z1) {
+  const int32_t base = static_cast<int32_t>(m.vertex_count());
+  for (int i = 0; i < 8; ++i)
+    m.positions.insert(m.positions.end(), {i & 1 ? x1 : x0, i & 2 ? y1 : y0, i & 4 ? z1 : z0});
+  const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                        {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (auto& t : f) m.triangles.insert(m.triangles.end(), {base + t[0], base + t[1], base + t[2]});
+}
+
+// A pedestal with a small block on top (source) and with a tall, wide block instead (target),
+// inside Edit3D-Bench's [-0.5, 0.5]^3.
+MeshBuffer pedestal(bool edited) {
+  MeshBuffer m;
+  add_box(m, -0.3f, -0.45f, -0.3f, 0.3f, 0.05f, 0.3f);
+  if (edited)
+    add_box(m, -0.22f, 0.05f, -0.22f, 0.22f, 0.42f, 0.22f);
+  else
+    add_box(m, -0.1f, 0.05f, -0.1f, 0.1f, 0.15f, 0.1f);
+  return m;
+}
+
+RenderSettings front_view(const std::string& pass) {
+  RenderSettings s;
+  s.camera.azimuth_deg = 0.f;
+  s.camera.elevation_deg = 15.f;
+  s.size = 128;
+  s.pass = pass;
+  return s;
+}
+
+std::string model_dir() {
+  return std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+}
+
+class E2EApi : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    source = pedestal(false);
+    target = pedestal(true);
+    req.mesh = source;
+    req.source_view = render_view(source, front_view("color"));
+    req.edited_view = render_view(target, front_view("color"));
+    // The mask: where the two views' silhouettes differ, grown by 3 pixels, plus the old block.
+    const ImageBuffer a = render_view(source, front_view("mask")),
+                      b = render_view(target, front_view("mask"));
+    ImageBuffer mask{a.width, a.height, 1, std::vector<uint8_t>(a.pixels.size(), 0)};
+    for (int y = 0; y < a.height; ++y)
+      for (int x = 0; x < a.width; ++x) {
+        bool on = false;
+        for (int dy = -3; dy <= 3 && !on; ++dy)
+          for (int dx = -3; dx <= 3 && !on; ++dx) {
+            const int u = std::clamp(x + dx, 0, a.width - 1),
+                      v = std::clamp(y + dy, 0, a.height - 1);
+            on = a.pixels[v * a.width + u] != b.pixels[v * a.width + u];
+          }
+        mask.pixels[y * a.width + x] = on ? 255 : 0;
+      }
+    req.mask = mask;
+    req.camera = front_view("color").camera;
+    req.settings.frame = "bench";
+    req.settings.seed = 7;
+    req.settings.encode.surface_points = 20480;
+    req.settings.extract.resolution = 64;
+    req.settings.mask_threshold = 0.25f;
+    dir = stdfs::temp_directory_path() / "vecset_api_test";
+    stdfs::remove_all(dir);
+    stdfs::create_directories(dir);
+  }
+  std::string path(const std::string& name) const { return (dir / name).string(); }
+  // The request's inputs as files, for the file job.
+  EditFiles files() {
+    save_mesh(path("source.glb"), req.mesh);
+    save_png(path("source_view.png"), req.source_view);
+    save_png(path("edited_view.png"), req.edited_view);
+    save_png(path("mask.png"), req.mask);
+    EditFiles f;
+    f.mesh = path("source.glb");
+    f.source_view = path("source_view.png");
+    f.edited_view = path("edited_view.png");
+    f.mask = path("mask.png");
+    f.output = path("out/edited.glb");
+    f.report = path("out/report.json");
+    f.camera = req.camera;
+    f.settings = req.settings;
+    return f;
+  }
+
+  MeshBuffer source, target;
+  EditRequest req;
+  stdfs::path dir;
+};
+
+TEST_F(E2EApi, AnEditFromBuffersReportsProgressAndEqualsTheSameEditFromFiles) {
+  Engine engine({model_dir()});
+  engine.load();
+  EXPECT_GT(engine.transformer_blocks(), 0);
+  std::vector<Progress> seen;
+  JobControl ctl;
+  ctl.on_progress = [&](const Progress& p) { seen.push_back(p); };
+  const EditResult r = engine.edit(req, ctl);
+
+  ASSERT_FALSE(r.mesh.empty());
+  EXPECT_GT(r.source_tokens, 0);
+  EXPECT_GT(r.editable_tokens, 0);
+  EXPECT_LT(r.editable_tokens, r.source_tokens);  // a local edit, not a regeneration
+  EXPECT_FALSE(r.parts.empty());
+  EXPECT_NE(r.report_json.find("\"tokens\""), std::string::npos);
+  // The RePaint loop reports every step, in order, up to its last.
+  std::vector<int> steps;
+  for (const auto& p : seen)
+    if (p.stage == "edit") steps.push_back(p.step);
+  ASSERT_FALSE(steps.empty());
+  for (size_t i = 1; i < steps.size(); ++i) EXPECT_EQ(steps[i], steps[i - 1] + 1);
+  const auto last =
+      std::find_if(seen.rbegin(), seen.rend(), [](const Progress& p) { return p.stage == "edit"; });
+  EXPECT_EQ(last->step, last->steps);
+
+  // The same inputs through files: the same mesh, bit for bit (8-bit images convert exactly).
+  const EditFiles f = files();
+  const EditResult from_files = engine.edit(f);
+  EXPECT_EQ(from_files.mesh.positions, r.mesh.positions);
+  EXPECT_EQ(from_files.mesh.triangles, r.mesh.triangles);
+  ASSERT_TRUE(stdfs::exists(f.output));
+  ASSERT_TRUE(stdfs::exists(f.report));
+  const MeshBuffer written = load_mesh(f.output);
+  EXPECT_EQ(written.triangle_count(), r.mesh.triangle_count());
+}
+
+TEST_F(E2EApi, ACancelledEditThrowsTheCancelCodeAndWritesNothing) {
+  Engine engine({model_dir()});
+  const EditFiles f = files();
+  std::atomic<bool> cancel{false};
+  int after_cancel = 0;
+  JobControl ctl;
+  ctl.cancel = &cancel;
+  ctl.on_progress = [&](const Progress& p) {
+    if (cancel) ++after_cancel;
+    if (p.stage == "edit" && p.step >= 2) cancel = true;
+  };
+  try {
+    engine.edit(f, ctl);
+    FAIL() << "the cancelled edit returned";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kCancelled) << e.what();
+    EXPECT_EQ(e.exit_code(), 8);
+  }
+  EXPECT_TRUE(cancel.load());
+  EXPECT_EQ(after_cancel, 0);  // stopped at the step that saw the flag
+  EXPECT_FALSE(stdfs::exists(f.output));
+  EXPECT_FALSE(stdfs::exists(f.report));
+  if (stdfs::exists(dir / "out")) EXPECT_TRUE(stdfs::is_empty(dir / "out"));
+  // A flag set before the job starts stops it before any work.
+  cancel = true;
+  after_cancel = 0;
+  int calls = 0;
+  ctl.on_progress = [&](const Progress&) { ++calls; };
+  try {
+    engine.edit(req, ctl);
+    FAIL() << "the cancelled edit returned";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kCancelled);
+  }
+  EXPECT_EQ(calls, 0);
+}
+
+template <typename F>
+std::string error_of(F&& f, ErrorCode code) {
+  try {
+    f();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), code) << e.what();
+    return e.what();
+  }
+  ADD_FAILURE() << "no error";
+  return "";
+}
+
+TEST(UnitApi, BadBuffersAndSettingsAreNamedByTheirField) {
+  MeshBuffer bad = pedestal(false);
+  bad.triangles[4] = 999;
+  EXPECT_NE(error_of([&] { save_mesh("unused.glb", bad); }, ErrorCode::kInvalidInput)
+                .find("mesh.triangles[4] = 999"),
+            std::string::npos);
+  MeshBuffer odd = pedestal(false);
+  odd.positions.pop_back();
+  EXPECT_NE(error_of([&] { render_view(odd, front_view("color")); }, ErrorCode::kInvalidInput)
+                .find("mesh.positions"),
+            std::string::npos);
+  ImageBuffer two{4, 4, 2, std::vector<uint8_t>(32, 0)};
+  EXPECT_NE(error_of([&] { save_png("unused.png", two); }, ErrorCode::kInvalidInput)
+                .find("channels must be 1, 3 or 4"),
+            std::string::npos);
+  ImageBuffer short_image{4, 4, 3, std::vector<uint8_t>(10, 0)};
+  EXPECT_NE(error_of([&] { save_png("unused.png", short_image); }, ErrorCode::kShape)
+                .find("needs 48 bytes"),
+            std::string::npos);
+  RenderSettings rs = front_view("shiny");
+  EXPECT_NE(error_of([&] { render_view(pedestal(false), rs); }, ErrorCode::kUsage).find("shiny"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { Engine({"/nonexistent/model"}).load(); }, ErrorCode::kNotFound)
+                .find("/nonexistent/model"),
+            std::string::npos);
+  EXPECT_EQ(std::string(error_code_name(ErrorCode::kCancelled)), "cancelled");
+}
+
+TEST(UnitApi, EditParametersListTheTableOfThePresets) {
+  const auto params = edit_parameters();
+  ASSERT_FALSE(params.empty());
+  bool strength = false, gating = false;
+  for (const auto& p : params) {
+    EXPECT_FALSE(p.name.empty());
+    EXPECT_FALSE(p.help.empty()) << p.name;
+    strength |= p.name == "strength" && !p.is_switch;
+    gating |= p.name == "no-gating" && p.is_switch;
+  }
+  EXPECT_TRUE(strength);
+  EXPECT_TRUE(gating);
+}
+
+TEST(E2EApi2, AnUnknownEditParameterIsAUsageErrorBeforeAnyInputIsRead) {
+  Engine engine({model_dir()});
+  EditFiles f;
+  f.mesh = "/nonexistent/mesh.glb";
+  f.edited_view = f.mask = "/nonexistent/view.png";
+  f.output = (stdfs::temp_directory_path() / "never.glb").string();
+  f.settings.params["duplicat"] = 1;
+  EXPECT_NE(error_of([&] { engine.edit(f); }, ErrorCode::kUsage).find("duplicat"),
+            std::string::npos);
+}
+
+TEST(UnitApi, AMeshBufferSurvivesAGlbRoundTrip) {
+  const auto dir = stdfs::temp_directory_path();
+  MeshBuffer m = pedestal(true);
+  for (size_t i = 0; i < m.vertex_count(); ++i) m.colors.insert(m.colors.end(), {0.25f, 0.5f, 1.f});
+  save_mesh((dir / "m.glb").string(), m);
+  const MeshBuffer back = load_mesh((dir / "m.glb").string());
+  EXPECT_EQ(back.triangle_count(), m.triangle_count());
+  ASSERT_EQ(back.positions.size(), m.positions.size());
+  ASSERT_EQ(back.colors.size(), m.colors.size());
+  // The same set of corner points (a reader may reorder or weld vertices).
+  auto sorted = [](const std::vector<float>& p) {
+    std::vector<std::vector<float>> v;
+    for (size_t i = 0; i + 2 < p.size(); i += 3) v.push_back({p[i], p[i + 1], p[i + 2]});
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  EXPECT_EQ(sorted(back.positions), sorted(m.positions));
+}
+
+}  // namespace
