@@ -7,19 +7,10 @@ Globals& globals() {
   return g;
 }
 
-namespace {
-std::map<std::string, Setup>& registry() {
-  static std::map<std::string, Setup> r;
-  return r;
-}
-}  // namespace
-
-Registrar::Registrar(const char* name, Setup setup) {
-  registry()[name] = std::move(setup);
-}
-
 void add_commands(CLI::App& root) {
-  for (auto& [name, setup] : registry()) setup(root);
+  for (auto* add : {add_bake_command, add_edit_command, add_generate_command, add_inspect_command,
+                    add_render_command, add_roundtrip_command, add_version_command})
+    add(root);
 }
 
 void add_model_options(CLI::App* cmd, EngineOptions& o) {

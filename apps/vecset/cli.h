@@ -1,6 +1,6 @@
 // The vecset program: git-style subcommands over the public library (<vecset/vecset.h>), each
-// defined in its own cmd_*.cpp and registered at start-up; the research commands come from
-// <vecset/lab.h>. Commands throw vecset::Error; main() turns it into a message and an exit code.
+// defined in its own cmd_*.cpp; the research commands come from <vecset/lab.h>. Commands throw
+// vecset::Error; main() turns it into a message and an exit code.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -22,13 +22,22 @@ struct Globals {
 };
 Globals& globals();
 
-using Setup = std::function<void(CLI::App& root)>;
-
-// A static Registrar in each command file adds its subcommand to the root app.
-struct Registrar {
-  Registrar(const char* name, Setup setup);
-};
+// The product commands, one per cmd_*.cpp; add_commands adds them all under root.
+void add_bake_command(CLI::App& root);
+void add_edit_command(CLI::App& root);
+void add_generate_command(CLI::App& root);
+void add_inspect_command(CLI::App& root);
+void add_render_command(CLI::App& root);
+void add_roundtrip_command(CLI::App& root);
+void add_version_command(CLI::App& root);
 void add_commands(CLI::App& root);
+
+// What a command that needs a model collects from its options: the engine and the file job.
+template <typename Files>
+struct ModelJob {
+  EngineOptions engine;
+  Files files;
+};
 
 // The option groups that several commands share, declared once:
 //   model   --model (required), --device, --dtype

@@ -8,7 +8,11 @@
 namespace {
 using namespace vecset;
 
-vecset::cli::Registrar reg("bake", [](CLI::App& root) {
+}  // namespace
+
+namespace vecset::cli {
+
+void add_bake_command(CLI::App& root) {
   auto f = std::make_shared<BakeFiles>();
   auto& s = f->settings;
   auto* cmd = root.add_subcommand(
@@ -45,6 +49,6 @@ vecset::cli::Registrar reg("bake", [](CLI::App& root) {
   cmd->add_flag("--measure", s.measure,
                 "add masked PSNR/SSIM of 16 benchmark renders vs the source to the report");
   cmd->callback([f] { std::printf("%s\n", vecset::bake(*f).summary.c_str()); });
-});
+}
 
-}  // namespace
+}  // namespace vecset::cli

@@ -7,12 +7,7 @@
 namespace {
 using namespace vecset;
 
-struct EditArgs {
-  EngineOptions engine;
-  EditFiles files;
-};
-
-void run(const EditArgs& a) {
+void run(const cli::ModelJob<EditFiles>& a) {
   Engine engine(a.engine);
   const EditResult r = engine.edit(a.files);
   write_log(LogLevel::kInfo, "edited " + a.files.mesh + " -> " + a.files.output + ": " +
@@ -22,8 +17,12 @@ void run(const EditArgs& a) {
                                  std::to_string(r.seconds) + " s");
 }
 
-vecset::cli::Registrar reg("edit", [](CLI::App& root) {
-  auto a = std::make_shared<EditArgs>();
+}  // namespace
+
+namespace vecset::cli {
+
+void add_edit_command(CLI::App& root) {
+  auto a = std::make_shared<cli::ModelJob<EditFiles>>();
   auto& f = a->files;
   auto& s = f.settings;
   auto* c = root.add_subcommand(
@@ -65,5 +64,6 @@ vecset::cli::Registrar reg("edit", [](CLI::App& root) {
     a->files.settings.diagnostics = !a->files.diagnostics.empty();
     run(*a);
   });
-});
-}  // namespace
+}
+
+}  // namespace vecset::cli

@@ -5,16 +5,10 @@
 
 #include "cli.h"
 
-namespace {
-using namespace vecset;
+namespace vecset::cli {
 
-struct GenerateArgs {
-  EngineOptions engine;
-  GenerateFiles files;
-};
-
-vecset::cli::Registrar reg("generate", [](CLI::App& root) {
-  auto a = std::make_shared<GenerateArgs>();
+void add_generate_command(CLI::App& root) {
+  auto a = std::make_shared<cli::ModelJob<GenerateFiles>>();
   auto& f = a->files;
   auto& s = f.settings;
   auto* cmd = root.add_subcommand(
@@ -36,6 +30,6 @@ vecset::cli::Registrar reg("generate", [](CLI::App& root) {
     Engine engine(a->engine);
     engine.generate(a->files);
   });
-});
+}
 
-}  // namespace
+}  // namespace vecset::cli

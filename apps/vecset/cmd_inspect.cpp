@@ -17,7 +17,11 @@ struct InspectArgs {
   bool load = false;
 };
 
-vecset::cli::Registrar reg("inspect", [](CLI::App& root) {
+}  // namespace
+
+namespace vecset::cli {
+
+void add_inspect_command(CLI::App& root) {
   auto* cmd = root.add_subcommand("inspect", "describe a TripoSG model folder");
   auto args = std::make_shared<InspectArgs>();
   cmd->add_option("--model", args->model, "model folder (transformer/, vae/, ...)")->required();
@@ -33,6 +37,6 @@ vecset::cli::Registrar reg("inspect", [](CLI::App& root) {
       save_text(args->json, d.json + "\n");
     }
   });
-});
+}
 
-}  // namespace
+}  // namespace vecset::cli

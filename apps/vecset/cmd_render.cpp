@@ -13,7 +13,11 @@ struct RenderArgs {
   RenderSettings settings;
 };
 
-vecset::cli::Registrar reg("render", [](CLI::App& root) {
+}  // namespace
+
+namespace vecset::cli {
+
+void add_render_command(CLI::App& root) {
   auto args = std::make_shared<RenderArgs>();
   auto& s = args->settings;
   auto* cmd = root.add_subcommand(
@@ -42,6 +46,6 @@ vecset::cli::Registrar reg("render", [](CLI::App& root) {
                   "one of the 16 benchmark views (0-7: elevation 15, 8-15: elevation 30, "
                   "azimuth 45 * (view % 8)); overrides the camera options");
   cmd->callback([args] { render_view_file(args->mesh, args->out, args->settings); });
-});
+}
 
-}  // namespace
+}  // namespace vecset::cli

@@ -4,16 +4,10 @@
 
 #include "cli.h"
 
-namespace {
-using namespace vecset;
+namespace vecset::cli {
 
-struct RoundtripArgs {
-  EngineOptions engine;
-  RoundtripFiles files;
-};
-
-vecset::cli::Registrar reg("roundtrip", [](CLI::App& root) {
-  auto a = std::make_shared<RoundtripArgs>();
+void add_roundtrip_command(CLI::App& root) {
+  auto a = std::make_shared<cli::ModelJob<RoundtripFiles>>();
   auto& f = a->files;
   auto& s = f.settings;
   auto* cmd = root.add_subcommand(
@@ -35,6 +29,6 @@ vecset::cli::Registrar reg("roundtrip", [](CLI::App& root) {
     Engine engine(a->engine);
     engine.roundtrip(a->files);
   });
-});
+}
 
-}  // namespace
+}  // namespace vecset::cli

@@ -36,7 +36,11 @@ int main(int argc, char** argv) {
       const auto parsed = a->get_subcommands();
       a = parsed.empty() ? nullptr : parsed.front();
     }
-    if (!unknown.empty() && dynamic_cast<const CLI::RequiredError*>(&e))
+    if (!unknown.empty() && unknown[0] == '-')  // an option no command has, e.g. a misspelling
+      std::fprintf(stderr,
+                   "vecset: usage error: unknown option '%s'; %s (add --help for the options)\n",
+                   unknown.c_str(), e.what());
+    else if (!unknown.empty() && dynamic_cast<const CLI::RequiredError*>(&e))
       std::fprintf(stderr, "vecset: usage error: unknown command '%s' (vecset --help lists them)\n",
                    unknown.c_str());
     else

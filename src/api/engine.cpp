@@ -137,7 +137,7 @@ struct Engine::Impl {
     const auto preset = edit::parse_preset(s.preset);
     const auto& d = defaults();
     edit::EditOptions opt;
-    opt.params = edit::EditParams::preset_params(preset, blocks());
+    opt.params = edit::preset_params(pipe(), preset);
     opt.params.edit_seed = s.seed;
     edit::set_params(opt.params, s.params);
     opt.frame = frame_mode(s.frame);

@@ -284,6 +284,10 @@ Image draw_tokens(const Image& base, const render::Camera& camera, const torch::
   return out;
 }
 
+EditParams preset_params(sampling::Pipeline& pipeline, Preset preset) {
+  return EditParams::preset_params(preset, static_cast<int>(pipeline.transformer()->blocks.size()));
+}
+
 EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOptions& options,
                     const EditProgress& progress) {
   torch::NoGradGuard ng;

@@ -95,6 +95,10 @@ EditJob make_edit_job(const EditInputs& inputs, geometry::Mesh mesh, Image sourc
 // 90, a non-positive distance, field of view or orthographic half height).
 void check_edit_camera(const EditInputs& inputs);
 
+// The preset's parameters for the pipeline's own transformer (its block count resolved here, the
+// one place that reads it).
+EditParams preset_params(sampling::Pipeline& pipeline, Preset preset);
+
 EditOutput run_edit(sampling::Pipeline& pipeline, const EditJob& job, const EditOptions& options,
                     const EditProgress& progress = {});
 

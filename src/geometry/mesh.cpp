@@ -20,14 +20,17 @@ Bounds bounds(const Mesh& mesh) {
 
 Vec3 face_normal(const Mesh& mesh, int f) {
   const Tri& t = mesh.faces[f];
-  Vec3 n = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+  Vec3 n =
+      (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
   const float len = n.norm();
   return len > 0 ? Vec3(n / len) : Vec3(0, 0, 0);
 }
 
 float face_area(const Mesh& mesh, int f) {
   const Tri& t = mesh.faces[f];
-  return 0.5f * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
+  return 0.5f * (mesh.vertices[t[1]] - mesh.vertices[t[0]])
+                    .cross(mesh.vertices[t[2]] - mesh.vertices[t[0]])
+                    .norm();
 }
 
 float surface_area(const Mesh& mesh) {
@@ -49,8 +52,8 @@ double signed_volume(const Mesh& mesh) {
 
 void validate(const Mesh& mesh, const std::string& what) {
   if (mesh.vertices.empty() || mesh.faces.empty())
-    fail(ErrorCode::kInvalidInput, what, ": the mesh is empty (", mesh.vertices.size(), " vertices, ",
-         mesh.faces.size(), " faces)");
+    fail(ErrorCode::kInvalidInput, what, ": the mesh is empty (", mesh.vertices.size(),
+         " vertices, ", mesh.faces.size(), " faces)");
   for (size_t i = 0; i < mesh.vertices.size(); ++i)
     if (!mesh.vertices[i].allFinite())
       fail(ErrorCode::kInvalidInput, what, ": vertex ", i, " is not finite (NaN or Inf)");
@@ -62,32 +65,34 @@ void validate(const Mesh& mesh, const std::string& what) {
              " but the mesh has ", n, " vertices");
 }
 
+Vec3 sample_texture(const Image& im, const Vec2& uv) {
+  const float u = uv.x() - std::floor(uv.x()), v = uv.y() - std::floor(uv.y());
+  const float fx = u * im.width - 0.5f, fy = v * im.height - 0.5f;
+  const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
+  const float ax = fx - x0, ay = fy - y0;
+  Vec3 c(0, 0, 0);
+  for (int dy = 0; dy < 2; ++dy)
+    for (int dx = 0; dx < 2; ++dx) {
+      const int x = ((x0 + dx) % im.width + im.width) % im.width;
+      const int y = ((y0 + dy) % im.height + im.height) % im.height;
+      const float w = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay);
+      const Vec3 p = im.channels >= 3 ? Vec3(im.at(x, y, 0), im.at(x, y, 1), im.at(x, y, 2))
+                                      : Vec3::Constant(im.at(x, y, 0));
+      c += w * p;
+    }
+  return c;
+}
+
 Vec3 surface_color(const Mesh& mesh, int f, float b1, float b2) {
   const Tri& t = mesh.faces[f];
   const float b0 = 1.f - b1 - b2;
   Vec3 base = mesh.base_color.head<3>();
   if (mesh.has_texture()) {
     const Vec2 uv = b0 * mesh.uvs[t[0]] + b1 * mesh.uvs[t[1]] + b2 * mesh.uvs[t[2]];
-    const Image& im = *mesh.texture;
-    float u = uv.x() - std::floor(uv.x()), v = uv.y() - std::floor(uv.y());
-    // Bilinear lookup, repeat wrap.
-    const float fx = u * im.width - 0.5f, fy = v * im.height - 0.5f;
-    const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
-    const float ax = fx - x0, ay = fy - y0;
-    Vec3 c(0, 0, 0);
-    for (int dy = 0; dy < 2; ++dy)
-      for (int dx = 0; dx < 2; ++dx) {
-        const int x = ((x0 + dx) % im.width + im.width) % im.width;
-        const int y = ((y0 + dy) % im.height + im.height) % im.height;
-        const float w = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay);
-        const int ch = im.channels;
-        Vec3 p = ch >= 3 ? Vec3(im.at(x, y, 0), im.at(x, y, 1), im.at(x, y, 2))
-                         : Vec3(im.at(x, y, 0), im.at(x, y, 0), im.at(x, y, 0));
-        c += w * p;
-      }
-    return c.cwiseProduct(base);
+    return sample_texture(*mesh.texture, uv).cwiseProduct(base);
   }
-  if (mesh.has_colors()) return b0 * mesh.colors[t[0]] + b1 * mesh.colors[t[1]] + b2 * mesh.colors[t[2]];
+  if (mesh.has_colors())
+    return b0 * mesh.colors[t[0]] + b1 * mesh.colors[t[1]] + b2 * mesh.colors[t[2]];
   return base;
 }
 

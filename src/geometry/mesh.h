@@ -17,10 +17,10 @@ using Tri = Eigen::Vector3i;
 
 struct Mesh {
   std::vector<Vec3> vertices;
-  std::vector<Tri> faces;           // counter-clockwise seen from outside
-  std::vector<Vec3> colors;         // optional, one RGB in [0, 1] per vertex
-  std::vector<Vec2> uvs;            // optional, one per vertex (glTF convention: v down)
-  std::shared_ptr<Image> texture;   // optional baseColor image (RGB or RGBA)
+  std::vector<Tri> faces;                  // counter-clockwise seen from outside
+  std::vector<Vec3> colors;                // optional, one RGB in [0, 1] per vertex
+  std::vector<Vec2> uvs;                   // optional, one per vertex (glTF convention: v down)
+  std::shared_ptr<Image> texture;          // optional baseColor image (RGB or RGBA)
   Eigen::Vector4f base_color{1, 1, 1, 1};  // baseColorFactor
 
   bool empty() const { return faces.empty(); }
@@ -36,13 +36,15 @@ struct Bounds {
 };
 
 Bounds bounds(const Mesh& mesh);
-Vec3 face_normal(const Mesh& mesh, int face);   // unit (zero for degenerate faces)
+Vec3 face_normal(const Mesh& mesh, int face);  // unit (zero for degenerate faces)
 float face_area(const Mesh& mesh, int face);
 float surface_area(const Mesh& mesh);
 // Signed volume by the divergence theorem; positive when faces wind outward.
 double signed_volume(const Mesh& mesh);
 // Throws kInvalidInput naming `what` for an empty mesh, NaN/Inf vertices or out-of-range indices.
 void validate(const Mesh& mesh, const std::string& what);
+// Bilinear lookup with repeat wrap of a texture at a glTF uv (RGB; grey broadcast).
+Vec3 sample_texture(const Image& image, const Vec2& uv);
 // Colour of a surface point (face, barycentrics b1, b2): texture, vertex colour or base colour.
 Vec3 surface_color(const Mesh& mesh, int face, float b1, float b2);
 // Applies v' = s * R v + t to every vertex.

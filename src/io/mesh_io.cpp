@@ -25,24 +25,6 @@ using geometry::Vec3;
 
 namespace detail {
 
-Vec3 sample_texture(const Image& im, const Vec2& uv) {
-  const float u = uv.x() - std::floor(uv.x()), v = uv.y() - std::floor(uv.y());
-  const float fx = u * im.width - 0.5f, fy = v * im.height - 0.5f;
-  const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));
-  const float ax = fx - x0, ay = fy - y0;
-  Vec3 c(0, 0, 0);
-  for (int dy = 0; dy < 2; ++dy)
-    for (int dx = 0; dx < 2; ++dx) {
-      const int x = ((x0 + dx) % im.width + im.width) % im.width;
-      const int y = ((y0 + dy) % im.height + im.height) % im.height;
-      const float w = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay);
-      const Vec3 p = im.channels >= 3 ? Vec3(im.at(x, y, 0), im.at(x, y, 1), im.at(x, y, 2))
-                                      : Vec3::Constant(im.at(x, y, 0));
-      c += w * p;
-    }
-  return c;
-}
-
 std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std::string& what) {
   int w = 0, h = 0, c = 0;
   VECSET_CHECK(data && size > 0, ErrorCode::kCorrupt, what, ": the image data is empty");
@@ -91,7 +73,7 @@ Mesh bake_vertex_colors(const std::vector<MeshPart>& parts) {
     for (size_t i = 0; i < p.vertices.size(); ++i) {
       Vec3 c = p.factor.head<3>();
       if (!p.colors.empty()) c = c.cwiseProduct(p.colors[i]);
-      if (p.texture) c = c.cwiseProduct(sample_texture(*p.texture, p.uvs[i]));
+      if (p.texture) c = c.cwiseProduct(geometry::sample_texture(*p.texture, p.uvs[i]));
       out.colors.push_back(c);
     }
   }

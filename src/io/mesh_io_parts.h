@@ -22,9 +22,6 @@ struct MeshPart {
 
 geometry::Mesh merge_parts(std::vector<MeshPart> parts, const std::string& what);
 
-// Bilinear lookup with repeat wrap, the same as geometry::surface_color's (RGB, grey broadcast).
-geometry::Vec3 sample_texture(const Image& image, const geometry::Vec2& uv);
-
 // Decodes PNG/JPEG/... bytes (stb). Throws kCorrupt naming `what`.
 std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std::string& what);
 

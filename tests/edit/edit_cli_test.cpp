@@ -119,6 +119,11 @@ TEST(E2ECli, UnknownCommandsAndMissingOptionsAreUsageErrors) {
   r = vecset::testing::run_vecset("edit --model x");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("--mesh is required"), std::string::npos) << r.out;
+  // A misspelt option is named as an option, not as a command.
+  r = vecset::testing::run_vecset("toy make-cases --count 1 --out x");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("unknown option '--out x'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--output is required"), std::string::npos) << r.out;
   EXPECT_EQ(vecset::testing::run_vecset("--help").code, 0);
 }
 

@@ -73,8 +73,7 @@ void require_front_view(const toy::ToyCase& c, const std::string& method) {
 edit::EditOptions edit_options(const BenchRunOptions& o, sampling::Pipeline& pipe,
                                edit::Preset preset) {
   edit::EditOptions e;
-  e.params =
-      edit::EditParams::preset_params(preset, static_cast<int>(pipe.transformer()->blocks.size()));
+  e.params = edit::preset_params(pipe, preset);
   e.params.edit_seed = o.seed;
   edit::set_params(e.params, o.edit_params);
   e.frame = sampling::FrameMode::kBench;

@@ -275,8 +275,7 @@ vecset::lab::Registrar reg_edit3d("bench_edit3d", [](CLI::App& root) {
     fs::require_dir(a->o.data_root, "--data");
     sampling::Pipeline pipe(a->model);
     auto o = a->o;
-    o.edit.params = edit::EditParams::preset_params(
-        edit::parse_preset(a->preset), static_cast<int>(pipe.transformer()->blocks.size()));
+    o.edit.params = edit::preset_params(pipe, edit::parse_preset(a->preset));
     o.edit.mask_patch_threshold = a->mask_threshold;
     if (a->resolution > 0) o.edit.extract.resolutions = sampling::resolution_ladder(a->resolution);
     auto p = progress_printer("bench edit3d");

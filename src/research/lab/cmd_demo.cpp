@@ -46,8 +46,7 @@ void run(const DemoArgs& a) {
 
   sampling::Pipeline pipe(a.model);
   edit::EditOptions opt;
-  opt.params = edit::EditParams::preset_params(edit::parse_preset(a.preset),
-                                               static_cast<int>(pipe.transformer()->blocks.size()));
+  opt.params = edit::preset_params(pipe, edit::parse_preset(a.preset));
   opt.frame = sampling::FrameMode::kBench;
   opt.encode.surface_points = 20480;
   opt.extract.resolutions = sampling::resolution_ladder(96);  // 48 -> 96 cells

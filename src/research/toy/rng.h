@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <random>
 
 namespace vecset::toy {
@@ -36,6 +37,11 @@ class Rng {
                             64);
   }
   bool chance(double p) { return uniform() < p; }
+  // One of `items`, uniformly.
+  template <typename T>
+  T pick(std::initializer_list<T> items) {
+    return *(items.begin() + index(static_cast<int>(items.size())));
+  }
   // Standard normal by Box-Muller (both values of a pair are used).
   double normal() {
     if (has_spare_) {

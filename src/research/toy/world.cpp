@@ -1,3 +1,5 @@
+// The toy world's shapes: primitives, the families that compose them, and the Shape queries
+// (toy/world.h).
 #include "toy/world.h"
 
 #include <Eigen/Geometry>
@@ -9,6 +11,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "toy/palette.h"
 #include "toy/rng.h"
 
 namespace vecset::toy {
@@ -93,59 +96,12 @@ Primitive bar(PrimitiveType type, const Vec3& c, float w, float hl,
   }
 }
 
-Vec3 hsv(float h, float s, float v) {
-  h = h - std::floor(h);
-  const float c = v * s, x = c * (1.f - std::abs(std::fmod(h * 6.f, 2.f) - 1.f)), m = v - c;
-  const int k = static_cast<int>(h * 6.f) % 6;
-  Vec3 rgb;
-  switch (k) {
-    case 0:
-      rgb = Vec3(c, x, 0);
-      break;
-    case 1:
-      rgb = Vec3(x, c, 0);
-      break;
-    case 2:
-      rgb = Vec3(0, c, x);
-      break;
-    case 3:
-      rgb = Vec3(0, x, c);
-      break;
-    case 4:
-      rgb = Vec3(x, 0, c);
-      break;
-    default:
-      rgb = Vec3(c, 0, x);
-      break;
-  }
-  return rgb.array() + m;
-}
-
-// Distinct colours for the part groups of one shape: hues spread by the golden ratio.
-class Palette {
- public:
-  explicit Palette(Rng& rng) : rng_(rng), hue_(static_cast<float>(rng.uniform())) {}
-  Vec3 next() {
-    hue_ += 0.618034f;
-    return hsv(hue_, rng_.uniformf(0.45, 0.8), rng_.uniformf(0.6, 0.95));
-  }
-
- private:
-  Rng& rng_;
-  float hue_;
-};
-
 struct Builder {
   Shape shape;
   void add(const std::string& name, const Primitive& p, const Vec3& color) {
     shape.parts.push_back(Part{name, p, color});
   }
 };
-
-PrimitiveType pick(Rng& rng, std::initializer_list<PrimitiveType> types) {
-  const int i = rng.index(static_cast<int>(types.size()));
-  return *(types.begin() + i);
-}
 
 // --- Families (natural units: about 1 = the object's size; fitting rescales) ---
 
@@ -162,8 +118,8 @@ void make_table(Rng& rng, Builder& b) {
     b.add("top", rounded_box(top_c, Vec3(W / 2, t / 2, D / 2), t * 0.4f), c_top);
   else
     b.add("top", box(top_c, Vec3(W / 2, t / 2, D / 2)), c_top);
-  const auto leg_type =
-      pick(rng, {PrimitiveType::kBox, PrimitiveType::kCylinder, PrimitiveType::kRoundedBox});
+  const auto leg_type = rng.pick<PrimitiveType>(
+      {PrimitiveType::kBox, PrimitiveType::kCylinder, PrimitiveType::kRoundedBox});
   const float lw = rng.uniformf(0.03, 0.07), inset = rng.uniformf(0.02, 0.12);
   float lx, lz;
   if (round) {
@@ -201,7 +157,7 @@ void make_chair(Rng& rng, Builder& b) {
     b.add("back", rounded_box(back_c, back_half, tb * 0.45f, Rb), c_back);
   else
     b.add("back", box(back_c, back_half, Rb), c_back);
-  const auto leg_type = pick(rng, {PrimitiveType::kBox, PrimitiveType::kCylinder});
+  const auto leg_type = rng.pick<PrimitiveType>({PrimitiveType::kBox, PrimitiveType::kCylinder});
   const float lw = rng.uniformf(0.022, 0.045), inset = rng.uniformf(0.0, 0.04);
   const float lx = W / 2 - lw - inset, lz = D / 2 - lw - inset, hl = (H + t / 2) / 2;
   const char* names[4] = {"leg_fl", "leg_fr", "leg_bl", "leg_br"};
@@ -219,7 +175,8 @@ void make_lamp(Rng& rng, Builder& b) {
   else
     b.add("base", rounded_box(Vec3(0, bh, 0), Vec3(br, bh, br), bh * 0.5f), c_base);
   const float pr = rng.uniformf(0.018, 0.035), L = rng.uniformf(0.6, 1.1);
-  const auto pole_type = pick(rng, {PrimitiveType::kCylinder, PrimitiveType::kCapsule});
+  const auto pole_type =
+      rng.pick<PrimitiveType>({PrimitiveType::kCylinder, PrimitiveType::kCapsule});
   b.add("pole", bar(pole_type, Vec3(0, 2 * bh + L / 2, 0), pr, L / 2 + 0.01f), c_pole);
   const Vec3 top(0, 2 * bh + L, 0);
   const int kind = rng.index(3);
@@ -302,8 +259,8 @@ void make_robot(Rng& rng, Builder& b) {
           c_head);
   else
     b.add("head", ellipsoid(Vec3(0, top + hr * 0.85f, 0), Vec3(hr * 1.2f, hr, hr)), c_head);
-  const auto arm_type =
-      pick(rng, {PrimitiveType::kCapsule, PrimitiveType::kBox, PrimitiveType::kCylinder});
+  const auto arm_type = rng.pick<PrimitiveType>(
+      {PrimitiveType::kCapsule, PrimitiveType::kBox, PrimitiveType::kCylinder});
   const float ar = rng.uniformf(0.035, 0.06), ahl = rng.uniformf(0.18, 0.3);
   const float spread = deg(rng.uniformf(0, 25));
   for (int s = 0; s < 2; ++s) {
@@ -313,8 +270,8 @@ void make_robot(Rng& rng, Builder& b) {
     b.add(s == 0 ? "arm_l" : "arm_r", bar(arm_type, shoulder + R * Vec3(0, -ahl, 0), ar, ahl, R),
           c_limb);
   }
-  const auto leg_type =
-      pick(rng, {PrimitiveType::kBox, PrimitiveType::kCapsule, PrimitiveType::kCylinder});
+  const auto leg_type = rng.pick<PrimitiveType>(
+      {PrimitiveType::kBox, PrimitiveType::kCapsule, PrimitiveType::kCylinder});
   const float lx = tw * rng.uniformf(0.4, 0.65);
   for (int s = 0; s < 2; ++s) {
     const float side = s == 0 ? -1.f : 1.f;
@@ -545,433 +502,6 @@ void fit_to_frame(Shape& shape, float extent) {
                "fit_to_frame: degenerate bounds");
   const float s = extent / half;
   for (auto& p : shape.parts) p.prim.transform(s, -s * c);
-}
-
-// --- Boxes ---
-
-bool OrientedBox::contains(const Vec3& p, float pad) const {
-  const Vec3 q = rotation.transpose() * (p - center);
-  return (q.cwiseAbs() - half).maxCoeff() <= pad;
-}
-
-void OrientedBox::mesh(std::vector<Vec3>* vertices, std::vector<Eigen::Vector3i>* faces) const {
-  vertices->clear();
-  for (int i = 0; i < 8; ++i) {
-    const Vec3 s((i & 1) ? 1.f : -1.f, (i & 2) ? 1.f : -1.f, (i & 4) ? 1.f : -1.f);
-    vertices->push_back(center + rotation * s.cwiseProduct(half));
-  }
-  *faces = {{0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}, {0, 1, 5}, {0, 5, 4},
-            {2, 6, 7}, {2, 7, 3}, {0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}};
-}
-
-// --- Edits ---
-
-const char* edit_kind_name(EditKind kind) {
-  switch (kind) {
-    case EditKind::kSwap:
-      return "swap";
-    case EditKind::kResize:
-      return "resize";
-    case EditKind::kMove:
-      return "move";
-    case EditKind::kAdd:
-      return "add";
-    case EditKind::kRemove:
-      return "remove";
-  }
-  return "?";
-}
-
-EditKind edit_kind_from_name(const std::string& name) {
-  for (EditKind k :
-       {EditKind::kSwap, EditKind::kResize, EditKind::kMove, EditKind::kAdd, EditKind::kRemove})
-    if (name == edit_kind_name(k)) return k;
-  fail(ErrorCode::kUsage, "unknown edit kind '", name,
-       "' (expected swap, resize, move, add or remove)");
-}
-
-namespace {
-
-// A primitive of `type` filling the local box `h` of `like` (same centre and axes).
-Primitive fill_box(PrimitiveType type, const Primitive& like, const Vec3& h) {
-  const float radial = 0.5f * (h.x() + h.z());
-  Primitive p = like;
-  p.type = type;
-  switch (type) {
-    case PrimitiveType::kBox:
-    case PrimitiveType::kEllipsoid:
-      p.half = h;
-      break;
-    case PrimitiveType::kRoundedBox:
-      p.half = h;
-      p.radius = 0.35f * h.minCoeff();
-      break;
-    case PrimitiveType::kSphere:
-      p.radius = std::cbrt(h.x() * h.y() * h.z());
-      break;
-    case PrimitiveType::kCylinder:
-      p.radius = radial;
-      p.half_height = h.y();
-      break;
-    case PrimitiveType::kCone:
-      p.radius = radial;
-      p.radius2 = 0.25f * radial;
-      p.half_height = h.y();
-      break;
-    case PrimitiveType::kCapsule:
-      p.radius = radial;
-      p.half_height = std::max(h.y() - radial, 0.f);
-      break;
-    case PrimitiveType::kTorus:
-      p.radius2 = std::min(h.y(), 0.45f * radial);
-      p.radius = radial - p.radius2;
-      break;
-  }
-  return p;
-}
-
-Primitive resized(const Primitive& src, const Vec3& s) {
-  Primitive p = src;
-  const float radial = 0.5f * (s.x() + s.z());
-  switch (p.type) {
-    case PrimitiveType::kBox:
-    case PrimitiveType::kEllipsoid:
-      p.half = p.half.cwiseProduct(s);
-      break;
-    case PrimitiveType::kRoundedBox:
-      p.half = p.half.cwiseProduct(s);
-      p.radius *= s.minCoeff();
-      break;
-    case PrimitiveType::kSphere:
-      p.radius *= (s.x() + s.y() + s.z()) / 3.f;
-      break;
-    case PrimitiveType::kCylinder:
-    case PrimitiveType::kCone:
-    case PrimitiveType::kCapsule:
-      p.radius *= radial;
-      p.radius2 *= radial;
-      p.half_height *= s.y();
-      break;
-    case PrimitiveType::kTorus:
-      p.radius *= radial;
-      p.radius2 *= 0.5f * (radial + s.y());
-      break;
-  }
-  return p;
-}
-
-// Rotation whose local +Y is `dir` (unit).
-Mat3 frame_from_y(const Vec3& dir) {
-  const Vec3 helper = std::abs(dir.y()) < 0.9f ? Vec3(0, 1, 0) : Vec3(1, 0, 0);
-  const Vec3 x = helper.cross(dir).normalized();
-  const Vec3 z = x.cross(dir);
-  Mat3 R;
-  R.col(0) = x;
-  R.col(1) = dir;
-  R.col(2) = z;
-  return R;
-}
-
-// Extent of the solids along the box axes of R: [lo, hi] per axis.
-void extend_interval(const Primitive& p, const Mat3& R, Vec3* lo, Vec3* hi) {
-  for (int k = 0; k < 3; ++k) {
-    const Vec3 a = R.col(k);
-    (*hi)[k] = std::max((*hi)[k], p.support(a));
-    (*lo)[k] = std::min((*lo)[k], -p.support(-a));
-  }
-}
-
-std::string fmt3(const Vec3& v) {
-  return str("(", std::round(v.x() * 1000) / 1000, ", ", std::round(v.y() * 1000) / 1000, ", ",
-             std::round(v.z() * 1000) / 1000, ")");
-}
-
-}  // namespace
-
-EditResult apply_edit(const Shape& source, const Edit& edit, float region_margin, float fit_extent,
-                      float min_thickness) {
-  EditResult r;
-  r.edit = edit;
-  r.target = source;
-  const int idx = source.find_part(edit.part);
-  const Primitive* before = nullptr;
-  const Primitive* after = nullptr;
-  switch (edit.kind) {
-    case EditKind::kSwap:
-      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
-      r.target.parts[idx].prim = edit.new_prim;
-      r.description =
-          str("swap ", edit.part, " from ", primitive_type_name(source.parts[idx].prim.type),
-              " to ", primitive_type_name(edit.new_prim.type));
-      break;
-    case EditKind::kResize:
-      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
-      VECSET_CHECK((edit.scale.array() > 0.f).all(), ErrorCode::kInvalidInput,
-                   "edit: resize factors must be positive");
-      r.target.parts[idx].prim = resized(source.parts[idx].prim, edit.scale);
-      r.description = str("resize ", edit.part, " by ", fmt3(edit.scale));
-      break;
-    case EditKind::kMove:
-      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
-      r.target.parts[idx].prim.center += edit.offset;
-      r.description = str("move ", edit.part, " by ", fmt3(edit.offset));
-      break;
-    case EditKind::kAdd:
-      VECSET_CHECK(idx < 0, ErrorCode::kUsage, "edit: a part named '", edit.part,
-                   "' already exists");
-      VECSET_CHECK(!edit.part.empty(), ErrorCode::kUsage, "edit: the added part needs a name");
-      r.target.parts.push_back(Part{edit.part, edit.new_prim, edit.new_color});
-      r.description = str("add ", primitive_type_name(edit.new_prim.type), " ", edit.part);
-      break;
-    case EditKind::kRemove:
-      VECSET_CHECK(idx >= 0, ErrorCode::kUsage, "edit: no part named '", edit.part, "'");
-      VECSET_CHECK(source.parts.size() >= 2, ErrorCode::kInvalidInput,
-                   "edit: cannot remove the only part of a shape");
-      r.target.parts.erase(r.target.parts.begin() + idx);
-      r.description = str("remove ", edit.part);
-      break;
-  }
-  if (idx >= 0) before = &source.parts[idx].prim;
-  const int tidx = r.target.find_part(edit.part);
-  if (tidx >= 0) after = &r.target.parts[tidx].prim;
-  r.changed = {edit.part};
-
-  if (after) {
-    VECSET_CHECK(after->min_thickness() >= min_thickness, ErrorCode::kInvalidInput, "edit '",
-                 r.description, "': part becomes thinner than ", min_thickness);
-  }
-  Vec3 lo, hi;
-  r.target.bounds(&lo, &hi);
-  const float reach = std::max(hi.maxCoeff(), -lo.minCoeff());
-  VECSET_CHECK(reach <= fit_extent + 1e-4f, ErrorCode::kInvalidInput, "edit '", r.description,
-               "': the target leaves the frame [-", fit_extent, ", ", fit_extent, "]^3 (reaches ",
-               reach, ")");
-
-  const Mat3 R = before ? before->rotation : after->rotation;
-  Vec3 blo = Vec3::Constant(std::numeric_limits<float>::infinity()), bhi = -blo;
-  if (before) extend_interval(*before, R, &blo, &bhi);
-  if (after) extend_interval(*after, R, &blo, &bhi);
-  r.region.rotation = R;
-  r.region.center = R * (0.5f * (blo + bhi));
-  r.region.half = 0.5f * (bhi - blo) + Vec3::Constant(region_margin);
-  return r;
-}
-
-float changed_volume(const Shape& a, const Shape& b, const OrientedBox& box, int samples,
-                     uint64_t seed) {
-  Rng rng(seed);
-  int diff = 0;
-  for (int i = 0; i < samples; ++i) {
-    const Vec3 u(rng.uniformf(-1, 1), rng.uniformf(-1, 1), rng.uniformf(-1, 1));
-    const Vec3 p = box.center + box.rotation * u.cwiseProduct(box.half);
-    if ((a.sdf(p) < 0.f) != (b.sdf(p) < 0.f)) ++diff;
-  }
-  return box.volume() * static_cast<float>(diff) / static_cast<float>(std::max(samples, 1));
-}
-
-EditResult random_edit(const Shape& source, uint64_t seed, const EditOptions& opt) {
-  VECSET_CHECK(!source.parts.empty(), ErrorCode::kInvalidInput,
-               "random_edit: the shape has no parts");
-  std::vector<EditKind> kinds = opt.kinds;
-  if (kinds.empty())
-    kinds = {EditKind::kSwap, EditKind::kResize, EditKind::kMove, EditKind::kAdd,
-             EditKind::kRemove};
-  Rng rng(seed);
-  const int n = static_cast<int>(source.parts.size());
-  std::string last_reason = "no draws";
-  for (int attempt = 0; attempt < opt.max_tries; ++attempt) {
-    Edit e;
-    e.kind = kinds[rng.index(static_cast<int>(kinds.size()))];
-    const int pi = rng.index(n);
-    const Part& part = source.parts[pi];
-    e.part = part.name;
-    switch (e.kind) {
-      case EditKind::kSwap: {
-        PrimitiveType t = part.prim.type;
-        while (t == part.prim.type) t = static_cast<PrimitiveType>(rng.index(kPrimitiveTypeCount));
-        e.new_prim = fill_box(t, part.prim, part.prim.local_half_extents());
-        break;
-      }
-      case EditKind::kResize: {
-        const float f = rng.chance(0.5) ? rng.uniformf(1.3, 1.6) : rng.uniformf(0.5, 0.75);
-        if (rng.chance(0.5)) {
-          e.scale = Vec3::Constant(f);
-        } else {
-          e.scale = Vec3::Ones();
-          e.scale[rng.index(3)] = f;
-        }
-        break;
-      }
-      case EditKind::kMove: {
-        Vec3 d = Vec3::Zero();
-        d[rng.index(3)] = rng.sign();
-        e.offset = d * rng.uniformf(0.08, 0.2);
-        break;
-      }
-      case EditKind::kAdd: {
-        static const Vec3 dirs[5] = {{0, 1, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 0, 1}, {0, 0, -1}};
-        const Vec3 dir = dirs[rng.index(5)];
-        // Surface point of the anchor along dir through its centre (march inward from its support).
-        const Primitive& a = part.prim;
-        float t = a.support(dir) - a.center.dot(dir);
-        const float t0 = t;
-        while (t > 0.f && a.sdf(a.center + t * dir) > 0.f) t -= 0.005f;
-        if (t <= 0.f) t = t0;
-        const Vec3 anchor = a.center + t * dir;
-        const auto type =
-            pick(rng, {PrimitiveType::kSphere, PrimitiveType::kBox, PrimitiveType::kCylinder,
-                       PrimitiveType::kCone, PrimitiveType::kCapsule, PrimitiveType::kRoundedBox});
-        const float s = rng.uniformf(0.06, 0.14);
-        Primitive like;
-        like.rotation = frame_from_y(dir);
-        const Vec3 h(s * rng.uniformf(0.5, 1.0), s, s * rng.uniformf(0.5, 1.0));
-        e.new_prim = fill_box(type, like, h);
-        const float reach = e.new_prim.local_half_extents().y();
-        e.new_prim.center = anchor + dir * (reach * 0.7f);
-        std::string name = "extra";
-        for (int k = 1; source.find_part(name) >= 0; ++k) name = "extra_" + std::to_string(k);
-        e.part = name;
-        Palette pal(rng);
-        e.new_color = pal.next();
-        break;
-      }
-      case EditKind::kRemove:
-        if (n < 3 || pi == 0) {
-          last_reason = "remove needs a non-main part of a shape with >= 3 parts";
-          continue;
-        }
-        break;
-    }
-    EditResult r;
-    try {
-      r = apply_edit(source, e, opt.region_margin, opt.fit_extent, opt.min_thickness);
-    } catch (const Error& err) {
-      last_reason = err.what();
-      continue;
-    }
-    // The change must be substantial: at least a quarter of the (smaller) changed part's volume.
-    float ref = std::numeric_limits<float>::infinity();
-    const int si = source.find_part(e.part), ti = r.target.find_part(e.part);
-    if (si >= 0) ref = std::min(ref, source.parts[si].prim.volume());
-    if (ti >= 0) ref = std::min(ref, r.target.parts[ti].prim.volume());
-    const float dv =
-        changed_volume(source, r.target, r.region, 4000, mix_seed(seed, 1000 + attempt));
-    if (dv < 0.25f * ref) {
-      last_reason = str("edit '", r.description, "' changes too little volume");
-      continue;
-    }
-    return r;
-  }
-  fail(ErrorCode::kInvalidInput, "random_edit: no valid edit for shape ", source.family, " seed ",
-       source.seed, " in ", opt.max_tries, " draws (last: ", last_reason, ")");
-}
-
-// --- JSON ---
-
-namespace {
-nlohmann::json vec_json(const Vec3& v) {
-  return {v.x(), v.y(), v.z()};
-}
-Vec3 json_vec(const nlohmann::json& j, const char* field) {
-  VECSET_CHECK(j.is_array() && j.size() == 3, ErrorCode::kCorrupt, "toy json: field '", field,
-               "' must be an array of 3 numbers");
-  return Vec3(j[0].get<float>(), j[1].get<float>(), j[2].get<float>());
-}
-const nlohmann::json& req(const nlohmann::json& j, const char* field) {
-  VECSET_CHECK(j.is_object() && j.contains(field), ErrorCode::kCorrupt, "toy json: missing field '",
-               field, "'");
-  return j.at(field);
-}
-nlohmann::json mat_json(const Mat3& R) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) a.push_back(R(r, c));
-  return a;
-}
-Mat3 json_mat(const nlohmann::json& j, const char* field) {
-  VECSET_CHECK(j.is_array() && j.size() == 9, ErrorCode::kCorrupt, "toy json: field '", field,
-               "' must be 9 numbers (row-major 3x3)");
-  Mat3 R;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) R(r, c) = j[r * 3 + c].get<float>();
-  return R;
-}
-}  // namespace
-
-nlohmann::json to_json(const Primitive& p) {
-  return {{"type", primitive_type_name(p.type)},
-          {"center", vec_json(p.center)},
-          {"rotation", mat_json(p.rotation)},
-          {"half", vec_json(p.half)},
-          {"radius", p.radius},
-          {"radius2", p.radius2},
-          {"half_height", p.half_height}};
-}
-
-Primitive primitive_from_json(const nlohmann::json& j) {
-  Primitive p;
-  p.type = primitive_type_from_name(req(j, "type").get<std::string>());
-  p.center = json_vec(req(j, "center"), "center");
-  p.rotation = json_mat(req(j, "rotation"), "rotation");
-  p.half = json_vec(req(j, "half"), "half");
-  p.radius = req(j, "radius").get<float>();
-  p.radius2 = req(j, "radius2").get<float>();
-  p.half_height = req(j, "half_height").get<float>();
-  return p;
-}
-
-nlohmann::json to_json(const Shape& s) {
-  nlohmann::json parts = nlohmann::json::array();
-  for (const auto& p : s.parts)
-    parts.push_back(
-        {{"name", p.name}, {"color", vec_json(p.color)}, {"primitive", to_json(p.prim)}});
-  return {{"family", s.family}, {"seed", s.seed}, {"parts", parts}};
-}
-
-Shape shape_from_json(const nlohmann::json& j) {
-  Shape s;
-  s.family = req(j, "family").get<std::string>();
-  s.seed = req(j, "seed").get<uint64_t>();
-  for (const auto& p : req(j, "parts"))
-    s.parts.push_back(Part{req(p, "name").get<std::string>(),
-                           primitive_from_json(req(p, "primitive")),
-                           json_vec(req(p, "color"), "color")});
-  return s;
-}
-
-nlohmann::json to_json(const OrientedBox& b) {
-  return {{"center", vec_json(b.center)},
-          {"rotation", mat_json(b.rotation)},
-          {"half", vec_json(b.half)}};
-}
-
-OrientedBox box_from_json(const nlohmann::json& j) {
-  OrientedBox b;
-  b.center = json_vec(req(j, "center"), "center");
-  b.rotation = json_mat(req(j, "rotation"), "rotation");
-  b.half = json_vec(req(j, "half"), "half");
-  return b;
-}
-
-nlohmann::json to_json(const Edit& e) {
-  nlohmann::json j = {{"kind", edit_kind_name(e.kind)}, {"part", e.part}};
-  if (e.kind == EditKind::kSwap || e.kind == EditKind::kAdd) j["primitive"] = to_json(e.new_prim);
-  if (e.kind == EditKind::kAdd) j["color"] = vec_json(e.new_color);
-  if (e.kind == EditKind::kResize) j["scale"] = vec_json(e.scale);
-  if (e.kind == EditKind::kMove) j["offset"] = vec_json(e.offset);
-  return j;
-}
-
-Edit edit_from_json(const nlohmann::json& j) {
-  Edit e;
-  e.kind = edit_kind_from_name(req(j, "kind").get<std::string>());
-  e.part = req(j, "part").get<std::string>();
-  if (e.kind == EditKind::kSwap || e.kind == EditKind::kAdd)
-    e.new_prim = primitive_from_json(req(j, "primitive"));
-  if (e.kind == EditKind::kAdd) e.new_color = json_vec(req(j, "color"), "color");
-  if (e.kind == EditKind::kResize) e.scale = json_vec(req(j, "scale"), "scale");
-  if (e.kind == EditKind::kMove) e.offset = json_vec(req(j, "offset"), "offset");
-  return e;
 }
 
 }  // namespace vecset::toy

@@ -624,12 +624,7 @@ TrainSummary train_dit(const std::string& run_dir, const std::string& vae_model_
       lossl.write(csv, png, {"loss", "val_mse"}, "DIT FLOW MSE");
     }
   }
-  TrainSummary sum;
-  sum.start_step = start;
-  sum.steps = step;
-  sum.seconds = now_s();
-  sum.last_loss = last_loss;
-  return sum;
+  return TrainSummary{start, step, now_s(), last_loss};
 }
 
 }  // namespace vecset::train

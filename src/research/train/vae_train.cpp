@@ -344,12 +344,7 @@ TrainSummary train_vae(const std::string& run_dir, const ToyData& data, const Va
       lossl.write(csv, png, {"l1", "val_l1"}, "VAE L1");
     }
   }
-  TrainSummary sum;
-  sum.start_step = start;
-  sum.steps = step;
-  sum.seconds = now_s();
-  sum.last_loss = last_loss;
-  return sum;
+  return TrainSummary{start, step, now_s(), last_loss};
 }
 
 }  // namespace vecset::train
