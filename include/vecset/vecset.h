@@ -241,7 +241,8 @@ struct RoundtripFiles {
 };
 struct RoundtripResult {
   MeshBuffer mesh;
-  std::string report_json;
+  std::string report_json;  // timings, frame, decode; Chamfer to the input (from files: only when
+                            // a report file is asked for)
 };
 
 struct EngineOptions {

@@ -369,9 +369,10 @@ RoundtripRun roundtrip_mesh(sampling::Pipeline& pipe, const api::ModelDefaults& 
   return r;
 }
 
+// With `chamfer`, also the Chamfer distance between input and output (two more surface samplings
+// and a nearest-neighbour pass: only when someone reads it).
 nlohmann::json roundtrip_report(const sampling::Pipeline& pipe, const geometry::Mesh& input,
-                                const RoundtripSettings& s, const RoundtripRun& r) {
-  // The surface points used (the model's default when the settings left it 0).
+                                const RoundtripSettings& s, const RoundtripRun& r, bool chamfer) {
   nlohmann::json j;
   j["command"] = "roundtrip";
   j["device"] = pipe.options().device.str();
@@ -379,7 +380,7 @@ nlohmann::json roundtrip_report(const sampling::Pipeline& pipe, const geometry::
   j["seed"] = s.seed;
   j["tokens"] = r.enc.latents.size(1);
   j["latent_channels"] = r.enc.latents.size(2);
-  j["surface_points"] = r.surface_points;
+  j["surface_points"] = r.surface_points;  // the model's default when the settings left it 0
   j["latent"] = s.encode.sample_posterior ? "posterior_sample" : "posterior_mean";
   j["frame"] = r.frame.to_json();
   j["input_mesh"] = {{"vertices", input.vertices.size()}, {"faces", input.faces.size()}};
@@ -387,6 +388,7 @@ nlohmann::json roundtrip_report(const sampling::Pipeline& pipe, const geometry::
                  {"select_seconds", r.enc.select_seconds},
                  {"encode_seconds", r.enc.encode_seconds}};
   j["decode"] = r.dec.to_json();
+  if (!chamfer) return j;
   // Chamfer distance between input and output in the input's frame (20,480 seeded surface
   // samples each, 0.5 * (mean NN a->b + mean NN b->a), not squared).
   const auto sa = geometry::sample_surface(input, 20480, s.seed);
@@ -408,7 +410,7 @@ RoundtripResult Engine::roundtrip(const RoundtripRequest& req, const JobControl&
     const Impl::Attached attached(impl_->pipe(), c);
     r = roundtrip_mesh(impl_->pipe(), impl_->defaults(), input, req.settings, "mesh");
   }
-  auto report = roundtrip_report(impl_->pipe(), input, req.settings, r);
+  auto report = roundtrip_report(impl_->pipe(), input, req.settings, r, true);
   report["seconds"] = seconds_since(t0);
   return {api::to_buffer(r.output), report.dump(2)};
 }
@@ -434,7 +436,7 @@ RoundtripResult Engine::roundtrip(const RoundtripFiles& f, const JobControl& con
   const double total = seconds_since(t0);
   log::info("roundtrip: wrote ", f.output, " (", r.output.vertices.size(), " vertices, ",
             r.output.faces.size(), " faces) in ", total, " s");
-  auto report = roundtrip_report(impl_->pipe(), input, f.settings, r);
+  auto report = roundtrip_report(impl_->pipe(), input, f.settings, r, !f.report.empty());
   report["model"] = impl_->options.model_dir;
   report["input"] = f.mesh;
   report["output"] = f.output;
