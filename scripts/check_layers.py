@@ -34,9 +34,10 @@ DEPENDS = {
 }
 RESEARCH = {"toy", "eval", "train", "lab"}
 # Programs over the public library, and the <...> folders they may include besides the standard
-# library: the public headers, CLI11, GoogleTest (tests/api), POSIX.
+# library: the public headers, CLI11, nlohmann JSON, GoogleTest (tests/api), POSIX; and the
+# program libraries of apps/ (apps/serve).
 PROGRAMS = ["apps", "examples", "tests/api"]
-ANGLED = {"vecset", "CLI", "gtest", "sys"}
+ANGLED = {"vecset", "CLI", "gtest", "sys", "nlohmann"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 
 
@@ -90,7 +91,9 @@ def check(root):
             if not m:
                 continue
             name = m.group(2)
-            local = m.group(1) == '"' and "/" not in name and (path.parent / name).exists()
+            # Quoted: a header beside the file, or one of a program library in apps/ (serve/...).
+            local = m.group(1) == '"' and (("/" not in name and (path.parent / name).exists())
+                                           or (root / "apps" / name).exists())
             public = m.group(1) == "<" and ("/" not in name or name.split("/")[0] in ANGLED)
             if not (local or public):
                 problems.append(f"{path.relative_to(root)}:{n}: a program includes \"{name}\"; "

@@ -46,3 +46,41 @@ add_test(NAME UnitLayers.EveryIncludePointsDownTheGraph
                  ${PROJECT_SOURCE_DIR})
 add_test(NAME UnitLayers.TheCheckFailsOnUpwardIncludes
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py --self-test)
+
+# vecset serve (apps/serve): the HTTP API in process, on 127.0.0.1.
+if(TARGET vecset_serve)
+  add_executable(test_serve ${CMAKE_CURRENT_SOURCE_DIR}/serve/serve_test.cpp
+                            ${CMAKE_CURRENT_SOURCE_DIR}/api/api_main.cpp)
+  target_link_libraries(test_serve PRIVATE vecset_serve GTest::gtest)
+  target_compile_options(test_serve PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  target_compile_definitions(test_serve PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(test_serve DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+
+  # The web editor in a real headless Chromium (tests/browser/run.sh; scripts/setup-web.sh
+  # installs Chromium and the npm packages).
+  add_test(NAME Browser.TheEditorDoesAWholeEditInChromium
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh ${PROJECT_BINARY_DIR}/vecset
+                   ${PROJECT_SOURCE_DIR}/models/vecset-tiny ${PROJECT_BINARY_DIR}/browser-artefacts)
+  set_tests_properties(Browser.TheEditorDoesAWholeEditInChromium PROPERTIES LABELS browser
+                       TIMEOUT 1200)
+
+  # The Blender add-on (integrations/blender): its HTTP client against a live server, and the
+  # add-on in a headless Blender (scripts/setup-blender.sh installs Debian's blender).
+  add_test(NAME Blender.ClientAgainstServe
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_client.py
+                   ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny)
+  set_tests_properties(Blender.ClientAgainstServe PROPERTIES LABELS blender TIMEOUT 1200)
+  add_test(NAME Blender.AddonDoesAWholeEditInBlender
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_blender_test.sh
+                   ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny
+                   ${PROJECT_BINARY_DIR}/blender-artefacts)
+  set_tests_properties(Blender.AddonDoesAWholeEditInBlender PROPERTIES LABELS blender TIMEOUT 1200)
+endif()
+
+# vecset bench slurm / bench merge against a real one-node Slurm started by the test
+# (scripts/setup-slurm.sh installs slurm-wlm and munge; exit 77: skipped, with its reason).
+add_test(NAME Slurm.TheArrayMergesToTheSingleRunAndResumesAfterACancel
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/research/slurm/run_slurm_test.sh
+                 ${PROJECT_BINARY_DIR}/vecset ${PROJECT_BINARY_DIR}/slurm-artefacts)
+set_tests_properties(Slurm.TheArrayMergesToTheSingleRunAndResumesAfterACancel PROPERTIES
+                     LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 1800)

@@ -11,6 +11,9 @@ void add_commands(CLI::App& root) {
   for (auto* add : {add_bake_command, add_edit_command, add_generate_command, add_inspect_command,
                     add_render_command, add_roundtrip_command, add_version_command})
     add(root);
+#ifdef VECSET_HAVE_SERVE
+  add_serve_command(root);
+#endif
 }
 
 void add_model_options(CLI::App* cmd, EngineOptions& o) {

@@ -29,6 +29,7 @@ void add_generate_command(CLI::App& root);
 void add_inspect_command(CLI::App& root);
 void add_render_command(CLI::App& root);
 void add_roundtrip_command(CLI::App& root);
+void add_serve_command(CLI::App& root);
 void add_version_command(CLI::App& root);
 void add_commands(CLI::App& root);
 

@@ -55,6 +55,9 @@ int threads();
 // on this kind of machine; docs in src/core/allocator.h). Process-wide, so a host program opts in;
 // call it before the first Engine. Leaves a user-tuned allocator alone; returns whether it is on.
 bool keep_freed_memory_for_reuse();
+// Returns the freed memory the allocator keeps to the system, so that the resident size of a
+// long-lived host (a server between jobs) is what it uses. Cheap between jobs; not thread-bound.
+void release_freed_memory();
 
 // ---------------------------------------------------------------------------------------------
 // Plain data
@@ -100,6 +103,7 @@ void save_mesh(const std::string& path, const MeshBuffer& mesh);  // .glb, .obj 
 // One .glb with one primitive per part (each with its own texture or colours).
 void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& parts);
 void save_png(const std::string& path, const ImageBuffer& image);
+std::vector<uint8_t> encode_png(const ImageBuffer& image);
 void save_text(const std::string& path, const std::string& text);
 // Throws kUsage when `output` is one of `inputs` (no job overwrites its own input).
 void check_not_input(const std::string& output, const std::vector<std::string>& inputs);
@@ -138,14 +142,19 @@ struct ExtractSettings {
   bool reference_scale = false;  // reproduce the reference's vertex scale quirk
 };
 
-// One tunable of the edit (docs/edit-presets.md): name, meaning, switch or number.
+// One tunable of the edit (docs/edit-presets.md): name, meaning, switch or number, the range the
+// edit accepts and each preset's value ("official", "paper"; switches: 1 when on).
 struct EditParameter {
   std::string name;
   std::string help;
   bool is_switch = false;
   bool is_integer = false;
+  double min = 0, max = 0;
+  std::map<std::string, double> defaults;
 };
-std::vector<EditParameter> edit_parameters();
+// The table behind `vecset edit`'s options and the edit's checks; the defaults are those of a
+// model with `transformer_blocks` DiT blocks (0: TripoSG's 21; Engine::transformer_blocks()).
+std::vector<EditParameter> edit_parameters(int transformer_blocks = 0);
 
 struct EditSettings {
   std::string preset = "official";       // "official" (the authors' code) or "paper"
@@ -284,7 +293,9 @@ class Engine {
 // ---------------------------------------------------------------------------------------------
 // Jobs without a model
 
-// Ray-cast passes: "color" (RGBA), "normal", "depth", "mask", "face".
+// Ray-cast passes: "color" (RGBA), "normal", "depth", "mask", "face"; and "view": the shaded RGB
+// picture over white that an edit renders as its source view when none is given (grey where the
+// mesh has no colours), with the same camera.
 struct RenderSettings {
   ViewCamera camera;  // Edit3D-Bench's elevation and distance by default
   int size = 512;     // width and height in pixels

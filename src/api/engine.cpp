@@ -132,6 +132,10 @@ struct Engine::Impl {
 
   int blocks() { return static_cast<int>(pipe().transformer()->blocks.size()); }
 
+  // Image to 3D from a checked image, under the job's progress and cancel (defined below).
+  sampling::GenerateResult run_generate(const Image& image, const GenerateSettings& s,
+                                        const Control& c);
+
   edit::EditOptions edit_options(const EditSettings& s) {
     check_edit_settings(s);
     const auto preset = edit::parse_preset(s.preset);
@@ -268,18 +272,21 @@ GenerateResult to_result(const sampling::GenerateResult& r, const nlohmann::json
 
 }  // namespace
 
+sampling::GenerateResult Engine::Impl::run_generate(const Image& image, const GenerateSettings& s,
+                                                    const Control& c) {
+  const auto go = generate_options(s, defaults());
+  const Attached attached(pipe(), c);
+  return pipe().generate(image, go);
+}
+
 GenerateResult Engine::generate(const GenerateRequest& r, const JobControl& control) try {
   const Control c{control};
   c.check();
   const auto t0 = Clock::now();
-  const auto go = generate_options(r.settings, impl_->defaults());
+  generate_options(r.settings, {});  // the settings, then the image, before the model opens
   const Image image = api::to_image(r.image, "image");
   VECSET_CHECK(!image.empty(), ErrorCode::kInvalidInput, "image is empty");
-  sampling::GenerateResult g;
-  {
-    const Impl::Attached attached(impl_->pipe(), c);
-    g = impl_->pipe().generate(image, go);
-  }
+  const sampling::GenerateResult g = impl_->run_generate(image, r.settings, c);
   VECSET_CHECK(!g.decoded.mesh.empty(), ErrorCode::kInvalidInput,
                "the generated field has no surface inside the decode box (", g.decoded.queries,
                " queries)");
@@ -301,13 +308,9 @@ GenerateResult Engine::generate(const GenerateFiles& f, const JobControl& contro
                ": expected a .glb, .ply or .obj output");
   VECSET_CHECK(f.latents.empty() || fs::extension_lower(f.latents) == ".safetensors",
                ErrorCode::kUsage, "--latents ", f.latents, ": expected a .safetensors file");
-  const auto go = generate_options(f.settings, impl_->defaults());
+  generate_options(f.settings, {});
   const Image image = read_image(f.image, "--image");
-  sampling::GenerateResult g;
-  {
-    const Impl::Attached attached(impl_->pipe(), c);
-    g = impl_->pipe().generate(image, go);
-  }
+  const sampling::GenerateResult g = impl_->run_generate(image, f.settings, c);
   c.check();
   const auto& s = f.settings;
   if (!f.latents.empty()) {

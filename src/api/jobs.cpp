@@ -10,6 +10,8 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/threads.h"
+#include "edit/mesh_edit.h"
+#include "edit/vecset_edit.h"
 #include "io/mesh_io.h"
 #include "io/state_dict.h"
 #include "model/checkpoint.h"
@@ -53,6 +55,9 @@ void set_threads(int n) {
 int threads() {
   return g_threads;
 }
+void release_freed_memory() {
+  vecset::trim_freed_memory();
+}
 bool keep_freed_memory_for_reuse() {
   return vecset::keep_freed_memory_for_reuse(std::size_t(1) << 30);
 }
@@ -81,6 +86,10 @@ void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& par
 void save_png(const std::string& path, const ImageBuffer& image) {
   vecset::write_png(path, api::to_image(image, "image"));
 }
+std::vector<uint8_t> encode_png(const ImageBuffer& image) try {
+  return vecset::encode_png(api::to_image(image, "image"));
+}
+VECSET_API_CATCH
 void save_text(const std::string& path, const std::string& text) {
   fs::write_text_atomic(path, text);
 }
@@ -88,11 +97,26 @@ void check_not_input(const std::string& output, const std::vector<std::string>& 
   fs::check_not_input(output, inputs);
 }
 
-std::vector<EditParameter> edit_parameters() {
+std::vector<EditParameter> edit_parameters(int transformer_blocks) try {
+  VECSET_CHECK(transformer_blocks >= 0, ErrorCode::kUsage, "transformer_blocks must be >= 0, got ",
+               transformer_blocks);
+  const int blocks = transformer_blocks > 0 ? transformer_blocks : 21;
   std::vector<EditParameter> out;
-  for (const auto& s : edit::param_specs()) out.push_back({s.name, s.help, s.flag, s.integer});
+  for (const auto& s : edit::param_specs()) {
+    EditParameter e;
+    e.name = s.name;
+    e.help = s.help;
+    e.is_switch = s.flag;
+    e.is_integer = s.integer;
+    std::tie(e.min, e.max) = edit::param_range(s.name);
+    for (auto preset : {edit::Preset::kOfficial, edit::Preset::kPaper})
+      e.defaults[edit::preset_name(preset)] =
+          edit::get_param(edit::EditParams::preset_params(preset, blocks), s.name);
+    out.push_back(std::move(e));
+  }
   return out;
 }
+VECSET_API_CATCH
 
 RenderSettings::RenderSettings() {
   camera.elevation_deg = render::kBenchElevationDeg;
@@ -122,6 +146,14 @@ render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSetting
 }  // namespace
 
 ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& s) try {
+  if (s.pass == "view") {
+    VECSET_CHECK(s.size > 0 && s.size <= 16384, ErrorCode::kUsage, "--size ", s.size,
+                 " must be in 1..16384");
+    VECSET_CHECK(s.benchmark_view < 0, ErrorCode::kUsage,
+                 "the view pass takes the edit's camera, not a benchmark view");
+    return api::to_buffer(
+        edit::render_shaded(api::to_mesh(mesh, "mesh"), api::to_camera(s.camera, s.size, s.size)));
+  }
   const render::Pass pass = render::parse_pass(s.pass);
   return api::to_buffer(render_mesh(api::to_mesh(mesh, "mesh"), s).pass_image(pass));
 }

@@ -35,4 +35,10 @@ bool keep_freed_memory_for_reuse(std::size_t bytes) {
 #endif
 }
 
+void trim_freed_memory() {
+#if defined(__GLIBC__)
+  ::malloc_trim(0);
+#endif
+}
+
 }  // namespace vecset

@@ -16,4 +16,8 @@ namespace vecset {
 // MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ set). Returns whether the policy is in force.
 bool keep_freed_memory_for_reuse(std::size_t bytes = std::size_t(1) << 30);
 
+// Gives the freed memory the allocator keeps back to the system (glibc: malloc_trim), so that a
+// long-lived process's resident size is what it uses. Cheap between jobs, not inside them.
+void trim_freed_memory();
+
 }  // namespace vecset

@@ -16,18 +16,26 @@
 namespace vecset::fs {
 namespace stdfs = std::filesystem;
 
-bool exists(const std::string& path) { return stdfs::exists(path); }
-bool is_dir(const std::string& path) { return stdfs::is_directory(path); }
+// The error_code forms: a path the system cannot even look up (too long, a component that is a
+// file, no permission) counts as absent instead of throwing std::filesystem::filesystem_error.
+bool exists(const std::string& path) {
+  std::error_code ec;
+  return stdfs::exists(path, ec);
+}
+bool is_dir(const std::string& path) {
+  std::error_code ec;
+  return stdfs::is_directory(path, ec);
+}
 
 void require_file(const std::string& path, const std::string& what) {
-  if (!stdfs::exists(path)) fail(ErrorCode::kNotFound, what, ": file not found: ", path);
-  if (stdfs::is_directory(path))
+  if (!exists(path)) fail(ErrorCode::kNotFound, what, ": file not found: ", path);
+  if (is_dir(path))
     fail(ErrorCode::kNotFound, what, ": expected a file but found a folder: ", path);
 }
 
 void require_dir(const std::string& path, const std::string& what) {
-  if (!stdfs::exists(path)) fail(ErrorCode::kNotFound, what, ": folder not found: ", path);
-  if (!stdfs::is_directory(path))
+  if (!exists(path)) fail(ErrorCode::kNotFound, what, ": folder not found: ", path);
+  if (!is_dir(path))
     fail(ErrorCode::kNotFound, what, ": expected a folder but found a file: ", path);
 }
 
@@ -53,7 +61,9 @@ nlohmann::json read_json(const std::string& path, const std::string& what) {
   }
 }
 
-std::string join(const std::string& a, const std::string& b) { return (stdfs::path(a) / b).string(); }
+std::string join(const std::string& a, const std::string& b) {
+  return (stdfs::path(a) / b).string();
+}
 
 std::string extension_lower(const std::string& path) {
   std::string ext = stdfs::path(path).extension().string();
@@ -72,7 +82,8 @@ void write_atomic(const std::string& path, const std::function<void(const std::s
   const stdfs::path target(path);
   if (target.has_parent_path() && !stdfs::exists(target.parent_path()))
     make_dirs(target.parent_path().string());
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  const std::string tmp =
+      path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
   try {
     writer(tmp);
   } catch (...) {

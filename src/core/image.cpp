@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 
 #define STB_IMAGE_IMPLEMENTATION
 #define STB_IMAGE_WRITE_IMPLEMENTATION
@@ -14,11 +16,89 @@
 
 namespace vecset {
 
+namespace {
+
+// Inputs that stb_image 2.27 itself mishandles.
+const char* stb_bug_problem(const uint8_t* data, size_t size) {
+  static const uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (size >= 8 && std::memcmp(data, kPng, 8) == 0) {
+    // Chunks: 4-byte big-endian length, 4-byte type, data, 4-byte CRC. Only the first IDAT
+    // matters: stb copies an empty one into a buffer it has not allocated yet.
+    size_t i = 8;
+    while (i + 8 <= size) {
+      const size_t length = (size_t(data[i]) << 24) | (size_t(data[i + 1]) << 16) |
+                            (size_t(data[i + 2]) << 8) | size_t(data[i + 3]);
+      if (std::memcmp(data + i + 4, "IDAT", 4) == 0)
+        return length == 0 ? "the first IDAT chunk of the PNG is empty" : nullptr;
+      i += 12 + length;
+    }
+    return nullptr;
+  }
+  // JPEG: SOI (FF D8, stb takes any number of FF fill bytes before it), then the markers the way
+  // stb_image meets them: FF xx with a 2-byte length, except fill bytes (FF FF), stuffed bytes
+  // (FF 00), TEM, RSTn and SOI; bytes between segments (entropy-coded data) are passed over one
+  // at a time.
+  if (size < 2 || data[0] != 0xFF) return nullptr;
+  size_t i = 1;
+  while (i < size && data[i] == 0xFF) ++i;
+  if (i >= size || data[i] != 0xD8) return nullptr;  // not PNG, not JPEG
+  ++i;
+  while (i + 1 < size) {
+    const uint8_t m = data[i + 1];
+    if (data[i] != 0xFF || m == 0xFF) {
+      ++i;
+      continue;
+    }
+    if (m == 0x00 || m == 0x01 || (m >= 0xD0 && m <= 0xD8)) {
+      i += 2;
+      continue;
+    }
+    if (m == 0xD9 || i + 3 >= size) break;  // EOI, or no room for a length
+    const long length = (long(data[i + 2]) << 8) | data[i + 3];
+    if (m != 0xC4) {
+      i += 2 + size_t(length);
+      continue;
+    }
+    // DHT: tables of 1 class/id byte, 16 code counts and the symbols, until the length is used up
+    // (stb reads zeros past the end of the data).
+    long left = length - 2;
+    size_t p = i + 4;
+    while (left > 0 && p < size) {
+      size_t codes = 0;
+      for (size_t k = 1; k <= 16 && p + k < size; ++k) codes += data[p + k];
+      if (codes > 256) return "a JPEG Huffman table defines more than 256 codes";
+      p += 17 + codes;
+      left -= long(17 + codes);
+    }
+    i = p;
+  }
+  return nullptr;
+}
+
+// 2^25 pixels (e.g. 8192 x 4096): the float image of a larger one takes over 512 MiB.
+constexpr double kMaxPixels = double(1 << 25);
+
+}  // namespace
+
+const char* image_bytes_problem(const uint8_t* data, size_t size) {
+  if (const char* problem = stb_bug_problem(data, size)) return problem;
+  int w = 0, h = 0, c = 0;
+  if (size <= size_t(std::numeric_limits<int>::max()) &&
+      stbi_info_from_memory(data, int(size), &w, &h, &c) && double(w) * h > kMaxPixels)
+    return "the image has more than 2^25 pixels";
+  return nullptr;
+}
+
 Image read_image(const std::string& path, const std::string& what) {
   auto bytes = fs::read_bytes(path, what);
+  if (const char* problem = image_bytes_problem(bytes.data(), bytes.size()))
+    fail(ErrorCode::kCorrupt, what, ": cannot decode image ", path, " (", problem, ")");
   int w = 0, h = 0, c = 0;
-  unsigned char* px = stbi_load_from_memory(bytes.data(), static_cast<int>(bytes.size()), &w, &h, &c, 0);
-  if (!px) fail(ErrorCode::kCorrupt, what, ": cannot decode image ", path, " (", stbi_failure_reason(), ")");
+  unsigned char* px =
+      stbi_load_from_memory(bytes.data(), static_cast<int>(bytes.size()), &w, &h, &c, 0);
+  if (!px)
+    fail(ErrorCode::kCorrupt, what, ": cannot decode image ", path, " (", stbi_failure_reason(),
+         ")");
   Image img(w, h, c == 2 ? 4 : c);
   for (size_t i = 0; i < size_t(w) * h; ++i) {
     if (c == 2) {  // grey + alpha -> RGBA
@@ -76,9 +156,12 @@ Image to_grey(const Image& image, bool use_alpha) {
   Image out(image.width, image.height, 1);
   for (size_t i = 0; i < size_t(image.width) * image.height; ++i) {
     const float* p = &image.data[i * image.channels];
-    if (image.channels == 1) out.data[i] = p[0];
-    else if (use_alpha && image.channels == 4) out.data[i] = p[3];
-    else out.data[i] = (p[0] + p[1] + p[2]) / 3.f;
+    if (image.channels == 1)
+      out.data[i] = p[0];
+    else if (use_alpha && image.channels == 4)
+      out.data[i] = p[3];
+    else
+      out.data[i] = (p[0] + p[1] + p[2]) / 3.f;
   }
   return out;
 }
@@ -92,40 +175,35 @@ Image to_rgb(const Image& image) {
   return out;
 }
 
-Image hstack(const std::vector<Image>& images, float fill) {
+namespace {
+
+// The images side by side (along x) or one above the other, as RGB over `fill`.
+Image stack(const std::vector<Image>& images, float fill, bool along_x) {
   int w = 0, h = 0;
   for (const auto& im : images) {
-    w += im.width;
-    h = std::max(h, im.height);
+    w = along_x ? w + im.width : std::max(w, im.width);
+    h = along_x ? std::max(h, im.height) : h + im.height;
   }
   Image out(w, h, 3, fill);
-  int x0 = 0;
+  int offset = 0;
   for (const auto& im0 : images) {
-    Image im = to_rgb(im0);
+    const Image im = to_rgb(im0);
+    const int x0 = along_x ? offset : 0, y0 = along_x ? 0 : offset;
     for (int y = 0; y < im.height; ++y)
       for (int x = 0; x < im.width; ++x)
-        for (int k = 0; k < 3; ++k) out.at(x0 + x, y, k) = im.at(x, y, k);
-    x0 += im.width;
+        for (int k = 0; k < 3; ++k) out.at(x0 + x, y0 + y, k) = im.at(x, y, k);
+    offset += along_x ? im.width : im.height;
   }
   return out;
 }
 
+}  // namespace
+
+Image hstack(const std::vector<Image>& images, float fill) {
+  return stack(images, fill, true);
+}
 Image vstack(const std::vector<Image>& images, float fill) {
-  int w = 0, h = 0;
-  for (const auto& im : images) {
-    h += im.height;
-    w = std::max(w, im.width);
-  }
-  Image out(w, h, 3, fill);
-  int y0 = 0;
-  for (const auto& im0 : images) {
-    Image im = to_rgb(im0);
-    for (int y = 0; y < im.height; ++y)
-      for (int x = 0; x < im.width; ++x)
-        for (int k = 0; k < 3; ++k) out.at(x, y0 + y, k) = im.at(x, y, k);
-    y0 += im.height;
-  }
-  return out;
+  return stack(images, fill, false);
 }
 
 }  // namespace vecset

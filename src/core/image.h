@@ -1,6 +1,7 @@
 // A plain image type (float channels in [0, 1], row-major, interleaved) with PNG/JPEG I/O.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -10,11 +11,12 @@ namespace vecset {
 struct Image {
   int width = 0;
   int height = 0;
-  int channels = 0;          // 1 (grey/mask), 3 (RGB) or 4 (RGBA)
-  std::vector<float> data;   // height * width * channels, values in [0, 1]
+  int channels = 0;         // 1 (grey/mask), 3 (RGB) or 4 (RGBA)
+  std::vector<float> data;  // height * width * channels, values in [0, 1]
 
   Image() = default;
-  Image(int w, int h, int c, float fill = 0.f) : width(w), height(h), channels(c), data(size_t(w) * h * c, fill) {}
+  Image(int w, int h, int c, float fill = 0.f)
+      : width(w), height(h), channels(c), data(size_t(w) * h * c, fill) {}
   bool empty() const { return data.empty(); }
   float& at(int x, int y, int ch) { return data[(size_t(y) * width + x) * channels + ch]; }
   float at(int x, int y, int ch) const { return data[(size_t(y) * width + x) * channels + ch]; }
@@ -22,6 +24,11 @@ struct Image {
 
 // Reads PNG/JPEG/BMP/TGA (stb_image). Throws kNotFound / kCorrupt naming `what` and the path.
 Image read_image(const std::string& path, const std::string& what = "image");
+// Why encoded image bytes must not be handed to stb_image, or nullptr: a JPEG Huffman table with
+// more than 256 codes (stb_image 2.27 writes past its tables for those) or a PNG whose first IDAT
+// chunk is empty (stb copies it to a null buffer), or an image of more than 2^25 pixels. Every stb
+// decode checks this first.
+const char* image_bytes_problem(const uint8_t* data, size_t size);
 // Writes an 8-bit PNG atomically (values clamped to [0, 1] and rounded).
 void write_png(const std::string& path, const Image& image);
 // Encodes an 8-bit PNG into memory.

@@ -189,6 +189,7 @@ struct ParamEntry {
   ParamSpec spec;
   double min, max;
   std::function<void(EditParams&, double)> set;
+  std::function<double(const EditParams&)> get;  // switches: 1 when on
 };
 
 const std::vector<ParamEntry>& param_table() {
@@ -197,72 +198,89 @@ const std::vector<ParamEntry>& param_table() {
       {{"steps", "diffusion steps of the schedule", false, true},
        1,
        10000,
-       [](EditParams& p, double v) { p.num_steps = static_cast<int>(v); }},
+       [](EditParams& p, double v) { p.num_steps = static_cast<int>(v); },
+       [](const EditParams& p) { return static_cast<double>(p.num_steps); }},
       {{"strength", "RePaint start T_repaint (img2img strength)", false, false},
        1e-6,
        1,
-       [](EditParams& p, double v) { p.repaint_strength = v; }},
+       [](EditParams& p, double v) { p.repaint_strength = v; },
+       [](const EditParams& p) { return static_cast<double>(p.repaint_strength); }},
       {{"guidance", "CFG scale of the edit loop", false, false},
        0,
        kBig,
-       [](EditParams& p, double v) { p.edit_guidance = v; }},
+       [](EditParams& p, double v) { p.edit_guidance = v; },
+       [](const EditParams& p) { return static_cast<double>(p.edit_guidance); }},
       {{"seeding-guidance", "CFG scale of the seeding pass", false, false},
        0,
        kBig,
-       [](EditParams& p, double v) { p.seeding_pass.guidance = v; }},
+       [](EditParams& p, double v) { p.seeding_pass.guidance = v; },
+       [](const EditParams& p) { return static_cast<double>(p.seeding_pass.guidance); }},
       {{"gating-p", "official gating cut-off p", false, false},
        1e-6,
        1,
-       [](EditParams& p, double v) { p.gating.cut_off_p = v; }},
+       [](EditParams& p, double v) { p.gating.cut_off_p = v; },
+       [](const EditParams& p) { return static_cast<double>(p.gating.cut_off_p); }},
       {{"seeding-beta", "official seeding threshold multiplier", false, false},
        0,
        kBig,
-       [](EditParams& p, double v) { p.seeding.beta = v; }},
+       [](EditParams& p, double v) { p.seeding.beta = v; },
+       [](const EditParams& p) { return static_cast<double>(p.seeding.beta); }},
       {{"alpha-scale", "paper thresholds: 1 = alpha as a fraction, 0.01 = literal alpha/100", false,
         false},
        1e-9,
        kBig,
-       [](EditParams& p, double v) { p.seeding.alpha_scale = p.gating.alpha_scale = v; }},
+       [](EditParams& p, double v) { p.seeding.alpha_scale = p.gating.alpha_scale = v; },
+       [](const EditParams& p) { return static_cast<double>(p.seeding.alpha_scale); }},
       {{"duplicate", "copies of the editable tokens in the edit loop", false, true},
        1,
        64,
-       [](EditParams& p, double v) { p.duplicate_editable = static_cast<int>(v); }},
+       [](EditParams& p, double v) { p.duplicate_editable = static_cast<int>(v); },
+       [](const EditParams& p) { return static_cast<double>(p.duplicate_editable); }},
       {{"top-k-layers", "informative DiT blocks used for seeding", false, true},
        1,
        1000,
        [](EditParams& p, double v) {
          p.seeding.top_k_layers = p.pruning_seeding.top_k_layers = static_cast<int>(v);
-       }},
+       },
+       [](const EditParams& p) { return static_cast<double>(p.seeding.top_k_layers); }},
       {{"pruning-step", "edit-loop step of the pruning (-1: never)", false, true},
        -1,
        10000,
        [](EditParams& p, double v) {
          p.pruning_step = static_cast<int>(v);
          if (p.pruning_step < 0) p.use_pruning = false;
+       },
+       [](const EditParams& p) {
+         return static_cast<double>((p.use_pruning ? p.pruning_step : -1));
        }},
       {{"no-gating", "ablation: editable tokens = seeds", true, false},
        -kBig,
        kBig,
-       [](EditParams& p, double) { p.use_gating = false; }},
+       [](EditParams& p, double) { p.use_gating = false; },
+       [](const EditParams& p) { return static_cast<double>(!p.use_gating); }},
       {{"no-pruning", "ablation: skip drift-aware pruning", true, false},
        -kBig,
        kBig,
-       [](EditParams& p, double) { p.use_pruning = false; }},
+       [](EditParams& p, double) { p.use_pruning = false; },
+       [](const EditParams& p) { return static_cast<double>(!p.use_pruning); }},
       {{"no-keep-source",
         "return the whole decoded mesh instead of keeping the source outside "
         "the edit (the paper's output)",
         true, false},
        -kBig,
        kBig,
-       [](EditParams& p, double) { p.keep_source.enabled = false; }},
+       [](EditParams& p, double) { p.keep_source.enabled = false; },
+       [](const EditParams& p) { return static_cast<double>(!p.keep_source.enabled); }},
       {{"keep-tau", "keep source: change threshold in the model frame (+-1 box)", false, false},
        1e-6,
        1,
-       [](EditParams& p, double v) { p.keep_source.tau = static_cast<float>(v); }},
+       [](EditParams& p, double v) { p.keep_source.tau = static_cast<float>(v); },
+       [](const EditParams& p) { return static_cast<double>(p.keep_source.tau); }},
       {{"keep-margin", "keep source: voxels the change region grows by", false, true},
        0,
        64,
-       [](EditParams& p, double v) { p.keep_source.margin = static_cast<int>(v); }},
+       [](EditParams& p, double v) { p.keep_source.margin = static_cast<int>(v); },
+       [](const EditParams& p) { return static_cast<double>(p.keep_source.margin); }},
   };
   return table;
 }
@@ -297,6 +315,18 @@ void set_param(EditParams& p, const std::string& name, double value) {
 
 void set_params(EditParams& p, const std::map<std::string, double>& values) {
   for (const auto& [name, value] : values) set_param(p, name, value);
+}
+
+double get_param(const EditParams& p, const std::string& name) {
+  for (const auto& e : param_table())
+    if (name == e.spec.name) return e.get(p);
+  fail(ErrorCode::kUsage, "unknown edit parameter '", name, "'");
+}
+
+std::pair<double, double> param_range(const std::string& name) {
+  for (const auto& e : param_table())
+    if (name == e.spec.name) return {e.min, e.max};
+  fail(ErrorCode::kUsage, "unknown edit parameter '", name, "'");
 }
 
 void check_params(Preset preset, const std::map<std::string, double>& values) {

@@ -87,6 +87,10 @@ const std::vector<ParamSpec>& param_specs();
 void set_param(EditParams& p, const std::string& name, double value);
 // set_param for each (name, value), in name order.
 void set_params(EditParams& p, const std::map<std::string, double>& values);
+// The value of parameter `name` in `p` (switches: 1 when on), and the range set_param accepts;
+// kUsage for an unknown name.
+double get_param(const EditParams& p, const std::string& name);
+std::pair<double, double> param_range(const std::string& name);
 // Throws as set_param would, without a model at hand (checked on a preset of one block).
 void check_params(Preset preset, const std::map<std::string, double>& values);
 

@@ -65,7 +65,9 @@ void validate(const Mesh& mesh, const std::string& what) {
              " but the mesh has ", n, " vertices");
 }
 
-Vec3 sample_texture(const Image& im, const Vec2& uv) {
+Vec3 sample_texture(const Image& im, const Vec2& uv_in) {
+  // A NaN or infinite coordinate (a broken file's TEXCOORD) samples the corner (0, 0).
+  const Vec2 uv = uv_in.allFinite() ? uv_in : Vec2(0, 0);
   const float u = uv.x() - std::floor(uv.x()), v = uv.y() - std::floor(uv.y());
   const float fx = u * im.width - 0.5f, fy = v * im.height - 0.5f;
   const int x0 = static_cast<int>(std::floor(fx)), y0 = static_cast<int>(std::floor(fy));

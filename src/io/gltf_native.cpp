@@ -5,6 +5,8 @@
 
 #include <cctype>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -101,11 +103,28 @@ bool load_uri(const std::string& uri, const std::string& base_dir, const std::st
   return true;
 }
 
+// An integer field. nlohmann's get<int> / get<size_t> of a floating-point value is a plain cast,
+// undefined when the value does not fit: such values are refused here.
+template <typename T>
+T integer(const json& j) {
+  if (j.is_number_float()) {
+    const double d = j.get<double>();
+    if (!(d > double(std::numeric_limits<T>::min()) - 1 &&
+          d < double(std::numeric_limits<T>::max()) + 1))
+      throw json::out_of_range::create(
+          406, "number " + std::to_string(d) + " does not fit an integer field", &j);
+  }
+  return j.get<T>();
+}
+
 template <typename T>
 T get(const json& o, const char* key, T fallback) {
   auto it = o.find(key);
   if (it == o.end() || it->is_null()) return fallback;
-  return it->get<T>();
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>)
+    return integer<T>(*it);
+  else
+    return it->get<T>();
 }
 
 std::vector<double> numbers(const json& o, const char* key) {
@@ -160,25 +179,25 @@ GltfDoc parse_json(const json& j, std::vector<uint8_t>* bin, const std::string& 
     d.buffers.push_back(std::move(data));
   }
   for (const auto& v : array_or_empty(j, "bufferViews"))
-    d.views.push_back({v.at("buffer").get<int>(), get<size_t>(v, "byteOffset", 0),
-                       v.at("byteLength").get<size_t>(), get<size_t>(v, "byteStride", 0)});
+    d.views.push_back({integer<int>(v.at("buffer")), get<size_t>(v, "byteOffset", 0),
+                       integer<size_t>(v.at("byteLength")), get<size_t>(v, "byteStride", 0)});
   for (const auto& a : array_or_empty(j, "accessors")) {
     GltfAccessor g;
     g.buffer_view = get<int>(a, "bufferView", -1);
     g.byte_offset = get<size_t>(a, "byteOffset", 0);
-    g.component_type = a.at("componentType").get<int>();
+    g.component_type = integer<int>(a.at("componentType"));
     g.normalized = get<bool>(a, "normalized", false);
-    g.count = a.at("count").get<size_t>();
+    g.count = integer<size_t>(a.at("count"));
     g.components = components_of(a.at("type").get<std::string>());
     if (a.contains("sparse")) {
       const json& s = a.at("sparse");
-      g.sparse_count = s.at("count").get<int>();
+      g.sparse_count = integer<int>(s.at("count"));
       const json& idx = s.at("indices");
-      g.sparse_indices_view = idx.at("bufferView").get<int>();
+      g.sparse_indices_view = integer<int>(idx.at("bufferView"));
       g.sparse_indices_offset = get<size_t>(idx, "byteOffset", 0);
-      g.sparse_indices_type = idx.at("componentType").get<int>();
+      g.sparse_indices_type = integer<int>(idx.at("componentType"));
       const json& val = s.at("values");
-      g.sparse_values_view = val.at("bufferView").get<int>();
+      g.sparse_values_view = integer<int>(val.at("bufferView"));
       g.sparse_values_offset = get<size_t>(val, "byteOffset", 0);
     }
     d.accessors.push_back(g);
@@ -188,7 +207,7 @@ GltfDoc parse_json(const json& j, std::vector<uint8_t>* bin, const std::string& 
     for (const auto& p : array_or_empty(mesh, "primitives")) {
       GltfPrimitive g;
       for (const auto& [name, index] : p.at("attributes").items())
-        g.attributes[name] = index.get<int>();
+        g.attributes[name] = integer<int>(index);
       g.indices = get<int>(p, "indices", -1);
       g.material = get<int>(p, "material", -1);
       g.mode = get<int>(p, "mode", 4);
@@ -207,7 +226,7 @@ GltfDoc parse_json(const json& j, std::vector<uint8_t>* bin, const std::string& 
         for (int k = 0; k < 4; ++k) g.base_color[k] = float(f[k]);
       if (pbr.contains("baseColorTexture")) {
         const json& t = pbr.at("baseColorTexture");
-        g.base_color_texture = t.at("index").get<int>();
+        g.base_color_texture = integer<int>(t.at("index"));
         g.tex_coord = get<int>(t, "texCoord", 0);
         if (t.contains("extensions") && t.at("extensions").contains("KHR_texture_transform")) {
           const json& x = t.at("extensions").at("KHR_texture_transform");
@@ -229,12 +248,13 @@ GltfDoc parse_json(const json& j, std::vector<uint8_t>* bin, const std::string& 
     const json& im = images[i];
     GltfImage g;
     if (im.contains("bufferView")) {
-      const int v = im.at("bufferView").get<int>();
+      const int v = integer<int>(im.at("bufferView"));
       VECSET_CHECK(v >= 0 && size_t(v) < d.views.size(), ErrorCode::kCorrupt, what, ": image ", i,
                    " refers to bufferView ", v, " which does not exist");
       const GltfBufferView& view = d.views[v];
       VECSET_CHECK(view.buffer >= 0 && size_t(view.buffer) < d.buffers.size() &&
-                       view.byte_offset + view.byte_length <= d.buffers[view.buffer].size(),
+                       view.byte_offset <= d.buffers[view.buffer].size() &&
+                       view.byte_length <= d.buffers[view.buffer].size() - view.byte_offset,
                    ErrorCode::kCorrupt, what, ": image ", i, " lies outside its buffer");
       const uint8_t* p = d.buffers[view.buffer].data() + view.byte_offset;
       g.bytes.assign(p, p + view.byte_length);
@@ -249,12 +269,12 @@ GltfDoc parse_json(const json& j, std::vector<uint8_t>* bin, const std::string& 
     g.local = node_transform(numbers(n, "matrix"), numbers(n, "translation"),
                              numbers(n, "rotation"), numbers(n, "scale"));
     g.mesh = get<int>(n, "mesh", -1);
-    for (const auto& c : array_or_empty(n, "children")) g.children.push_back(c.get<int>());
+    for (const auto& c : array_or_empty(n, "children")) g.children.push_back(integer<int>(c));
     d.nodes.push_back(g);
   }
   for (const auto& s : array_or_empty(j, "scenes")) {
     std::vector<int> roots;
-    for (const auto& n : array_or_empty(s, "nodes")) roots.push_back(n.get<int>());
+    for (const auto& n : array_or_empty(s, "nodes")) roots.push_back(integer<int>(n));
     d.scenes.push_back(roots);
   }
   d.scene = get<int>(j, "scene", -1);

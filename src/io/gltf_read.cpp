@@ -97,14 +97,18 @@ const uint8_t* view_data(const GltfDoc& d, int view_index, size_t byte_offset, s
   VECSET_CHECK(view.buffer >= 0 && size_t(view.buffer) < d.buffers.size(), ErrorCode::kCorrupt, ctx,
                ": buffer ", view.buffer, " does not exist");
   const std::vector<uint8_t>& buffer = d.buffers[view.buffer];
-  VECSET_CHECK(view.byte_offset + view.byte_length <= buffer.size(), ErrorCode::kCorrupt, ctx,
-               ": bufferView ", view_index, " (offset ", view.byte_offset, ", length ",
-               view.byte_length, ") runs past its buffer of ", buffer.size(), " bytes");
-  if (count > 0) {
-    const size_t need = byte_offset + (count - 1) * stride + elem_size;
-    VECSET_CHECK(need <= view.byte_length, ErrorCode::kCorrupt, ctx, ": ", count, " elements need ",
-                 need, " bytes but bufferView ", view_index, " holds ", view.byte_length);
-  }
+  // Checked without overflow: offsets, lengths and strides come from the file as 64-bit values.
+  VECSET_CHECK(
+      view.byte_offset <= buffer.size() && view.byte_length <= buffer.size() - view.byte_offset,
+      ErrorCode::kCorrupt, ctx, ": bufferView ", view_index, " (offset ", view.byte_offset,
+      ", length ", view.byte_length, ") runs past its buffer of ", buffer.size(), " bytes");
+  if (count == 0) return buffer.data() + view.byte_offset;
+  const size_t len = view.byte_length;
+  const bool fits = byte_offset <= len && elem_size <= len - byte_offset &&
+                    (count == 1 || stride <= (len - byte_offset - elem_size) / (count - 1));
+  VECSET_CHECK(fits, ErrorCode::kCorrupt, ctx, ": ", count, " elements of ", elem_size,
+               " bytes at stride ", stride, " from offset ", byte_offset,
+               " do not fit in bufferView ", view_index, " of ", len, " bytes");
   return buffer.data() + view.byte_offset + byte_offset;
 }
 

@@ -30,9 +30,11 @@ bool load_with_tinygltf(const std::vector<uint8_t>&, GltfDoc*, const std::string
 
 namespace {
 
+// tinygltf hands an image held in a bufferView to the loader without checking the view against
+// its buffer: those bytes are taken in convert() instead, checked; URI images are copied here.
 bool keep_encoded(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
                   const unsigned char* bytes, int size, void*) {
-  image->image.assign(bytes, bytes + size);
+  if (image->bufferView < 0 && size > 0) image->image.assign(bytes, bytes + size);
   image->as_is = true;
   return true;
 }
@@ -118,10 +120,21 @@ GltfDoc convert(tinygltf::Model& m, const std::string& what) {
     d.materials.push_back(g);
   }
   for (const auto& t : m.textures) d.texture_sources.push_back(t.source);
-  for (auto& im : m.images) {
+  for (size_t i = 0; i < m.images.size(); ++i) {
+    tinygltf::Image& im = m.images[i];
     GltfImage g;
     g.uri = im.uri;
-    if (im.as_is) {
+    if (im.as_is && im.bufferView >= 0) {
+      // tinygltf has checked that the view and its buffer exist, not their extents.
+      const GltfBufferView& v = d.views[size_t(im.bufferView)];
+      const std::vector<uint8_t>& buf = d.buffers[size_t(v.buffer)];
+      VECSET_CHECK(v.byte_offset <= buf.size() && v.byte_length <= buf.size() - v.byte_offset,
+                   ErrorCode::kCorrupt, what, ": image ", i, " is in bufferView ", im.bufferView,
+                   " (offset ", v.byte_offset, ", length ", v.byte_length,
+                   ") which runs past its buffer of ", buf.size(), " bytes");
+      g.bytes.assign(buf.begin() + std::ptrdiff_t(v.byte_offset),
+                     buf.begin() + std::ptrdiff_t(v.byte_offset + v.byte_length));
+    } else if (im.as_is) {
       g.bytes = std::move(im.image);
     } else if (!im.image.empty()) {
       log::warn(what, ": image ", im.uri, " was decoded by tinygltf; ignoring it");

@@ -28,6 +28,8 @@ namespace detail {
 std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std::string& what) {
   int w = 0, h = 0, c = 0;
   VECSET_CHECK(data && size > 0, ErrorCode::kCorrupt, what, ": the image data is empty");
+  if (const char* problem = image_bytes_problem(data, size))
+    fail(ErrorCode::kCorrupt, what, ": cannot decode image (", problem, ")");
   unsigned char* px = stbi_load_from_memory(data, static_cast<int>(size), &w, &h, &c, 0);
   if (!px) fail(ErrorCode::kCorrupt, what, ": cannot decode image (", stbi_failure_reason(), ")");
   auto img = std::make_shared<Image>(w, h, c == 2 ? 4 : c);
@@ -280,12 +282,14 @@ Mesh read_mesh(const std::string& path, const std::string& what) {
   Mesh mesh;
   if (gltf)
     mesh = detail::read_gltf_file(path, what);
-  else if (assimp_supported() || (ext != ".obj" && ext != ".ply"))
-    mesh = detail::read_assimp_file(path, what);
-  else if (ext == ".obj")
-    mesh = detail::read_obj_native(path, str(what, " (", path, ")"));
-  else
+  else if (ext == ".ply")
+    // Our own reader, also where assimp is present: assimp 5.2's PLY loader crashed or hung on 38
+    // of 80 mutated PLY files (docs/robustness.md), ours on none.
     mesh = detail::read_ply_native(path, str(what, " (", path, ")"));
+  else if (assimp_supported() || ext != ".obj")
+    mesh = detail::read_assimp_file(path, what);
+  else
+    mesh = detail::read_obj_native(path, str(what, " (", path, ")"));
   geometry::validate(mesh, str(what, " (", path, ")"));
   return mesh;
 }

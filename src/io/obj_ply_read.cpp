@@ -142,6 +142,8 @@ Mesh read_obj_native(const std::string& path, const std::string& what) {
       while (ls >> tok) {
         const size_t s1 = tok.find('/');
         const int pi = obj_index(tok.substr(0, s1), pos.size(), where);
+        VECSET_CHECK(pi >= 0, ErrorCode::kCorrupt, where, ": face corner '", tok,
+                     "' has no vertex index (expected v, v/vt, v//vn or v/vt/vn)");
         int ti = -1;
         if (s1 != std::string::npos) {
           const size_t s2 = tok.find('/', s1 + 1);
@@ -380,6 +382,8 @@ Mesh read_ply_native(const std::string& path, const std::string& what) {
       have_colors = ir >= 0 && ig >= 0 && ib >= 0;
     }
     VECSET_CHECK(e.count <= (size_t(1) << 31), ErrorCode::kCorrupt, what, ": implausible count");
+    // Entries without properties take no bytes: skip them (2^31 of them took seconds).
+    if (e.props.empty()) continue;
     std::vector<double> vals(e.props.size());
     std::vector<int> poly;
     for (size_t i = 0; i < e.count; ++i) {
@@ -392,10 +396,15 @@ Mesh read_ply_native(const std::string& path, const std::string& what) {
         const double n = input.read(p.count_type);
         VECSET_CHECK(n >= 0 && n < 1e6, ErrorCode::kCorrupt, what, ": bad list length ", n);
         poly.clear();
-        for (int j = 0; j < int(n); ++j) poly.push_back(int(input.read(p.type)));
+        for (int j = 0; j < int(n); ++j) {
+          const double v = input.read(p.type);
+          if (int(k) != iface) continue;
+          // Checked as a double: a float, double or uint32 value need not fit an int (NaN neither).
+          VECSET_CHECK(v >= 0 && v < 2147483648.0, ErrorCode::kCorrupt, what, ": vertex index ", v,
+                       " of a face is not an index from 0 to 2^31-1");
+          poly.push_back(int(v));
+        }
         if (int(k) == iface) {
-          for (int v : poly)
-            VECSET_CHECK(v >= 0, ErrorCode::kCorrupt, what, ": negative vertex index ", v);
           for (size_t j = 1; j + 1 < poly.size(); ++j)
             part.faces.emplace_back(poly[0], poly[j], poly[j + 1]);
         }

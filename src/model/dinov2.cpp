@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json_field.h"
 #include "io/safetensors.h"
 #include "io/state_dict.h"
 #include "model/attention.h"
@@ -20,15 +21,7 @@ Dinov2Config Dinov2Config::large() {
 Dinov2Config Dinov2Config::from_json(const nlohmann::json& j, const std::string& what) {
   VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
   Dinov2Config c;
-  auto get = [&](const char* key, auto& out) {
-    if (!j.contains(key) || j[key].is_null()) return;
-    try {
-      j.at(key).get_to(out);
-    } catch (const nlohmann::json::exception&) {
-      fail(ErrorCode::kCorrupt, what, ": field '", key, "' has the wrong type (", j[key].dump(),
-           ")");
-    }
-  };
+  auto get = [&](const char* key, auto& out) { read_field(j, key, out, what); };
   get("hidden_size", c.hidden_size);
   get("num_hidden_layers", c.num_hidden_layers);
   get("num_attention_heads", c.num_attention_heads);

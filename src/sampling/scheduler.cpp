@@ -5,21 +5,14 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json_field.h"
 
 namespace vecset::sampling {
 
 SchedulerConfig SchedulerConfig::from_json(const nlohmann::json& j, const std::string& what) {
   VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
   SchedulerConfig c;
-  auto get = [&](const char* key, auto& out) {
-    if (!j.contains(key) || j[key].is_null()) return;
-    try {
-      j.at(key).get_to(out);
-    } catch (const nlohmann::json::exception&) {
-      fail(ErrorCode::kCorrupt, what, ": field '", key, "' has the wrong type (", j[key].dump(),
-           ")");
-    }
-  };
+  auto get = [&](const char* key, auto& out) { read_field(j, key, out, what); };
   get("num_train_timesteps", c.num_train_timesteps);
   get("shift", c.shift);
   get("use_dynamic_shifting", c.use_dynamic_shifting);

@@ -235,6 +235,27 @@ TEST(UnitApi, EditParametersListTheTableOfThePresets) {
   EXPECT_TRUE(gating);
 }
 
+TEST(UnitApi, EditParametersStateTheirRangeAndEachPresetsValue) {
+  // docs/edit-presets.md: T_repaint 0.7 (paper) and 0.9 (official), strength in (0, 1]; the
+  // official code observes blocks 0..19 of TripoSG's 21.
+  auto find = [](const std::vector<EditParameter>& ps, const std::string& name) {
+    for (const auto& p : ps)
+      if (p.name == name) return p;
+    ADD_FAILURE() << "no parameter " << name;
+    return EditParameter{};
+  };
+  const auto params = edit_parameters();
+  const auto strength = find(params, "strength");
+  EXPECT_DOUBLE_EQ(strength.defaults.at("paper"), 0.7);
+  EXPECT_DOUBLE_EQ(strength.defaults.at("official"), 0.9);
+  EXPECT_GT(strength.min, 0.0);
+  EXPECT_DOUBLE_EQ(strength.max, 1.0);
+  EXPECT_DOUBLE_EQ(find(params, "no-gating").defaults.at("official"), 0.0);
+  EXPECT_TRUE(find(params, "steps").is_integer);
+  EXPECT_EQ(find(params, "duplicate").defaults.at("official"), 3.0);
+  EXPECT_THROW(edit_parameters(-1), Error);
+}
+
 TEST(E2EApi2, AnUnknownEditParameterIsAUsageErrorBeforeAnyInputIsRead) {
   Engine engine({model_dir()});
   EditFiles f;

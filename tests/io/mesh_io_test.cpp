@@ -2,11 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
@@ -445,7 +448,7 @@ TEST(UnitMeshIo, ClearErrors) {
       ErrorCode::kUnsupported);
 }
 
-TEST(UnitMeshIo, ObjAndPlyThroughAssimp) {
+TEST(UnitMeshIo, ObjThroughAssimpAndPlyThroughReadMesh) {
   if (!io::assimp_supported()) GTEST_SKIP() << "built without assimp";
   // A unit square as one quad plus a triangle; OBJ v is up, the reader flips it to glTF's v down.
   write_file(tmp_path("quad.obj"),
@@ -456,7 +459,8 @@ TEST(UnitMeshIo, ObjAndPlyThroughAssimp) {
   EXPECT_EQ(q.faces.size(), 3u);
   EXPECT_NEAR(surface_area(q), 1.5f, 1e-6f);
   for (int f = 0; f < 3; ++f) EXPECT_GT(face_normal(q, f).z(), 0.99f);
-  // PLY written by us (binary, uchar colours) read back by assimp.
+  // PLY written by us (binary, uchar colours) read back by read_mesh (our reader,
+  // docs/robustness.md).
   Mesh m = make_icosphere(1, 0.5f);
   for (size_t i = 0; i < m.vertices.size(); ++i) m.colors.push_back(Vec3(i % 2, 0.2f, 1));
   io::write_ply(tmp_path("sphere.ply"), m);
@@ -476,6 +480,67 @@ TEST(UnitMeshIo, ObjAndPlyThroughAssimp) {
   io::write_obj(tmp_path("sphere.obj"), m);
   const Mesh o = io::read_mesh(tmp_path("sphere.obj"));
   EXPECT_NEAR(surface_area(o), surface_area(m), 1e-5f);
+}
+
+// Seeded mutations of a binary and an ASCII PLY (bytes changed, cut short, counts changed, bytes
+// inserted), and a binary header cut before end_header (which hung assimp's reader): every file
+// either reads as a valid mesh or is refused with vecset::Error, never a crash or a hang.
+TEST(UnitMeshIo, MutatedPlyFilesAreReadOrRefusedNeverCrash) {
+  Mesh m = make_icosphere(1, 0.5f);
+  for (size_t i = 0; i < m.vertices.size(); ++i) m.colors.push_back(Vec3(i % 2, 0.2f, 1));
+  io::write_ply(tmp_path("base.ply"), m);
+  std::string binary;
+  {
+    std::ifstream in(tmp_path("base.ply"), std::ios::binary);
+    binary.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+      "end_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
+  std::vector<std::string> cases = {
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float "
+      "y\n"};
+  std::mt19937 rng(11);
+  auto pick = [&](size_t n) { return std::uniform_int_distribution<size_t>(0, n - 1)(rng); };
+  for (const std::string* base : {&binary, &ascii})
+    for (int i = 0; i < 100; ++i) {
+      std::string d = *base;
+      switch (i % 4) {
+        case 0:
+          for (size_t k = 0, n = 1 + pick(8); k < n; ++k) d[pick(d.size())] = char(pick(256));
+          break;
+        case 1:
+          d.resize(pick(d.size()));
+          break;
+        case 2: {
+          const size_t at = d.find(i % 8 < 4 ? "vertex " : "face ");
+          const char* counts[] = {"0", "4294967295", "-1", "100000000", "13", "2000000000"};
+          if (at != std::string::npos)
+            d.replace(at, d.find('\n', at) - at,
+                      (i % 8 < 4 ? "vertex " : "face ") + std::string(counts[pick(6)]));
+          break;
+        }
+        default:
+          d.insert(pick(d.size()), std::string(1 + pick(20), char(pick(256))));
+      }
+      cases.push_back(d);
+    }
+  int read = 0, refused = 0;
+  for (size_t i = 0; i < cases.size(); ++i) {
+    write_file(tmp_path("mutated.ply"), cases[i]);
+    try {
+      const Mesh r = io::read_mesh(tmp_path("mutated.ply"));
+      for (const auto& f : r.faces)
+        for (int k = 0; k < 3; ++k) ASSERT_LT(size_t(f[k]), r.vertices.size()) << "case " << i;
+      ++read;
+    } catch (const vecset::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("mutated.ply"), std::string::npos) << e.what();
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 100);  // most mutations break the file, and each is named
+  EXPECT_GT(read, 0);       // some change only values
 }
 
 TEST(UnitMeshIo, OwnObjAndPlyReaders) {
@@ -586,6 +651,85 @@ TEST(UnitMeshIo, ChickenRacerExample) {
   }
   EXPECT_GT(n_inside, 100);  // the head
   EXPECT_LT(n_inside, 2000);
+}
+
+// Every file in fuzz/regressions/<target>/ (inputs that once crashed a reader under the fuzzers,
+// fuzz/README.md) goes through the normal readers: each is read as a valid mesh or refused with
+// vecset::Error, and never anything else.
+std::vector<std::string> fuzz_regressions(const std::string& target) {
+  std::vector<std::string> files;
+  const std::filesystem::path dir =
+      std::filesystem::path(VECSET_SOURCE_DIR) / "fuzz" / "regressions" / target;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.is_regular_file()) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Calls f; true when it returned, false when it threw vecset::Error (anything else fails the
+// test by escaping).
+bool reads_or_refuses(const std::string& file, const std::function<void()>& f) {
+  try {
+    f();
+    return true;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("fuzz"), std::string::npos) << file << ": " << e.what();
+    return false;
+  }
+}
+
+TEST(UnitMeshIo, FuzzRegressionsAreReadOrRefused) {
+  namespace d = vecset::io::detail;
+  size_t n = 0;
+  for (const std::string& f : fuzz_regressions("ply")) {
+    reads_or_refuses(f, [&] { io::read_mesh(f, "fuzz ply"); });
+    reads_or_refuses(f, [&] { validate(d::read_ply_native(f, "fuzz ply"), "fuzz ply"); });
+    ++n;
+  }
+  for (const std::string& f : fuzz_regressions("obj")) {
+    reads_or_refuses(f, [&] { validate(d::read_obj_native(f, "fuzz obj"), "fuzz obj"); });
+    reads_or_refuses(f, [&] { io::read_mesh(f, "fuzz obj"); });
+    ++n;
+  }
+  for (const std::string& f : fuzz_regressions("glb")) {
+    reads_or_refuses(
+        f, [&] { io::read_glb_bytes(vecset::fs::read_bytes(f, "fuzz glb"), "fuzz glb"); });
+    reads_or_refuses(f, [&] { io::read_mesh(f, "fuzz glb"); });
+    reads_or_refuses(
+        f, [&] { validate(d::read_gltf_with(d::GltfReader::kNative, f, "fuzz glb"), "fuzz glb"); });
+    ++n;
+  }
+  for (const std::string& f : fuzz_regressions("image")) {
+    const std::vector<uint8_t> bytes = vecset::fs::read_bytes(f, "fuzz image");
+    reads_or_refuses(f, [&] { d::decode_image(bytes.data(), bytes.size(), "fuzz image"); });
+    ++n;
+  }
+  EXPECT_GE(n, 4u);
+  // The inputs behind the fixes are refused, and say why.
+  const std::string dir = std::string(VECSET_SOURCE_DIR) + "/fuzz/regressions/";
+  vecset::testing::expect_error(
+      [&] { d::read_ply_native(dir + "ply/face_index_out_of_int_range.ply", "fuzz ply"); },
+      ErrorCode::kCorrupt, "is not an index from 0 to 2^31-1");
+  vecset::testing::expect_error(
+      [&] { d::read_obj_native(dir + "obj/face_corner_without_vertex_index.obj", "fuzz obj"); },
+      ErrorCode::kCorrupt, "has no vertex index");
+  vecset::testing::expect_error(
+      [&] {
+        io::read_glb_bytes(
+            vecset::fs::read_bytes(dir + "glb/image_bufferview_past_buffer.glb", "glb"),
+            "fuzz glb");
+      },
+      ErrorCode::kCorrupt, "runs past its buffer");
+  vecset::testing::expect_error(
+      [&] {
+        d::read_gltf_with(d::GltfReader::kNative, dir + "glb/float_index_out_of_int_range.glb",
+                          "fuzz glb");
+      },
+      ErrorCode::kCorrupt, "does not fit an integer field");
+  const std::vector<uint8_t> jpeg =
+      vecset::fs::read_bytes(dir + "image/jpeg_huffman_table_over_256_codes.jpg", "jpeg");
+  vecset::testing::expect_error([&] { d::decode_image(jpeg.data(), jpeg.size(), "fuzz jpeg"); },
+                                ErrorCode::kCorrupt, "more than 256 codes");
 }
 
 }  // namespace

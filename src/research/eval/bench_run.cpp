@@ -249,6 +249,51 @@ json BenchRunOptions::to_json() const {
   return j;
 }
 
+BenchRunOptions read_run_folder(const std::string& work_dir) {
+  const std::string path = fs::join(work_dir, "run.json");
+  fs::require_file(path, "--work (a folder that `vecset bench run` or its shards wrote)");
+  const json have = fs::read_json(path, "bench work folder run.json");
+  VECSET_CHECK(have.value("format", "") == kRunFormat && have.contains("options"),
+               ErrorCode::kCorrupt, path, ": not a bench work folder (format ",
+               have.value("format", "?"), ")");
+  const json& j = have["options"];
+  BenchRunOptions o;
+  try {
+    o.cases_dir = j.at("cases_dir");
+    o.model_dir = j.at("model_dir");
+    o.seed = j.at("seed");
+    o.resolution = j.at("resolution");
+    o.mask_threshold = j.at("mask_threshold");
+    o.surface_points = j.at("surface_points");
+    o.chamfer.samples = j.at("chamfer_samples");
+    o.chamfer.voxel = j.at("chamfer_voxel");
+    o.chamfer.seed = j.at("chamfer_seed");
+    o.texture = j.at("texture");
+    o.texture_view_size = j.at("texture_view_size");
+    if (j.contains("edit_params"))
+      o.edit_params = j["edit_params"].get<std::map<std::string, double>>();
+  } catch (const json::exception& e) {
+    fail(ErrorCode::kCorrupt, path, ": its options are incomplete (", e.what(), ")");
+  }
+  o.work_dir = work_dir;
+  // What a run of these options would record: a folder written by another version is refused.
+  VECSET_CHECK(o.to_json() == j, ErrorCode::kCorrupt, path,
+               ": options this version does not read back exactly");
+  return o;
+}
+
+std::vector<std::string> methods_with_results(const BenchRunOptions& o) {
+  const auto names = toy::list_toy_cases(o.cases_dir);
+  std::vector<std::string> out;
+  for (const auto& m : bench_method_names())
+    for (const auto& n : names)
+      if (fs::exists(pair_path(o, n, m, ".json"))) {
+        out.push_back(m);
+        break;
+      }
+  return out;
+}
+
 int run_bench(const BenchRunOptions& o,
               const std::function<void(long, long, const std::string&)>& progress) {
   VECSET_CHECK(o.shards >= 1 && o.shard >= 0 && o.shard < o.shards, ErrorCode::kUsage,

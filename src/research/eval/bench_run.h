@@ -66,6 +66,12 @@ int run_bench(const BenchRunOptions& options,
 // <metric>_cases counts), "cases".<case>.<method> per-case figures, "missing" pairs.
 nlohmann::json collect_bench(const BenchRunOptions& options);
 
+// The options a work folder's results were made with (its run.json; methods are not recorded),
+// for `bench merge`. kNotFound when the folder has no run.json.
+BenchRunOptions read_run_folder(const std::string& work_dir);
+// The methods with at least one result in the work folder, in bench_method_names() order.
+std::vector<std::string> methods_with_results(const BenchRunOptions& options);
+
 // report.md (tables and goal checks), one bar plot per metric (<metric>.png) and sheet.png.
 void write_bench_report(const nlohmann::json& summary, const BenchRunOptions& options,
                         const std::string& report_dir);

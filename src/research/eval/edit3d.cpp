@@ -49,11 +49,21 @@ nlohmann::json run_edit3d(sampling::Pipeline& pipe, const Edit3dOptions& o,
   if (o.limit > 0 && static_cast<int>(samples.size()) > o.limit) samples.resize(o.limit);
   edit::EditOptions eo = o.edit;
   eo.frame = sampling::FrameMode::kBench;  // bench meshes: x2 into the model frame
+  VECSET_CHECK(o.shards >= 1 && o.shard >= 0 && o.shard < o.shards, ErrorCode::kUsage,
+               "edit3d shard ", o.shard, " of ", o.shards, " does not exist");
+  if (o.shards > 1) {
+    std::vector<Edit3dSample> mine;
+    for (size_t i = 0; i < samples.size(); ++i)
+      if (static_cast<int>(i % static_cast<size_t>(o.shards)) == o.shard)
+        mine.push_back(samples[i]);
+    samples = std::move(mine);
+  }
   nlohmann::json summary = {{"format", "vecset-edit3d/1"},
                             {"data_root", o.data_root},
                             {"predictions", fs::join(o.out_root, o.method)},
                             {"samples", samples.size()},
-                            {"errors", nlohmann::json::array()}};
+                            {"errors", nlohmann::json::array()},
+                            {"missing", nlohmann::json::array()}};
   double sum = 0;
   int64_t measured = 0;
   long done = 0;
@@ -65,6 +75,9 @@ nlohmann::json run_edit3d(sampling::Pipeline& pipe, const Edit3dOptions& o,
     nlohmann::json r;
     if (fs::exists(result_path)) {
       r = fs::read_json(result_path, "Edit3D-Bench result");
+    } else if (!o.run) {
+      summary["missing"].push_back(name);
+      continue;
     } else {
       r = {{"sample", name}, {"prompt", s.prompt}};
       const auto t0 = std::chrono::steady_clock::now();

@@ -37,10 +37,12 @@ struct Edit3dOptions {
   edit::EditOptions edit;                        // frame kBench is forced
   bool texture = false;                          // bake the source's colours back
   int limit = 0;                                 // 0: every sample
+  int shard = 0, shards = 1;  // this process takes samples i with i % shards == shard
+  bool run = true;            // false: summarise the results there are, list the missing ones
 };
 
-// Runs the samples without a result.json; returns the summary (mean unedited Chamfer, counts,
-// errors, and which benchmark metrics are left to the benchmark's own evaluation).
+// Runs the samples (of this shard) without a result.json; returns the summary (mean unedited
+// Chamfer, counts, errors, and which benchmark metrics are left to the benchmark's own evaluation).
 nlohmann::json run_edit3d(sampling::Pipeline& pipeline, const Edit3dOptions& options,
                           const std::function<void(long, long, const std::string&)>& progress = {});
 

@@ -24,6 +24,7 @@
 #include "eval/bench_run.h"
 #include "eval/edit3d.h"
 #include "eval/toy_edit.h"
+#include "lab/bench_args.h"
 #include "lab/lab_cli.h"
 #include "toy/cases.h"
 
@@ -32,20 +33,7 @@ extern char** environ;
 namespace {
 using namespace vecset;
 
-struct RunArgs {
-  eval::BenchRunOptions o;
-  std::string methods = "all";
-  std::string json, report, work, shard;
-  int jobs = 1;
-  std::shared_ptr<lab::EditParamValues> params = std::make_shared<lab::EditParamValues>();
-};
-
-std::string self_exe() {
-  char buf[4096];
-  const ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
-  VECSET_CHECK(n > 0, ErrorCode::kRuntime, "bench run --jobs: cannot find the vecset program");
-  return std::string(buf, static_cast<size_t>(n));
-}
+using lab::RunArgs;
 
 // A progress line (stage, step, ETA) that learns the total at the first report.
 std::function<void(long, long, const std::string&)> progress_printer(const std::string& stage) {
@@ -58,39 +46,12 @@ std::function<void(long, long, const std::string&)> progress_printer(const std::
 
 // Runs shards 0..jobs-1 as child processes of this program and waits for all of them.
 void run_children(const RunArgs& a) {
-  const std::string exe = self_exe();
+  const std::string exe = lab::self_exe();
   const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / a.jobs);
   std::vector<pid_t> pids;
   for (int k = 0; k < a.jobs; ++k) {
-    std::vector<std::string> args = {exe,
-                                     "--threads",
-                                     std::to_string(threads),
-                                     "--quiet",
-                                     "bench",
-                                     "run",
-                                     "--cases",
-                                     a.o.cases_dir,
-                                     "--model",
-                                     a.o.model_dir,
-                                     "--methods",
-                                     a.methods,
-                                     "--work",
-                                     a.o.work_dir,
-                                     "--seed",
-                                     std::to_string(a.o.seed),
-                                     "--resolution",
-                                     std::to_string(a.o.resolution),
-                                     "--mask-threshold",
-                                     std::to_string(a.o.mask_threshold),
-                                     "--surface-points",
-                                     std::to_string(a.o.surface_points),
-                                     "--texture-size",
-                                     std::to_string(a.o.texture_view_size),
-                                     "--shard",
-                                     std::to_string(k) + "/" + std::to_string(a.jobs)};
-    if (a.o.texture) args.insert(args.end() - 2, "--texture");
-    const auto extra = lab::edit_param_args(*a.params);
-    args.insert(args.end() - 2, extra.begin(), extra.end());
+    auto args = lab::shard_command(a, exe, std::to_string(threads),
+                                   std::to_string(k) + "/" + std::to_string(a.jobs));
     std::vector<char*> argv;
     for (auto& s : args) argv.push_back(s.data());
     argv.push_back(nullptr);
@@ -149,30 +110,13 @@ void run(RunArgs a) {
 vecset::lab::Registrar reg("bench_run", [](CLI::App& root) {
   CLI::App* bench = vecset::lab::group(root, "bench", "measure performance on this machine");
   auto a = std::make_shared<RunArgs>();
-  a->o.model_dir = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
   auto* c = bench->add_subcommand("run", "run edit methods on toy cases and score them");
-  c->add_option("--cases", a->o.cases_dir, "folder written by `vecset bench make-toy`")->required();
-  c->add_option("--model", a->o.model_dir, "model folder (default: the bundled vecset-tiny)");
-  c->add_option("--methods", a->methods,
-                "comma-separated: roundtrip, regenerate, repaint, oracle-box, seeding, "
-                "seeding-gating, full, full-official, or all");
+  lab::add_run_options(c, a);
   c->add_option("--json", a->json, "summary JSON");
   c->add_option("--report", a->report, "folder for report.md, plots and sheet.png");
   c->add_option("--work", a->work, "per-case results (default: <json>.work); reused when rerun");
   c->add_option("--jobs", a->jobs, "shards run in parallel processes")->check(CLI::Range(1, 64));
   c->add_option("--shard", a->shard, "run only shard K/N (what --jobs starts)");
-  c->add_option("--seed", a->o.seed, "encode, sampling and RePaint seed");
-  c->add_option("--resolution", a->o.resolution, "finest extraction level (cells)")
-      ->check(CLI::Range(16, 1024));
-  c->add_option("--mask-threshold", a->o.mask_threshold, "share of a patch the mask must cover")
-      ->check(CLI::Range(0.0f, 0.99f));
-  c->add_option("--surface-points", a->o.surface_points, "surface samples encoded per mesh")
-      ->check(CLI::Range(int64_t(1024), int64_t(10000000)));
-  c->add_flag("--texture", a->o.texture,
-              "bake each result and score psnr_masked / ssim_masked on the unedited pixels");
-  c->add_option("--texture-size", a->o.texture_view_size, "pixels of the 16 scoring views")
-      ->check(CLI::Range(32, 2048));
-  lab::add_edit_param_options(c, a->params);
   c->callback([a] {
     RunArgs args = *a;
     args.o.work_dir = a->work;
@@ -243,7 +187,8 @@ vecset::lab::Registrar reg_property("bench_property", [](CLI::App& root) {
 struct Edit3dArgs {
   vecset::eval::Edit3dOptions o;
   std::string model = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
-  std::string preset = "official", json;
+  std::string preset = "official", json, shard;
+  bool summary_only = false;
   float mask_threshold = 0.5f;
   int resolution = 0;
 };
@@ -271,20 +216,103 @@ vecset::lab::Registrar reg_edit3d("bench_edit3d", [](CLI::App& root) {
       ->check(CLI::Range(0, 1024));
   c->add_option("--limit", a->o.limit, "at most this many samples");
   c->add_option("--json", a->json, "summary JSON (default: <out>/<method>/summary.json)");
+  c->add_option("--shard", a->shard, "edit only shard K/N of the samples (bench slurm --data)");
+  c->add_flag("--summary-only", a->summary_only,
+              "edit nothing: summarise the results there are and list the missing samples (exit "
+              "1 when any is missing)");
   c->callback([a] {
     fs::require_dir(a->o.data_root, "--data");
     sampling::Pipeline pipe(a->model);
     auto o = a->o;
+    if (!a->shard.empty())
+      VECSET_CHECK(std::sscanf(a->shard.c_str(), "%d/%d", &o.shard, &o.shards) == 2,
+                   ErrorCode::kUsage, "--shard must be K/N, got ", a->shard);
+    o.run = !a->summary_only;
     o.edit.params = edit::preset_params(pipe, edit::parse_preset(a->preset));
     o.edit.mask_patch_threshold = a->mask_threshold;
     if (a->resolution > 0) o.edit.extract.resolutions = sampling::resolution_ladder(a->resolution);
     auto p = progress_printer("bench edit3d");
     const auto summary = eval::run_edit3d(pipe, o, p);
-    const std::string json =
-        a->json.empty() ? fs::join(fs::join(o.out_root, o.method), "summary.json") : a->json;
+    // A shard's summary covers its samples only: by default it does not take the merged name.
+    const std::string json = !a->json.empty() ? a->json
+                             : o.shards > 1
+                                 ? fs::join(fs::join(o.out_root, o.method),
+                                            "summary-shard-" + std::to_string(o.shard) + "-of-" +
+                                                std::to_string(o.shards) + ".json")
+                                 : fs::join(fs::join(o.out_root, o.method), "summary.json");
     fs::write_json_atomic(json, summary);
     std::printf("%s\n", summary.dump(2).c_str());
+    VECSET_CHECK(summary["missing"].empty(), ErrorCode::kRuntime,
+                 "bench edit3d: ", summary["missing"].size(),
+                 " samples have no result yet (listed in ", json, ")");
   });
 });
 
 }  // namespace
+
+namespace vecset::lab {
+
+std::string self_exe() {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  VECSET_CHECK(n > 0, ErrorCode::kRuntime, "bench: cannot find the vecset program");
+  return std::string(buf, static_cast<size_t>(n));
+}
+
+void add_run_options(CLI::App* c, const std::shared_ptr<RunArgs>& a, bool cases_required) {
+  a->o.model_dir = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+  c->add_option("--cases", a->o.cases_dir, "folder written by `vecset bench make-toy`")
+      ->required(cases_required);
+  c->add_option("--model", a->o.model_dir, "model folder (default: the bundled vecset-tiny)");
+  c->add_option("--methods", a->methods,
+                "comma-separated: roundtrip, regenerate, repaint, oracle-box, seeding, "
+                "seeding-gating, full, full-official, or all");
+  c->add_option("--seed", a->o.seed, "encode, sampling and RePaint seed");
+  c->add_option("--resolution", a->o.resolution, "finest extraction level (cells)")
+      ->check(CLI::Range(16, 1024));
+  c->add_option("--mask-threshold", a->o.mask_threshold, "share of a patch the mask must cover")
+      ->check(CLI::Range(0.0f, 0.99f));
+  c->add_option("--surface-points", a->o.surface_points, "surface samples encoded per mesh")
+      ->check(CLI::Range(int64_t(1024), int64_t(10000000)));
+  c->add_flag("--texture", a->o.texture,
+              "bake each result and score psnr_masked / ssim_masked on the unedited pixels");
+  c->add_option("--texture-size", a->o.texture_view_size, "pixels of the 16 scoring views")
+      ->check(CLI::Range(32, 2048));
+  add_edit_param_options(c, a->params);
+}
+
+std::vector<std::string> shard_command(const RunArgs& a, const std::string& exe,
+                                       const std::string& threads, const std::string& shard) {
+  std::vector<std::string> args = {exe,
+                                   "--threads",
+                                   threads,
+                                   "--quiet",
+                                   "bench",
+                                   "run",
+                                   "--cases",
+                                   a.o.cases_dir,
+                                   "--model",
+                                   a.o.model_dir,
+                                   "--methods",
+                                   a.methods,
+                                   "--work",
+                                   a.o.work_dir,
+                                   "--seed",
+                                   std::to_string(a.o.seed),
+                                   "--resolution",
+                                   std::to_string(a.o.resolution),
+                                   "--mask-threshold",
+                                   std::to_string(a.o.mask_threshold),
+                                   "--surface-points",
+                                   std::to_string(a.o.surface_points),
+                                   "--texture-size",
+                                   std::to_string(a.o.texture_view_size)};
+  if (a.o.texture) args.push_back("--texture");
+  const auto extra = edit_param_args(*a.params);
+  args.insert(args.end(), extra.begin(), extra.end());
+  args.push_back("--shard");
+  args.push_back(shard);
+  return args;
+}
+
+}  // namespace vecset::lab

@@ -181,7 +181,10 @@ vecset::lab::Registrar reg("train", [](CLI::App& root) {
   t->add_option("--align-weight", to->align_weight,
                 "weight of the cross-attention alignment loss (0: off; a trained aid, "
                 "docs/training.md)");
-  t->add_option("--align-head", to->align_head, "the head per block the alignment loss trains");
+  t->add_option("--align-head", to->align_head,
+                "the first head per block the alignment loss trains");
+  t->add_option("--align-heads", to->align_heads,
+                "how many heads per block it trains, from --align-head on (default 1)");
   t->add_option("--align-sigma-min", to->align_sigma_min, "alignment loss noise gate, lower end");
   t->add_option("--align-sigma-max", to->align_sigma_max, "alignment loss noise gate, upper end");
   t->add_option("--align-std", to->align_std, "alignment target width (patches)");

@@ -54,6 +54,7 @@ nlohmann::json DitTrainOptions::to_json() const {
           {"cooldown", cooldown},
           {"align_weight", align_weight},
           {"align_head", align_head},
+          {"align_heads", align_heads},
           {"align_sigma_min", align_sigma_min},
           {"align_sigma_max", align_sigma_max},
           {"align_std", align_std},
@@ -81,6 +82,11 @@ void DitTrainOptions::check() const {
   usage(align_weight >= 0, "align_weight (--align-weight)", ">= 0", align_weight);
   usage(align_head >= 0 && align_head < dit.num_attention_heads, "align_head (--align-head)",
         "0 .. " + std::to_string(dit.num_attention_heads - 1), align_head);
+  usage(align_heads >= 1 && align_head + align_heads <= dit.num_attention_heads,
+        "align_heads (--align-heads)",
+        "1 .. " + std::to_string(dit.num_attention_heads - align_head) +
+            " (heads from align_head on)",
+        align_heads);
   usage(align_sigma_min >= 0 && align_sigma_min <= align_sigma_max && align_sigma_max <= 1,
         "align_sigma_min/max (--align-sigma)", "0 <= min <= max <= 1",
         std::to_string(align_sigma_min) + "/" + std::to_string(align_sigma_max));
@@ -120,6 +126,7 @@ DitTrainOptions DitTrainOptions::from_json(const nlohmann::json& j) {
     o.cooldown = j.value("cooldown", o.cooldown);
     o.align_weight = j.value("align_weight", o.align_weight);
     o.align_head = j.value("align_head", o.align_head);
+    o.align_heads = j.value("align_heads", o.align_heads);
     o.align_sigma_min = j.value("align_sigma_min", o.align_sigma_min);
     o.align_sigma_max = j.value("align_sigma_max", o.align_sigma_max);
     o.align_std = j.value("align_std", o.align_std);
@@ -216,15 +223,15 @@ namespace {
 // runs over every key (CLS included), as the model attends; the targets cover the patches only.
 class AlignmentLoss : public model::AttentionObserver {
  public:
-  AlignmentLoss(torch::Tensor rows, torch::Tensor targets, int64_t head)
-      : rows_(std::move(rows)), targets_(std::move(targets)), head_(head) {}
+  AlignmentLoss(torch::Tensor rows, torch::Tensor targets, int64_t head, int64_t heads)
+      : rows_(std::move(rows)), targets_(targets.unsqueeze(1)), head_(head), heads_(heads) {}
   void observe(const model::AttentionTap& tap) override {
     if (tap.kind != model::AttentionKind::kCross || tap.site != model::AttentionSite::kTransformer)
       return;
-    auto q = tap.q.index_select(0, rows_).select(1, head_);  // [R, 1 + T, d]
-    auto k = tap.k.index_select(0, rows_).select(1, head_);  // [R, 1 + P, d]
-    auto logp = torch::log_softmax(torch::matmul(q, k.transpose(1, 2)) * tap.scale, -1);
-    auto lp = logp.narrow(1, 1, logp.size(1) - 1).narrow(2, 1, logp.size(2) - 1);  // [R, T, P]
+    auto q = tap.q.index_select(0, rows_).narrow(1, head_, heads_);  // [R, H, 1 + T, d]
+    auto k = tap.k.index_select(0, rows_).narrow(1, head_, heads_);  // [R, H, 1 + P, d]
+    auto logp = torch::log_softmax(torch::matmul(q, k.transpose(2, 3)) * tap.scale, -1);
+    auto lp = logp.narrow(2, 1, logp.size(2) - 1).narrow(3, 1, logp.size(3) - 1);  // [R, H, T, P]
     auto ce = -(targets_ * lp).sum(-1).mean();
     total_ = total_.defined() ? total_ + ce : ce;
     ++blocks_;
@@ -233,8 +240,8 @@ class AlignmentLoss : public model::AttentionObserver {
   bool any() const { return blocks_ > 0; }
 
  private:
-  torch::Tensor rows_, targets_, total_;
-  int64_t head_;
+  torch::Tensor rows_, targets_, total_;  // targets_ [R, 1, T, P]
+  int64_t head_, heads_;
   int blocks_ = 0;
 };
 
@@ -256,7 +263,7 @@ DitLoss dit_loss(model::TripoSGDiTImpl& dit, model::Dinov2ModelImpl& encoder, co
     auto rows = gate.nonzero().reshape({-1});
     if (rows.numel() > 0)
       align = std::make_unique<AlignmentLoss>(
-          rows, alignment_targets(b.points.index_select(0, rows), o), o.align_head);
+          rows, alignment_targets(b.points.index_select(0, rows), o), o.align_head, o.align_heads);
   }
   auto v = dit.forward(b.x_t, b.t, cond, align.get());
   auto flow = (v - b.target).pow(2).mean();

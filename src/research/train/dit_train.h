@@ -89,7 +89,8 @@ struct DitTrainOptions {
   std::string schedule_kind = "cosine";  // "cosine" | "constant"
   int64_t cooldown = 0;                  // constant schedule: updates of linear decay at the end
   double align_weight = 0.0;             // 0: off
-  int64_t align_head = 0;
+  int64_t align_head = 0;                // the first trained head
+  int64_t align_heads = 1;               // how many heads from align_head on
   // The gate covers where the edit reads cross-attention: Token Seeding at sigma 0.02-0.5 and
   // pruning near 0.8 (strengths 0.5 and 0.9 in docs/edit-presets.md).
   double align_sigma_min = 0.0;

@@ -127,6 +127,78 @@ TEST(UnitBenchRun, SummaryMeansCommonCasesAndGoals) {
   EXPECT_EQ(eval::collect_bench(o)["missing"].size(), 1u);
 }
 
+// bench merge reads the options back from the work folder's run.json and gives the summary a run
+// with them gives; bench slurm (without --submit) writes the array and merge scripts.
+TEST(E2EBenchRunCli, MergeSummarisesAWorkFolderAndSlurmWritesItsScripts) {
+  eval::BenchRunOptions o;
+  o.cases_dir = cases_dir();
+  o.model_dir = "/nonexistent/model";
+  o.work_dir = tmp_dir("merge_work");
+  o.methods = {"roundtrip", "full"};
+  o.seed = 5;
+  o.edit_params = {{"steps", 12}};
+  const auto names = toy::list_toy_cases(o.cases_dir);
+  for (const auto& n : names) {
+    put(o, n, "roundtrip", {{"unedited_chamfer", 0.01}, {"seconds", 1.0}});
+    put(o, n, "full", {{"unedited_chamfer", 0.02}, {"selection_precision", 0.5}});
+  }
+  EXPECT_EQ(eval::run_bench(o), 0);  // writes run.json; nothing left to run
+  const auto back = eval::read_run_folder(o.work_dir);
+  EXPECT_EQ(back.to_json(), o.to_json());
+  EXPECT_EQ(eval::methods_with_results(back), o.methods);
+
+  const std::string json = tmp_dir("merge_out") + "/summary.json";
+  auto r =
+      vecset::testing::run_vecset("--quiet bench merge --work " + o.work_dir + " --json " + json);
+  ASSERT_EQ(r.code, 0) << r.out;
+  auto merged = fs::read_json(json, "merged");
+  auto direct = eval::collect_bench(o);
+  EXPECT_EQ(merged["methods"], direct["methods"]);
+  EXPECT_EQ(merged["options"], direct["options"]);
+  // A missing pair: the summary is written, the pair is named, and the exit code says so.
+  stdfs::remove(fs::join(fs::join(o.work_dir, names[0]), "full.json"));
+  r = vecset::testing::run_vecset("--quiet bench merge --work " + o.work_dir + " --json " + json);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("1 (case, method) pairs have no result"), std::string::npos) << r.out;
+  EXPECT_EQ(fs::read_json(json, "merged")["missing"][0], names[0] + "/full");
+  EXPECT_EQ(
+      vecset::testing::run_vecset("bench merge --work " + tmp_dir("empty") + " --json " + json)
+          .code,
+      3);
+
+  const std::string work = tmp_dir("slurm_work");
+  r = vecset::testing::run_vecset("--quiet bench slurm --cases " + cases_dir() +
+                                  " --methods roundtrip --work " + work +
+                                  " --array 3 --cpus-per-task 4 --partition gpu --steps 12");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto array = fs::read_text(fs::join(work, "slurm/array.sbatch"), "array script");
+  for (const char* want :
+       {"#SBATCH --array=0-2", "#SBATCH --cpus-per-task=4", "#SBATCH --partition=gpu",
+        "#SBATCH --requeue", "--threads \"$SLURM_CPUS_PER_TASK\"",
+        "--shard \"$SLURM_ARRAY_TASK_ID/3\"", "--steps 12", " bench run "})
+    EXPECT_NE(array.find(want), std::string::npos) << want << " not in\n" << array;
+  const auto merge = fs::read_text(fs::join(work, "slurm/merge.sbatch"), "merge script");
+  EXPECT_NE(merge.find(" bench merge --work " + work), std::string::npos) << merge;
+  EXPECT_NE(r.out.find("--dependency=afterany"), std::string::npos) << r.out;
+
+  // Edit3D-Bench: the tasks run bench edit3d on their shard, the merge job summarises.
+  const std::string out = tmp_dir("slurm_edit3d");
+  r = vecset::testing::run_vecset("--quiet bench slurm --data " + cases_dir() + " --out " + out +
+                                  " --array 2 -- --method mine --resolution 64");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto task = fs::read_text(fs::join(out, "slurm/array.sbatch"), "array script");
+  for (const char* want : {" bench edit3d --data ", "--method mine --resolution 64",
+                           "--shard \"$SLURM_ARRAY_TASK_ID/2\""})
+    EXPECT_NE(task.find(want), std::string::npos) << want << " not in\n" << task;
+  EXPECT_NE(fs::read_text(fs::join(out, "slurm/merge.sbatch"), "merge").find("--summary-only"),
+            std::string::npos);
+  // Toy cases and Edit3D-Bench at once is a usage error.
+  EXPECT_EQ(vecset::testing::run_vecset("bench slurm --cases " + cases_dir() + " --data " +
+                                        cases_dir() + " --out " + out + " --work " + out)
+                .code,
+            2);
+}
+
 // The same check at the command line, before any shard process starts: exit 2, nothing written.
 TEST(E2EBenchRunCli, BadEditParameterIsAUsageErrorBeforeAnyShardStarts) {
   const std::string json = tmp_dir("cli_bad_params") + "/bench.json";

@@ -57,7 +57,15 @@ TEST(E2EEdit3d, WritesPredictionsInTheBenchmarkLayout) {
   o.edit.encode.surface_points = 20480;
   o.edit.extract.resolutions = sampling::resolution_ladder(64);
   o.edit.mask_patch_threshold = 0.25f;
+  // Before any edit: a summary-only pass lists the sample as missing; shard 1 of 2 has none.
+  auto look = o;
+  look.run = false;
+  EXPECT_EQ(eval::run_edit3d(pipe, look)["missing"].size(), 1u);
+  look.shards = 2;
+  look.shard = 1;
+  EXPECT_EQ(eval::run_edit3d(pipe, look)["samples"].get<int>(), 0);
   const auto summary = eval::run_edit3d(pipe, o);
+  EXPECT_TRUE(summary["missing"].empty());
   const std::string pred = root + "/exp/vecset-edit/GSO/chicken_racer/prompt_1";
   ASSERT_TRUE(fs::exists(pred + "/result.json"));
   const auto r = fs::read_json(pred + "/result.json", "result");

@@ -341,6 +341,19 @@ TEST(UnitDitTrain, AlignmentLossTeachesTheHeadToAttendToTheTokensPatch) {
   const double target_entropy = -(targets * (targets + 1e-12).log()).sum(-1).mean().item<double>();
   EXPECT_LT(last, first - 0.5) << "first " << first << " last " << last;
   EXPECT_LT(last - target_entropy, 0.5 * (first - target_entropy));
+  // Several heads: the term is the mean of each head's own term.
+  torch::NoGradGuard no_grad;
+  const int64_t heads = o.dit.num_attention_heads;
+  ASSERT_GE(heads, 2);
+  double sum = 0;
+  for (int64_t h = 0; h < heads; ++h) {
+    auto one = o;
+    one.align_head = h;
+    sum += dit_loss(*dit, *enc, batch, one).align;
+  }
+  auto all = o;
+  all.align_heads = heads;
+  EXPECT_NEAR(dit_loss(*dit, *enc, batch, all).align, sum / double(heads), 1e-5);
   // Outside the noise gate the term is off.
   o.align_sigma_min = o.align_sigma_max = 1.0;  // no row has sigma exactly 1
   EXPECT_TRUE(std::isnan(dit_loss(*dit, *enc, batch, o).align));

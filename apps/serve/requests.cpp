@@ -1,0 +1,414 @@
+#include "requests.h"
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+namespace vecset::serve {
+namespace sfs = std::filesystem;
+
+namespace {
+
+struct InputDef {
+  std::string name, kind;
+  bool required;
+  std::string help;
+};
+struct ParamDef {
+  std::string name, type;  // number | integer | boolean | string
+  double min, max;
+  nlohmann::json def;
+  std::string help;
+  std::vector<std::string> choices = {};  // strings
+};
+struct KindDef {
+  std::string name, help;
+  std::vector<InputDef> inputs;
+  std::vector<ParamDef> params;
+};
+
+constexpr double kMaxSeed = 9007199254740991.0;  // 2^53 - 1: exact in JSON numbers
+
+std::vector<ParamDef> camera_params() {
+  return {{"azimuth", "number", -360, 360, 0, "camera azimuth in degrees (0: front, +Z; 90: +X)"},
+          {"elevation", "number", -89.9, 89.9, 0, "camera elevation in degrees (above: positive)"},
+          {"distance", "number", 0.01, 1000, 1.8, "camera distance from the origin"},
+          {"fov", "number", 1, 179, 49.13, "vertical field of view in degrees"}};
+}
+
+const std::vector<KindDef>& kinds() {
+  static const std::vector<KindDef> table = [] {
+    std::vector<KindDef> t;
+    KindDef edit{
+        "edit", "VecSet-Edit: change the masked part of a mesh from one edited view", {}, {}};
+    edit.inputs = {
+        {"mesh", "mesh", true, "the source mesh"},
+        {"edited_view", "image", true, "the view, edited"},
+        {"mask", "image", true, "the edit mask (white = edit), the views' aspect ratio"},
+        {"source_view", "image", false, "the view before the edit (rendered when absent)"}};
+    edit.params = camera_params();
+    edit.params.push_back({"preset",
+                           "string",
+                           0,
+                           0,
+                           "official",
+                           "parameter preset (docs/edit-presets.md)",
+                           {"official", "paper"}});
+    edit.params.push_back({"seed", "integer", 0, kMaxSeed, 42, "seed of every random draw"});
+    edit.params.push_back(
+        {"texture", "boolean", 0, 1, false,
+         "bake the source's colours where unchanged and the edited view's where changed"});
+    edit.params.push_back({"diagnostics", "boolean", 0, 1, true,
+                           "token overlay, V_E / V_P meshes and a side-by-side picture"});
+    t.push_back(edit);
+    KindDef gen{"generate",
+                "image to 3D",
+                {{"image", "image", true, "the condition image (RGBA over white)"}},
+                {}};
+    gen.params = {{"seed", "integer", 0, kMaxSeed, 42, "the initial noise"},
+                  {"steps", "integer", 1, 1000, 50, "diffusion steps"},
+                  {"guidance", "number", 0, 100, 7, "classifier-free guidance (<= 1: off)"}};
+    t.push_back(gen);
+    KindDef rt{"roundtrip",
+               "encode a mesh and decode it again (the VAE's round trip)",
+               {{"mesh", "mesh", true, "the mesh"}},
+               {}};
+    rt.params = {{"seed", "integer", 0, kMaxSeed, 42, "surface sampling and token subset"}};
+    t.push_back(rt);
+    KindDef bake{"bake", "colour an edited mesh from the source and the edited view", {}, {}};
+    bake.inputs = {{"source", "mesh", true, "the source mesh (with colours or texture)"},
+                   {"edited", "mesh", true, "the edited mesh"},
+                   {"edited_view", "image", true, "the edited view"}};
+    bake.params = camera_params();
+    t.push_back(bake);
+    return t;
+  }();
+  return table;
+}
+
+const KindDef& kind_of(const std::string& name) {
+  std::string known;
+  for (const auto& k : kinds()) {
+    if (k.name == name) return k;
+    known += (known.empty() ? "" : ", ") + k.name;
+  }
+  throw Error(ErrorCode::kUsage,
+              "kind: '" + name.substr(0, 40) + "' is not a job kind (" + known + ")");
+}
+
+std::string type_name(const nlohmann::json& v) {
+  if (v.is_null()) return "null";
+  if (v.is_boolean()) return "a boolean";
+  if (v.is_number()) return "a number";
+  if (v.is_string()) return "a string";
+  if (v.is_array()) return "an array";
+  return "an object";
+}
+
+const nlohmann::json& object_field(const nlohmann::json& body, const std::string& key,
+                                   const std::string& field, bool required) {
+  static const nlohmann::json empty = nlohmann::json::object();
+  if (!body.contains(key)) {
+    if (required) throw Error(ErrorCode::kUsage, field + " is required");
+    return empty;
+  }
+  const auto& v = body.at(key);
+  if (!v.is_object())
+    throw Error(ErrorCode::kUsage, field + ": expected an object, got " + type_name(v));
+  return v;
+}
+
+void no_unknown_keys(const nlohmann::json& obj, const std::vector<std::string>& known,
+                     const std::string& where) {
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    if (std::find(known.begin(), known.end(), it.key()) != known.end()) continue;
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+    throw Error(ErrorCode::kUsage,
+                where + "." + it.key().substr(0, 60) + ": unknown key (known: " + list + ")");
+  }
+}
+
+std::string quote(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of(
+                        "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_./-=:+,") ==
+                        std::string::npos)
+    return s;
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string number_text(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+ViewCamera camera_of(const nlohmann::json& p) {
+  ViewCamera c;
+  c.azimuth_deg = p.at("azimuth").get<float>();
+  c.elevation_deg = p.at("elevation").get<float>();
+  c.distance = p.at("distance").get<float>();
+  c.fov_deg = p.at("fov").get<float>();
+  return c;
+}
+
+}  // namespace
+
+double number_field(const nlohmann::json& v, const std::string& field, double min, double max,
+                    bool integer) {
+  if (!v.is_number())
+    throw Error(ErrorCode::kUsage, field + ": expected a number, got " + type_name(v));
+  const double d = v.get<double>();
+  if (!std::isfinite(d) || d < min || d > max)
+    throw Error(ErrorCode::kUsage, field + ": " + number_text(d) + " is out of range [" +
+                                       number_text(min) + ", " + number_text(max) + "]");
+  if (integer && d != std::floor(d))
+    throw Error(ErrorCode::kUsage, field + ": expected an integer, got " + number_text(d));
+  return d;
+}
+
+JobKinds::JobKinds(AssetStore& assets, int transformer_blocks, std::string model_dir)
+    : assets_(assets),
+      edit_params_(edit_parameters(transformer_blocks)),
+      model_dir_(std::move(model_dir)) {}
+
+nlohmann::json JobKinds::schema() const {
+  nlohmann::json out;
+  for (const auto& k : kinds()) {
+    nlohmann::json inputs, params;
+    for (const auto& i : k.inputs)
+      inputs[i.name] = {{"kind", i.kind}, {"required", i.required}, {"help", i.help}};
+    for (const auto& p : k.params) {
+      nlohmann::json d = {{"type", p.type}, {"default", p.def}, {"help", p.help}};
+      if (p.type == "number" || p.type == "integer") {
+        d["min"] = p.min;
+        d["max"] = p.max;
+      }
+      if (!p.choices.empty()) d["choices"] = p.choices;
+      params[p.name] = d;
+    }
+    if (k.name == "edit")
+      params["edit"] = {{"type", "object"},
+                        {"default", nlohmann::json::object()},
+                        {"help", "single edit parameters on top of the preset (edit_parameters)"}};
+    out["kinds"][k.name] = {{"help", k.help}, {"inputs", inputs}, {"params", params}};
+  }
+  nlohmann::json eps = nlohmann::json::array();
+  for (const auto& e : edit_params_)
+    eps.push_back({{"name", e.name},
+                   {"type", e.is_switch    ? "switch"
+                            : e.is_integer ? "integer"
+                                           : "number"},
+                   {"min", e.min},
+                   {"max", e.max},
+                   {"defaults", e.defaults},
+                   {"help", e.help}});
+  out["edit_parameters"] = eps;
+  out["presets"] = {"official", "paper"};
+  return out;
+}
+
+nlohmann::json JobKinds::accept(const nlohmann::json& body) const {
+  if (!body.is_object())
+    throw Error(ErrorCode::kUsage,
+                "the request body: expected a JSON object, got " + type_name(body));
+  no_unknown_keys(body, {"kind", "inputs", "params"}, "body");
+  if (!body.contains("kind") || !body["kind"].is_string())
+    throw Error(ErrorCode::kUsage, "kind is required: a string (edit, generate, roundtrip, bake)");
+  const KindDef& k = kind_of(body["kind"].get<std::string>());
+  nlohmann::json out = {
+      {"kind", k.name}, {"inputs", nlohmann::json::object()}, {"params", nlohmann::json::object()}};
+
+  const auto& inputs = object_field(body, "inputs", "inputs", true);
+  std::vector<std::string> names;
+  for (const auto& i : k.inputs) names.push_back(i.name);
+  no_unknown_keys(inputs, names, "inputs");
+  std::map<std::string, nlohmann::json> infos;
+  for (const auto& i : k.inputs) {
+    const std::string field = "inputs." + i.name;
+    if (!inputs.contains(i.name) || inputs[i.name].is_null()) {
+      if (i.required)
+        throw Error(ErrorCode::kUsage, field + " is required: an asset id (POST /api/v1/assets)");
+      continue;
+    }
+    if (!inputs[i.name].is_string())
+      throw Error(ErrorCode::kUsage,
+                  field + ": expected an asset id string, got " + type_name(inputs[i.name]));
+    const std::string id = inputs[i.name].get<std::string>();
+    infos[i.name] = assets_.require(id, i.kind, field);
+    out["inputs"][i.name] = id;
+  }
+
+  const auto& params = object_field(body, "params", "params", false);
+  names.clear();
+  for (const auto& p : k.params) names.push_back(p.name);
+  if (k.name == "edit") names.push_back("edit");
+  no_unknown_keys(params, names, "params");
+  for (const auto& p : k.params) {
+    const std::string field = "params." + p.name;
+    if (!params.contains(p.name)) {
+      out["params"][p.name] = p.def;
+      continue;
+    }
+    const auto& v = params[p.name];
+    if (p.type == "boolean") {
+      if (!v.is_boolean())
+        throw Error(ErrorCode::kUsage, field + ": expected true or false, got " + type_name(v));
+      out["params"][p.name] = v;
+    } else if (p.type == "string") {
+      if (!v.is_string() ||
+          std::find(p.choices.begin(), p.choices.end(), v.get<std::string>()) == p.choices.end()) {
+        std::string list;
+        for (const auto& c : p.choices) list += (list.empty() ? "" : " | ") + c;
+        throw Error(ErrorCode::kUsage, field + ": expected one of " + list);
+      }
+      out["params"][p.name] = v;
+    } else {
+      const double d = number_field(v, field, p.min, p.max, p.type == "integer");
+      out["params"][p.name] =
+          p.type == "integer" ? nlohmann::json(static_cast<int64_t>(d)) : nlohmann::json(d);
+    }
+  }
+  if (k.name == "edit") {
+    const auto& ep = object_field(params, "edit", "params.edit", false);
+    nlohmann::json accepted = nlohmann::json::object();
+    for (auto it = ep.begin(); it != ep.end(); ++it) {
+      const std::string field = "params.edit." + it.key().substr(0, 60);
+      auto e = std::find_if(edit_params_.begin(), edit_params_.end(),
+                            [&](const EditParameter& x) { return x.name == it.key(); });
+      if (e == edit_params_.end()) {
+        std::string list;
+        for (const auto& x : edit_params_) list += (list.empty() ? "" : ", ") + x.name;
+        throw Error(ErrorCode::kUsage, field + ": unknown edit parameter (known: " + list + ")");
+      }
+      if (e->is_switch) {
+        if (!it.value().is_boolean())
+          throw Error(ErrorCode::kUsage, field + ": a switch, expected true or false");
+        if (it.value().get<bool>()) accepted[it.key()] = true;
+      } else {
+        const double d = number_field(it.value(), field, e->min, e->max, e->is_integer);
+        accepted[it.key()] =
+            e->is_integer ? nlohmann::json(static_cast<int64_t>(d)) : nlohmann::json(d);
+      }
+    }
+    out["params"]["edit"] = accepted;
+    // Sizes that can be checked from the assets' records: the views and the mask.
+    const auto& ev = infos.at("edited_view");
+    const auto& mask = infos.at("mask");
+    const double a_view = ev["width"].get<double>() / ev["height"].get<double>();
+    const double a_mask = mask["width"].get<double>() / mask["height"].get<double>();
+    if (std::abs(a_view - a_mask) > 0.01 * a_view)
+      throw Error(ErrorCode::kShape, "inputs.mask: " + std::to_string(mask["width"].get<int>()) +
+                                         "x" + std::to_string(mask["height"].get<int>()) +
+                                         " has another aspect ratio than inputs.edited_view (" +
+                                         std::to_string(ev["width"].get<int>()) + "x" +
+                                         std::to_string(ev["height"].get<int>()) + ")");
+    if (infos.count("source_view")) {
+      const auto& sv = infos.at("source_view");
+      if (sv["width"] != ev["width"] || sv["height"] != ev["height"])
+        throw Error(ErrorCode::kShape, "inputs.source_view must have inputs.edited_view's size (" +
+                                           std::to_string(ev["width"].get<int>()) + "x" +
+                                           std::to_string(ev["height"].get<int>()) + ")");
+    }
+  }
+  return out;
+}
+
+std::string JobKinds::command(const nlohmann::json& a, const std::string& folder) const {
+  const std::string kind = a["kind"];
+  const auto& in = a["inputs"];
+  const auto& p = a["params"];
+  const std::string dir = sfs::absolute(folder).lexically_normal().string();
+  auto asset = [&](const char* name) {
+    return quote(sfs::absolute(assets_.path(in[name])).lexically_normal().string());
+  };
+  std::string c = "vecset";
+  if (kind == "bake") {
+    c += " bake --source " + asset("source") + " --edited " + asset("edited") + " --edited-view " +
+         asset("edited_view");
+  } else {
+    c += " " + kind + " --model " + quote(model_dir_);
+    if (kind == "generate")
+      c += " --image " + asset("image");
+    else
+      c += " --mesh " + asset("mesh");
+  }
+  if (kind == "edit") {
+    if (in.contains("source_view")) c += " --source-view " + asset("source_view");
+    c += " --edited-view " + asset("edited_view") + " --mask " + asset("mask");
+  }
+  if (kind == "edit" || kind == "bake")
+    c += " --azimuth " + number_text(p["azimuth"]) + " --elevation " + number_text(p["elevation"]) +
+         " --distance " + number_text(p["distance"]) + " --fov " + number_text(p["fov"]);
+  if (kind == "edit") {
+    c += " --preset " + p["preset"].get<std::string>();
+    if (p["texture"].get<bool>()) c += " --texture";
+    if (p["diagnostics"].get<bool>()) c += " --diagnostics " + quote(dir);
+    for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
+      c += " --" + it.key() + (it.value().is_boolean() ? "" : " " + number_text(it.value()));
+  }
+  if (kind == "generate")
+    c += " --steps " + number_text(p["steps"]) + " --guidance " + number_text(p["guidance"]);
+  if (p.contains("seed")) c += " --seed " + number_text(p["seed"]);
+  c += std::string(kind == "edit" ? " --output " : " --out ") + quote(dir + "/result.glb") +
+       " --report " + quote(dir + "/report.json");
+  return c;
+}
+
+void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& folder,
+                   const JobControl& control) const {
+  const std::string kind = a["kind"];
+  const auto& in = a["inputs"];
+  const auto& p = a["params"];
+  const std::string output = folder + "/result.glb", report = folder + "/report.json";
+  if (kind == "edit") {
+    EditFiles f;
+    f.mesh = assets_.path(in["mesh"]);
+    f.edited_view = assets_.path(in["edited_view"]);
+    f.mask = assets_.path(in["mask"]);
+    if (in.contains("source_view")) f.source_view = assets_.path(in["source_view"]);
+    f.output = output;
+    f.report = report;
+    if (p["diagnostics"].get<bool>()) {
+      f.diagnostics = folder;
+      f.settings.diagnostics = true;
+    }
+    f.camera = camera_of(p);
+    f.settings.preset = p["preset"];
+    f.settings.seed = p["seed"].get<uint64_t>();
+    f.settings.texture = p["texture"];
+    for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
+      f.settings.params[it.key()] = it.value().is_boolean() ? 1.0 : it.value().get<double>();
+    engine.edit(f, control);
+  } else if (kind == "generate") {
+    GenerateFiles f;
+    f.image = assets_.path(in["image"]);
+    f.output = output;
+    f.report = report;
+    f.settings.seed = p["seed"].get<uint64_t>();
+    f.settings.steps = p["steps"];
+    f.settings.guidance = p["guidance"];
+    engine.generate(f, control);
+  } else if (kind == "roundtrip") {
+    RoundtripFiles f;
+    f.mesh = assets_.path(in["mesh"]);
+    f.output = output;
+    f.report = report;
+    f.settings.seed = p["seed"].get<uint64_t>();
+    engine.roundtrip(f, control);
+  } else {
+    BakeFiles f;
+    f.source = assets_.path(in["source"]);
+    f.edited = assets_.path(in["edited"]);
+    f.edited_view = assets_.path(in["edited_view"]);
+    f.output = output;
+    f.report = report;
+    f.settings.camera = camera_of(p);
+    bake(f);
+  }
+}
+
+}  // namespace vecset::serve

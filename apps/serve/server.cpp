@@ -1,0 +1,440 @@
+#include "server.h"
+
+#include <httplib.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "assets.h"
+#include "http_error.h"
+#include "jobs.h"
+#include "requests.h"
+
+namespace vecset::serve {
+namespace sfs = std::filesystem;
+
+int status_of(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kUsage:
+      return 400;
+    case ErrorCode::kNotFound:
+      return 404;
+    case ErrorCode::kCorrupt:
+    case ErrorCode::kShape:
+    case ErrorCode::kInvalidInput:
+      return 422;
+    case ErrorCode::kUnsupported:
+      return 501;
+    case ErrorCode::kCancelled:
+      return 409;
+    default:
+      return 500;
+  }
+}
+
+namespace {
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+const char* content_type(const std::string& path) {
+  const std::string ext = sfs::path(path).extension().string();
+  if (ext == ".html") return "text/html; charset=utf-8";
+  // A JavaScript type that the HTTP layer does not brotli-compress on every request (three.js is
+  // 1.3 MB: 3 s of compression per load on this kind of machine, against 3 ms sent as it is).
+  if (ext == ".js" || ext == ".mjs") return "application/x-javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".json") return "application/json";
+  if (ext == ".png") return "image/png";
+  if (ext == ".jpg") return "image/jpeg";
+  if (ext == ".svg") return "image/svg+xml";
+  if (ext == ".glb") return "model/gltf-binary";
+  if (ext == ".obj") return "text/plain; charset=utf-8";
+  if (ext == ".ply") return "application/octet-stream";
+  if (ext == ".wasm") return "application/wasm";
+  return "application/octet-stream";
+}
+
+void send_json(httplib::Response& res, int status, const nlohmann::json& body) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+void send_error(httplib::Response& res, int status, ErrorCode code, const std::string& message) {
+  send_json(res, status, {{"error", {{"code", static_cast<int>(code)}, {"message", message}}}});
+}
+
+nlohmann::json parse_body(const httplib::Request& req) {
+  try {
+    return nlohmann::json::parse(req.body);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(ErrorCode::kUsage, std::string("the request body is not valid JSON: ") + e.what());
+  }
+}
+
+// A path below `base` from request components: each one a plain name (no '.', '..', empty or
+// hidden part). Empty when the path is not allowed.
+std::string safe_join(const std::string& base, const std::string& rel) {
+  std::string out = base;
+  std::stringstream s(rel);
+  std::string part;
+  int parts = 0;
+  while (std::getline(s, part, '/')) {
+    if (!JobQueue::valid_file_name(part)) return "";
+    out += "/" + part;
+    ++parts;
+  }
+  return parts > 0 ? out : "";
+}
+
+long rss_bytes() {
+  std::ifstream in("/proc/self/statm");
+  long pages = 0, resident = 0;
+  in >> pages >> resident;
+  return resident * 4096;
+}
+
+bool same_secret(const std::string& a, const std::string& b) {
+  if (a.size() != b.size()) return false;
+  unsigned char diff = 0;
+  for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  return diff == 0;
+}
+
+}  // namespace
+
+struct Server::Impl {
+  ServeOptions options;
+  Engine engine;
+  AssetStore assets;
+  std::unique_ptr<JobKinds> job_kinds;
+  std::unique_ptr<JobQueue> jobs;
+  httplib::Server http;
+  std::thread listener;
+  int port = 0;
+  nlohmann::json model_info;
+  nlohmann::json demos = nlohmann::json::array();
+  std::mutex stop_mutex;
+  std::condition_variable stopped_cv;
+  bool stopped = false;
+
+  explicit Impl(const ServeOptions& o)
+      : options(o),
+        engine(EngineOptions{o.model_dir, o.device, o.dtype}),
+        assets(o.data_dir + "/assets") {
+    if (o.max_upload_bytes <= 0) throw Error(ErrorCode::kUsage, "--max-upload-mb must be positive");
+    if (o.max_queue < 1) throw Error(ErrorCode::kUsage, "--max-queue must be at least 1");
+    engine.load();
+    model_info = nlohmann::json::parse(engine.describe_json());
+    job_kinds = std::make_unique<JobKinds>(assets, engine.transformer_blocks(), o.model_dir);
+    jobs = std::make_unique<JobQueue>(
+        o.data_dir + "/jobs", o.max_queue,
+        [this](const nlohmann::json& request, const std::string& folder, const JobControl& c) {
+          job_kinds->run(engine, request, folder, c);
+        });
+    import_demos();
+    routes();
+  }
+
+  // The editor's demo objects (web/demos/demos.json) become assets.
+  void import_demos() {
+    const std::string index = options.web_dir + "/demos/demos.json";
+    if (options.web_dir.empty() || !sfs::exists(index)) return;
+    try {
+      const auto j = nlohmann::json::parse(read_file(index));
+      for (const auto& d : j.at("demos")) {
+        const std::string file = d.at("file");
+        const std::string path = safe_join(options.web_dir + "/demos", file);
+        if (path.empty() || !sfs::exists(path)) continue;
+        auto [info, fresh] = assets.add(read_file(path), file);
+        nlohmann::json entry = d;
+        entry["mesh"] = info["id"];
+        entry.erase("file");
+        demos.push_back(entry);
+      }
+    } catch (const std::exception& e) {
+      write_log(LogLevel::kWarn,
+                std::string("serve: the demo objects are not usable: ") + e.what());
+    }
+  }
+
+  bool authorised(const httplib::Request& req, httplib::Response& res) {
+    if (options.token.empty()) return true;
+    const std::string auth = req.get_header_value("Authorization");
+    if (auth.rfind("Bearer ", 0) == 0 && same_secret(auth.substr(7), options.token)) return true;
+    if (req.has_param("token") && same_secret(req.get_param_value("token"), options.token)) {
+      // The page keeps it as a cookie, for the module imports and pictures it loads.
+      if (req.path == "/")
+        res.set_header("Set-Cookie",
+                       "vecset_token=" + options.token + "; Path=/; HttpOnly; SameSite=Strict");
+      return true;
+    }
+    const std::string cookie = req.get_header_value("Cookie");
+    std::stringstream s(cookie);
+    std::string part;
+    while (std::getline(s, part, ';')) {
+      while (!part.empty() && part[0] == ' ') part.erase(0, 1);
+      if (part.rfind("vecset_token=", 0) == 0 && same_secret(part.substr(13), options.token))
+        return true;
+    }
+    return false;
+  }
+
+  void send_file(httplib::Response& res, const std::string& path, bool cache = false) {
+    if (path.empty() || !sfs::is_regular_file(path))
+      throw Error(ErrorCode::kNotFound, "no such file");
+    res.set_content(read_file(path), content_type(path));
+    // Assets and job files never change under their names; three.js changes with the install.
+    if (cache) res.set_header("Cache-Control", "max-age=86400");
+  }
+
+  void routes() {
+    auto& h = http;
+    h.set_payload_max_length(static_cast<size_t>(options.max_upload_bytes));
+    h.new_task_queue = [n = options.http_threads] {
+      return new httplib::ThreadPool(static_cast<size_t>(n));
+    };
+    h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      res.set_header("X-Content-Type-Options", "nosniff");
+      if (authorised(req, res)) return httplib::Server::HandlerResponse::Unhandled;
+      send_error(res, 401, ErrorCode::kUsage,
+                 "this server needs its token: 'Authorization: Bearer <token>' or '?token='");
+      return httplib::Server::HandlerResponse::Handled;
+    });
+    h.set_exception_handler(
+        [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+          try {
+            std::rethrow_exception(ep);
+          } catch (const HttpError& e) {
+            send_error(res, e.status(), e.code(), e.what());
+          } catch (const Error& e) {
+            send_error(res, status_of(e.code()), e.code(), e.what());
+          } catch (const std::exception& e) {
+            send_error(res, 500, ErrorCode::kRuntime, e.what());
+          } catch (...) {
+            send_error(res, 500, ErrorCode::kRuntime, "unknown error");
+          }
+        });
+    // Statuses set by the HTTP layer itself (413, 400 on a malformed request, 404 on no route).
+    h.set_error_handler(httplib::Server::HandlerWithResponse(
+        [](const httplib::Request& req, httplib::Response& res) {
+          if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+          std::string msg = "HTTP " + std::to_string(res.status);
+          ErrorCode code = ErrorCode::kUsage;
+          if (res.status == 413)
+            msg = "the request is larger than this server accepts (--max-upload-mb)";
+          if (res.status == 404) {
+            msg = "no endpoint " + req.method + " " + req.path.substr(0, 200) + " (docs/api.md)";
+            code = ErrorCode::kNotFound;
+          }
+          if (res.status == 400) msg = "malformed request";
+          send_error(res, res.status, code, msg);
+          return httplib::Server::HandlerResponse::Handled;
+        }));
+
+    // The editor.
+    h.Get("/", [this](const httplib::Request&, httplib::Response& res) {
+      if (options.web_dir.empty())
+        throw Error(ErrorCode::kNotFound, "this server has no editor (--web)");
+      send_file(res, options.web_dir + "/index.html");
+    });
+    h.Get(R"(/static/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
+      send_file(res, options.web_dir.empty() ? "" : safe_join(options.web_dir, req.matches[1]));
+    });
+    h.Get(R"(/vendor/three/(.+))", [this](const httplib::Request& req, httplib::Response& res) {
+      const std::string rel = req.matches[1];
+      const bool allowed = rel.rfind("build/", 0) == 0 || rel.rfind("examples/jsm/", 0) == 0;
+      send_file(res,
+                allowed && !options.web_dir.empty()
+                    ? safe_join(options.web_dir + "/node_modules/three", rel)
+                    : "",
+                true);
+    });
+
+    h.Get("/api/v1/health", [this](const httplib::Request&, httplib::Response& res) {
+      const std::string running = jobs->running();
+      send_json(res, 200,
+                {{"status", "ok"},
+                 {"version", version_string()},
+                 {"model", options.model_dir},
+                 {"device", options.device},
+                 {"dtype", options.dtype},
+                 {"model_info", model_info},
+                 {"queue", {{"length", jobs->queue_length()}, {"capacity", jobs->capacity()}}},
+                 {"running", running.empty() ? nlohmann::json(nullptr) : nlohmann::json(running)},
+                 {"memory", {{"rss_bytes", rss_bytes()}}}});
+    });
+    h.Get("/api/v1/schema", [this](const httplib::Request&, httplib::Response& res) {
+      auto s = job_kinds->schema();
+      s["limits"] = {{"max_upload_bytes", options.max_upload_bytes},
+                     {"max_render_size", 2048},
+                     {"max_queue", options.max_queue}};
+      send_json(res, 200, s);
+    });
+    h.Get("/api/v1/demos", [this](const httplib::Request&, httplib::Response& res) {
+      send_json(res, 200, {{"demos", demos}});
+    });
+
+    h.Post("/api/v1/assets", [this](const httplib::Request& req, httplib::Response& res) {
+      if (!req.is_multipart_form_data())
+        throw HttpError(
+            415, ErrorCode::kUsage,
+            "POST /api/v1/assets takes multipart/form-data with the file in field 'file'");
+      if (!req.has_file("file"))
+        throw Error(ErrorCode::kUsage, "the multipart field 'file' is missing");
+      const auto f = req.get_file_value("file");
+      auto [info, fresh] = assets.add(f.content, f.filename);
+      send_json(res, fresh ? 201 : 200, info);
+    });
+    h.Get(R"(/api/v1/assets/([^/]+)/info)",
+          [this](const httplib::Request& req, httplib::Response& res) {
+            send_json(res, 200, assets.info(req.matches[1]));
+          });
+    h.Get(R"(/api/v1/assets/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
+      send_file(res, assets.path(req.matches[1]), true);
+    });
+
+    h.Post("/api/v1/render", [this](const httplib::Request& req, httplib::Response& res) {
+      res.set_content(render(parse_body(req)), "image/png");
+    });
+
+    h.Post("/api/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+      const auto accepted = job_kinds->accept(parse_body(req));
+      auto job = jobs->submit(accepted, [&](const std::string& folder) {
+        return job_kinds->command(accepted, folder);
+      });
+      send_json(res, 202, job);
+    });
+    h.Get("/api/v1/jobs", [this](const httplib::Request&, httplib::Response& res) {
+      send_json(res, 200, {{"jobs", jobs->list()}});
+    });
+    h.Get(R"(/api/v1/jobs/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
+      send_json(res, 200, jobs->get(req.matches[1]));
+    });
+    h.Delete(R"(/api/v1/jobs/([^/]+))",
+             [this](const httplib::Request& req, httplib::Response& res) {
+               send_json(res, 200, jobs->cancel(req.matches[1]));
+             });
+    h.Get(R"(/api/v1/jobs/([^/]+)/files/([^/]+))",
+          [this](const httplib::Request& req, httplib::Response& res) {
+            send_file(res, jobs->file(req.matches[1], req.matches[2]));
+          });
+    h.Get(R"(/api/v1/jobs/([^/]+)/events)",
+          [this](const httplib::Request& req, httplib::Response& res) {
+            const std::string id = req.matches[1];
+            jobs->get(id);  // an unknown id is a 404 before the stream starts
+            auto cursor = std::make_shared<EventCursor>();
+            res.set_header("Cache-Control", "no-cache");
+            res.set_chunked_content_provider(
+                "text/event-stream", [this, id, cursor](size_t, httplib::DataSink& sink) {
+                  const Events ev = jobs->wait(id, *cursor, std::chrono::seconds(5));
+                  std::string out;
+                  for (const auto& l : ev.logs) out += "event: log\ndata: " + l.dump() + "\n\n";
+                  if (ev.ended) {
+                    out += "event: done\ndata: " + ev.job.dump() + "\n\n";
+                    sink.write(out.data(), out.size());
+                    sink.done();
+                    return true;
+                  }
+                  if (ev.changed) out += "event: progress\ndata: " + ev.job.dump() + "\n\n";
+                  if (out.empty()) out = ": heartbeat\n\n";
+                  return sink.write(out.data(), out.size());
+                });
+          });
+  }
+
+  std::string render(const nlohmann::json& b) {
+    if (!b.is_object()) throw Error(ErrorCode::kUsage, "the request body: expected a JSON object");
+    for (auto it = b.begin(); it != b.end(); ++it) {
+      static const std::vector<std::string> known = {"mesh", "azimuth", "elevation", "distance",
+                                                     "fov",  "size",    "pass"};
+      if (std::find(known.begin(), known.end(), it.key()) == known.end())
+        throw Error(
+            ErrorCode::kUsage,
+            it.key().substr(0, 60) +
+                ": unknown key (known: mesh, azimuth, elevation, distance, fov, size, pass)");
+    }
+    if (!b.contains("mesh") || !b["mesh"].is_string())
+      throw Error(ErrorCode::kUsage, "mesh is required: an asset id");
+    auto num = [&](const char* k, double def, double lo, double hi, bool integer) {
+      return b.contains(k) ? number_field(b[k], k, lo, hi, integer) : def;
+    };
+    RenderSettings s;
+    s.camera = ViewCamera{};
+    s.camera.azimuth_deg = static_cast<float>(num("azimuth", 0, -360, 360, false));
+    s.camera.elevation_deg = static_cast<float>(num("elevation", 0, -89.9, 89.9, false));
+    s.camera.distance = static_cast<float>(num("distance", 1.8, 0.01, 1000, false));
+    s.camera.fov_deg = static_cast<float>(num("fov", 49.13, 1, 179, false));
+    s.size = static_cast<int>(num("size", 512, 16, 2048, true));
+    const std::string pass = b.value("pass", std::string("color"));
+    static const std::map<std::string, std::string> passes = {
+        {"color", "view"}, {"normal", "normal"}, {"depth", "depth"}, {"mask", "mask"}};
+    auto p = passes.find(pass);
+    if (p == passes.end())
+      throw Error(ErrorCode::kUsage, "pass: expected color | normal | depth | mask");
+    s.pass = p->second;
+    const auto mesh = assets.mesh(b["mesh"], "mesh");
+    const ImageBuffer img = render_view(*mesh, s);
+    const auto png = encode_png(img);
+    return std::string(png.begin(), png.end());
+  }
+};
+
+Server::Server(const ServeOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+
+Server::~Server() {
+  stop();
+}
+
+void Server::start() {
+  Impl& m = *impl_;
+  m.port = m.options.port == 0
+               ? m.http.bind_to_any_port(m.options.host)
+               : (m.http.bind_to_port(m.options.host, m.options.port) ? m.options.port : -1);
+  if (m.port <= 0)
+    throw Error(ErrorCode::kUsage, "cannot listen on " + m.options.host + ":" +
+                                       std::to_string(m.options.port) +
+                                       " (in use, or not an address of this machine)");
+  set_log_sink([this](LogLevel level, const std::string& message) {
+    static const char* names[] = {"debug", "info", "warn", "error", "quiet"};
+    std::cerr << "vecset " << names[static_cast<int>(level)] << ": " << message << "\n";
+    if (impl_) impl_->jobs->log(names[static_cast<int>(level)], message);
+  });
+  m.jobs->start();
+  m.listener = std::thread([&m] { m.http.listen_after_bind(); });
+}
+
+int Server::port() const {
+  return impl_->port;
+}
+
+std::string Server::url() const {
+  return "http://" + impl_->options.host + ":" + std::to_string(impl_->port) + "/";
+}
+
+void Server::wait() {
+  std::unique_lock<std::mutex> lock(impl_->stop_mutex);
+  impl_->stopped_cv.wait(lock, [&] { return impl_->stopped; });
+}
+
+void Server::stop() {
+  if (!impl_) return;
+  {
+    std::lock_guard<std::mutex> lock(impl_->stop_mutex);
+    if (impl_->stopped) return;
+    impl_->stopped = true;
+  }
+  impl_->jobs->stop();  // wakes the event streams too
+  impl_->http.stop();
+  if (impl_->listener.joinable()) impl_->listener.join();
+  set_log_sink({});
+  impl_->stopped_cv.notify_all();
+}
+
+}  // namespace vecset::serve

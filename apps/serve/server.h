@@ -1,0 +1,52 @@
+// `vecset serve`: an HTTP API over one loaded vecset::Engine, a job queue whose state lives in a
+// data folder, and the web editor's files (docs/api.md).
+//
+//   Server server(options);   loads the model, reads the data folder (jobs survive a restart)
+//   server.start();           binds (port 0: any free one) and serves on its own threads
+//   server.port(); ...        the bound port
+//   server.stop();            stops listening, cancels the running job, joins every thread
+//
+// One worker thread runs the jobs one at a time, first in first out, from a bounded queue; the
+// HTTP threads answer status, lists, renders and uploads meanwhile.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace vecset::serve {
+
+struct ServeOptions {
+  std::string model_dir;
+  std::string device = "cpu";
+  std::string dtype = "fp32";
+  std::string host = "127.0.0.1";
+  int port = 8080;  // 0: any free port
+  std::string data_dir = "vecset-data";
+  std::string web_dir;  // the editor's files (index.html, ...); empty: no editor
+  int64_t max_upload_bytes = 64ll << 20;
+  int max_queue = 16;
+  std::string token;  // when set, required on every request
+  int http_threads = 32;
+};
+
+class Server {
+ public:
+  explicit Server(const ServeOptions& options);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  void start();
+  int port() const;
+  std::string url() const;
+  // Blocks until stop() is called from another thread (or a signal handler's thread).
+  void wait();
+  void stop();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace vecset::serve

@@ -1,0 +1,306 @@
+"""HTTP client of `vecset serve` (docs/api.md), standard library only, no Blender needed.
+
+    c = Client("http://127.0.0.1:8080", token=None)
+    mesh = c.upload("snowman.glb")["id"]
+    png = c.render(mesh, azimuth=0, elevation=0, size=512)
+    job = c.submit_edit(mesh, edited_view=ev_id, mask=mask_id, azimuth=0, elevation=0)
+    job = c.follow(job["id"], on_progress=print)      # SSE, polling as a fallback
+    glb = c.download(job["id"], "result.glb")
+
+Every API error ({"error": {"code", "message"}}) is raised as VecsetError(status, code, message);
+a server that cannot be reached gives status 0 and code None.
+"""
+
+import json
+import os
+import socket
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+import uuid
+
+API = "/api/v1"
+FINAL_STATES = ("done", "failed", "cancelled")
+
+
+class VecsetError(Exception):
+    """An error answer of the API: HTTP status, the CLI's exit code and the message."""
+
+    def __init__(self, status, code, message):
+        super().__init__("HTTP %s, code %s: %s" % (status, code, message))
+        self.status = status
+        self.code = code
+        self.message = message
+
+
+class JobTimeout(VecsetError):
+    """A job that did not end within the time given to Client.follow."""
+
+    def __init__(self, job_id, seconds):
+        super().__init__(0, None, "job %s: no end within %g s" % (job_id, seconds))
+
+
+def _error_from_http(e):
+    try:
+        body = e.read()
+    except Exception:  # noqa: BLE001 - a broken body still gives the status
+        body = b""
+    code, message = None, body.decode("utf-8", "replace").strip() or str(e.reason)
+    try:
+        err = json.loads(body.decode("utf-8"))["error"]
+        code, message = err.get("code"), err.get("message", message)
+    except (ValueError, KeyError, TypeError, AttributeError):
+        pass
+    return VecsetError(e.code, code, message)
+
+
+class Client:
+    """One server: base URL (with or without /api/v1) and an optional bearer token."""
+
+    def __init__(self, url="http://127.0.0.1:8080", token=None, timeout=60.0):
+        url = url.strip().rstrip("/")
+        if not url.startswith(("http://", "https://")):
+            url = "http://" + url
+        if url.endswith(API):
+            url = url[:-len(API)]
+        self.url = url
+        self.token = token or None
+        self.timeout = timeout
+
+    # -- plumbing ---------------------------------------------------------------------------
+
+    def _request(self, method, path, body=None, headers=None, timeout=None):
+        h = {"Accept": "application/json"}
+        if self.token:
+            h["Authorization"] = "Bearer " + self.token
+        h.update(headers or {})
+        req = urllib.request.Request(self.url + API + path, data=body, headers=h, method=method)
+        try:
+            return urllib.request.urlopen(req, timeout=timeout or self.timeout)
+        except urllib.error.HTTPError as e:
+            raise _error_from_http(e) from None
+        except (urllib.error.URLError, socket.timeout, ConnectionError) as e:
+            reason = getattr(e, "reason", e)
+            raise VecsetError(0, None, "cannot reach %s: %s" % (self.url, reason)) from None
+
+    def _json(self, method, path, payload=None, timeout=None):
+        body, headers = None, {}
+        if payload is not None:
+            body = json.dumps(payload).encode("utf-8")
+            headers["Content-Type"] = "application/json"
+        with self._request(method, path, body, headers, timeout) as r:
+            data = r.read()
+        return json.loads(data.decode("utf-8")) if data else None
+
+    def _bytes(self, method, path, payload=None, timeout=None):
+        body, headers = None, {}
+        if payload is not None:
+            body = json.dumps(payload).encode("utf-8")
+            headers["Content-Type"] = "application/json"
+        headers["Accept"] = "*/*"
+        with self._request(method, path, body, headers, timeout) as r:
+            return r.read()
+
+    # -- endpoints --------------------------------------------------------------------------
+
+    def health(self):
+        """GET /health: status, version, model, queue, running job."""
+        return self._json("GET", "/health")
+
+    def schema(self):
+        """GET /schema: job kinds with their inputs and parameters."""
+        return self._json("GET", "/schema")
+
+    def demos(self):
+        """GET /demos: the bundled demo objects."""
+        return self._json("GET", "/demos")["demos"]
+
+    def upload(self, data, filename=None):
+        """POST /assets (multipart field 'file'): a path or bytes -> the asset's info and id."""
+        if isinstance(data, (str, os.PathLike)):
+            filename = filename or os.path.basename(os.fspath(data))
+            with open(data, "rb") as f:
+                data = f.read()
+        filename = (filename or "upload.bin").replace('"', "_").replace("\r", "").replace("\n", "")
+        boundary = "vecset-" + uuid.uuid4().hex
+        body = b"".join([
+            b"--" + boundary.encode() + b"\r\n",
+            b'Content-Disposition: form-data; name="file"; filename="' + filename.encode() +
+            b'"\r\n',
+            b"Content-Type: application/octet-stream\r\n\r\n",
+            bytes(data),
+            b"\r\n--" + boundary.encode() + b"--\r\n",
+        ])
+        headers = {"Content-Type": "multipart/form-data; boundary=" + boundary}
+        with self._request("POST", "/assets", body, headers) as r:
+            return json.loads(r.read().decode("utf-8"))
+
+    def asset_info(self, asset_id):
+        """GET /assets/{id}/info."""
+        return self._json("GET", "/assets/%s/info" % asset_id)
+
+    def asset(self, asset_id):
+        """GET /assets/{id}: the file's bytes as uploaded."""
+        return self._bytes("GET", "/assets/%s" % asset_id)
+
+    def render(self, mesh, azimuth=0.0, elevation=0.0, size=512, pass_="color", distance=None,
+               fov=None):
+        """POST /render -> PNG bytes of the edit's camera view of an uploaded mesh."""
+        payload = {"mesh": mesh, "azimuth": float(azimuth), "elevation": float(elevation),
+                   "size": int(size), "pass": pass_}
+        if distance is not None:
+            payload["distance"] = float(distance)
+        if fov is not None:
+            payload["fov"] = float(fov)
+        return self._bytes("POST", "/render", payload, timeout=max(self.timeout, 120.0))
+
+    def submit(self, kind, inputs, params=None):
+        """POST /jobs -> the job object (queued)."""
+        payload = {"kind": kind, "inputs": inputs}
+        if params is not None:
+            payload["params"] = params
+        return self._json("POST", "/jobs", payload)
+
+    def submit_edit(self, mesh, edited_view, mask, azimuth=0.0, elevation=0.0, source_view=None,
+                    **params):
+        """An edit job; params: preset, seed, texture, diagnostics, edit={...}, distance, fov."""
+        inputs = {"mesh": mesh, "edited_view": edited_view, "mask": mask}
+        if source_view:
+            inputs["source_view"] = source_view
+        p = {"azimuth": float(azimuth), "elevation": float(elevation)}
+        p.update({k: v for k, v in params.items() if v is not None})
+        return self.submit("edit", inputs, p)
+
+    def job(self, job_id):
+        """GET /jobs/{id}."""
+        return self._json("GET", "/jobs/%s" % job_id)
+
+    def jobs(self):
+        """GET /jobs: newest first."""
+        return self._json("GET", "/jobs")["jobs"]
+
+    def cancel(self, job_id):
+        """DELETE /jobs/{id} -> the job object (VecsetError 409 when it has ended)."""
+        return self._json("DELETE", "/jobs/%s" % job_id)
+
+    def download(self, job_id, name, path=None):
+        """GET /jobs/{id}/files/{name}: the bytes, also written to path when given."""
+        data = self._bytes("GET", "/jobs/%s/files/%s" % (job_id, urllib.parse.quote(name)),
+                           timeout=max(self.timeout, 120.0))
+        if path:
+            tmp = path + ".part"
+            with open(tmp, "wb") as f:
+                f.write(data)
+            os.replace(tmp, path)
+        return data
+
+    # -- following a job --------------------------------------------------------------------
+
+    def events(self, job_id, read_timeout=30.0):
+        """Yields (event, data) of GET /jobs/{id}/events until the stream closes.
+
+        data is the parsed JSON (the job object for 'progress' and 'done'). The server sends a
+        heartbeat every 5 s, so a read that waits read_timeout seconds means a lost connection.
+        """
+        headers = {"Accept": "text/event-stream", "Cache-Control": "no-cache"}
+        r = self._request("GET", "/jobs/%s/events" % job_id, headers=headers,
+                          timeout=read_timeout)
+        with r:
+            event, data = "message", []
+            while True:
+                line = r.readline()
+                if not line:
+                    return
+                line = line.decode("utf-8", "replace").rstrip("\r\n")
+                if not line:
+                    if data:
+                        text = "\n".join(data)
+                        try:
+                            payload = json.loads(text)
+                        except ValueError:
+                            payload = text
+                        yield event, payload
+                        if event == "done":
+                            return
+                    event, data = "message", []
+                elif line.startswith(":"):
+                    continue
+                else:
+                    field, _, value = line.partition(":")
+                    value = value[1:] if value.startswith(" ") else value
+                    if field == "event":
+                        event = value
+                    elif field == "data":
+                        data.append(value)
+
+    def follow(self, job_id, on_progress=None, on_log=None, use_sse=True, poll_interval=1.0,
+               timeout=None, should_stop=None):
+        """Waits for the job to end and returns its last job object.
+
+        on_progress(job) is called on every update and on_log(message) on every log event.
+        Server-sent events are used first; when the stream fails or ends early the job is
+        polled every poll_interval seconds. should_stop() returning True ends the wait early
+        (the job's current object is returned). timeout: seconds, None for no limit.
+        """
+        start = time.monotonic()
+        job = None
+        if use_sse:
+            try:
+                for event, data in self.events(job_id):
+                    if event in ("progress", "done") and isinstance(data, dict):
+                        job = data
+                        if on_progress:
+                            on_progress(job)
+                        if event == "done" or job.get("state") in FINAL_STATES:
+                            return job
+                    elif event == "log" and on_log:
+                        on_log(data.get("message", "") if isinstance(data, dict) else str(data))
+                    if should_stop and should_stop():
+                        return job or self.job(job_id)
+                    if timeout is not None and time.monotonic() - start > timeout:
+                        raise JobTimeout(job_id, timeout)
+            except JobTimeout:
+                raise
+            except VecsetError as e:
+                if e.status != 0:
+                    raise
+            except (OSError, ValueError):
+                pass  # fall back to polling
+        last = None
+        while True:
+            job = self.job(job_id)
+            key = (job.get("state"), job.get("stage"), job.get("step"))
+            if on_progress and key != last:
+                on_progress(job)
+            last = key
+            if job.get("state") in FINAL_STATES:
+                return job
+            if should_stop and should_stop():
+                return job
+            if timeout is not None and time.monotonic() - start > timeout:
+                raise JobTimeout(job_id, timeout)
+            time.sleep(poll_interval)
+
+
+def describe_progress(job):
+    """A one-line summary of a job object: state, stage, step/steps, ETA, queue position."""
+    if not job:
+        return ""
+    state = job.get("state", "?")
+    if state == "queued":
+        pos = job.get("queue_position")
+        return "queued" + ("" if pos is None else " (position %d)" % pos)
+    parts = [state]
+    if state == "running":
+        if job.get("stage"):
+            parts.append(str(job["stage"]))
+        if job.get("steps"):
+            parts.append("%s/%s" % (job.get("step", 0), job["steps"]))
+        if job.get("eta_s") is not None:
+            parts.append("ETA %.0f s" % job["eta_s"])
+    elif state == "done" and job.get("seconds") is not None:
+        parts.append("in %.1f s" % job["seconds"])
+    elif state == "failed" and job.get("error"):
+        parts.append(str(job["error"].get("message", "")))
+    return " ".join(parts)

@@ -1,0 +1,274 @@
+"""The add-on's settings, operators and the 3D view side panel (tab 'vecset')."""
+
+import bpy
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
+                       IntProperty, PointerProperty, StringProperty)
+
+from . import client as vclient
+from . import core
+
+
+class VecsetSettings(bpy.types.PropertyGroup):
+    """Server, view, edit parameters and the state of the last capture and job."""
+
+    server_url: StringProperty(name="Server", default="http://127.0.0.1:8080",
+                               description="URL of vecset serve")
+    token: StringProperty(name="Token", default="", subtype="PASSWORD",
+                          description="Bearer token of a server started with --token")
+    server_info: StringProperty(name="Server info", default="")
+    use_camera: BoolProperty(name="Use scene camera", default=False,
+                             description="Take the scene camera's view direction instead of "
+                                         "the viewport's")
+    use_snap: BoolProperty(name="Snap angles", default=False,
+                           description="Round azimuth and elevation to multiples of Snap")
+    snap: FloatProperty(name="Snap", default=15.0, min=0.1, max=90.0,
+                        description="Snap step in degrees")
+    render_size: IntProperty(name="Size", default=512, min=64, max=2048,
+                             description="Size of the rendered view (pixels, square)")
+    edited_source: EnumProperty(
+        name="Edited view",
+        items=[("PAINTED", "Painted view", "The 'vecset view' image as painted over"),
+               ("FILE", "Image file", "An edited view from a file")],
+        default="PAINTED")
+    edited_path: StringProperty(name="File", default="", subtype="FILE_PATH",
+                                description="The edited view (PNG or JPEG, the view's framing)")
+    preset: EnumProperty(name="Preset", items=[("official", "official", ""),
+                                               ("paper", "paper", "")], default="official")
+    seed: IntProperty(name="Seed", default=42, min=0)
+    steps: IntProperty(name="Steps", default=0, min=0, max=10000,
+                       description="Diffusion steps (0: the preset's)")
+    texture: BoolProperty(name="Bake colours", default=False,
+                          description="Colour the result from the source and the edited view")
+    # The capture.
+    source_object: PointerProperty(name="Source", type=bpy.types.Object)
+    source_matrix: FloatVectorProperty(name="Source matrix", size=16)
+    mesh_id: StringProperty(name="Mesh asset", default="")
+    azimuth: FloatProperty(name="Azimuth", default=0.0)
+    elevation: FloatProperty(name="Elevation", default=0.0)
+    view_image: PointerProperty(name="View", type=bpy.types.Image)
+    mask_image: PointerProperty(name="Mask", type=bpy.types.Image)
+    # The job.
+    job_id: StringProperty(name="Job", default="")
+    job_state: StringProperty(name="State", default="")
+    job_stage: StringProperty(name="Stage", default="")
+    job_text: StringProperty(name="Progress", default="")
+    job_detail: StringProperty(name="Stage", default="")
+    job_eta: StringProperty(name="ETA", default="")
+    job_fraction: FloatProperty(name="Progress", default=0.0, min=0.0, max=1.0,
+                                subtype="FACTOR")
+    report_text: StringProperty(name="Report", default="")
+    result_object: PointerProperty(name="Result", type=bpy.types.Object)
+
+
+def _error_text(e):
+    if isinstance(e, vclient.VecsetError):
+        return e.message if e.code is None else "%s (code %s)" % (e.message, e.code)
+    return str(e)
+
+
+class VECSET_OT_check_server(bpy.types.Operator):
+    """Ask the server for its health"""
+
+    bl_idname = "vecset.check_server"
+    bl_label = "Check server"
+
+    def execute(self, context):
+        s = core.settings(context)
+        try:
+            h = core.make_client(s).health()
+        except Exception as e:  # noqa: BLE001 - reported
+            s.server_info = "unreachable: " + _error_text(e)
+            self.report({"ERROR"}, s.server_info)
+            return {"CANCELLED"}
+        q = h.get("queue", {})
+        s.server_info = "%s, %s, queue %s/%s" % (h.get("version", "?").split(" (")[0],
+                                                 h.get("device", "?"), q.get("length"),
+                                                 q.get("capacity"))
+        self.report({"INFO"}, s.server_info)
+        return {"FINISHED"}
+
+
+class VECSET_OT_capture_view(bpy.types.Operator):
+    """Export the active object, render the edit's view of it and make a mask to paint on"""
+
+    bl_idname = "vecset.capture_view"
+    bl_label = "Capture view"
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None and core.running() is None
+
+    def execute(self, context):
+        try:
+            info = core.capture_view(context, context.active_object)
+        except Exception as e:  # noqa: BLE001 - reported
+            self.report({"ERROR"}, "Capture view: " + _error_text(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, "view at azimuth %.1f, elevation %.1f: paint 'vecset mask' white "
+                              "where the mesh should change" % (info["azimuth"],
+                                                                info["elevation"]))
+        if info.get("warning"):
+            self.report({"WARNING"}, info["warning"])
+        return {"FINISHED"}
+
+
+class VECSET_OT_run(bpy.types.Operator):
+    """Upload the mask and the edited view and run the edit on the server"""
+
+    bl_idname = "vecset.run"
+    bl_label = "Run"
+
+    @classmethod
+    def poll(cls, context):
+        s = core.settings(context)
+        return bool(s.mesh_id) and core.running() is None
+
+    def execute(self, context):
+        try:
+            job = core.start_edit(context)
+        except Exception as e:  # noqa: BLE001 - reported
+            self.report({"ERROR"}, "Run: " + _error_text(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, "job %s submitted" % job["id"])
+        return {"FINISHED"}
+
+
+class VECSET_OT_cancel(bpy.types.Operator):
+    """Cancel the running edit"""
+
+    bl_idname = "vecset.cancel"
+    bl_label = "Cancel"
+
+    @classmethod
+    def poll(cls, context):
+        return core.running() is not None
+
+    def execute(self, context):
+        try:
+            core.cancel_edit(context)
+        except Exception as e:  # noqa: BLE001 - reported
+            self.report({"ERROR"}, "Cancel: " + _error_text(e))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class VECSET_OT_show_images(bpy.types.Operator):
+    """Show the view and the mask in this screen's Image Editors"""
+
+    bl_idname = "vecset.show_images"
+    bl_label = "Show in Image Editor"
+
+    @classmethod
+    def poll(cls, context):
+        s = core.settings(context)
+        return s.mask_image is not None
+
+    def execute(self, context):
+        s = core.settings(context)
+        if core.show_images(context, s.view_image, s.mask_image) == 0:
+            self.report({"WARNING"}, "open an Image Editor (e.g. split the view) to paint the mask")
+        return {"FINISHED"}
+
+
+class VECSET_PT_panel(bpy.types.Panel):
+    """VecSet-Edit in the 3D view's sidebar."""
+
+    bl_label = "VecSet-Edit"
+    bl_idname = "VECSET_PT_panel"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "vecset"
+
+    def draw(self, context):
+        s = core.settings(context)
+        layout = self.layout
+        running = core.running() is not None
+
+        box = layout.box()
+        row = box.row(align=True)
+        row.prop(s, "server_url", text="", icon="WORLD")
+        row.operator("vecset.check_server", text="", icon="FILE_REFRESH")
+        box.prop(s, "token")
+        if s.server_info:
+            box.label(text=s.server_info)
+
+        box = layout.box()
+        row = box.row()
+        row.scale_y = 1.2
+        row.operator("vecset.capture_view", icon="RESTRICT_RENDER_OFF")
+        box.prop(s, "use_camera")
+        row = box.row(align=True)
+        row.prop(s, "use_snap", text="Snap")
+        sub = row.row(align=True)
+        sub.active = s.use_snap
+        sub.prop(s, "snap", text="")
+        box.prop(s, "render_size")
+        if s.mesh_id:
+            _pair(box, "Azimuth", "%.1f\u00b0" % s.azimuth)
+            _pair(box, "Elevation", "%.1f\u00b0" % s.elevation)
+
+        box = layout.box()
+        box.prop(s, "mask_image", text="Mask")
+        box.row().prop(s, "edited_source", expand=True)
+        if s.edited_source == "FILE":
+            box.prop(s, "edited_path", text="")
+        else:
+            box.prop(s, "view_image", text="View")
+        box.operator("vecset.show_images", icon="IMAGE")
+
+        box = layout.box()
+        row = box.row(align=True)
+        row.prop(s, "preset", text="")
+        row.prop(s, "seed")
+        row = box.row(align=True)
+        row.prop(s, "steps")
+        row.prop(s, "texture", toggle=True)
+        row = box.row(align=True)
+        row.scale_y = 1.3
+        row.operator("vecset.run", icon="PLAY")
+        row.operator("vecset.cancel", icon="CANCEL")
+        if s.job_id:
+            _pair(box, "Job", s.job_id)
+        if running:
+            _pair(box, "Stage", s.job_detail)
+            if s.job_eta:
+                _pair(box, "ETA", s.job_eta)
+            if hasattr(box, "progress"):  # Blender 4.0+
+                box.progress(factor=s.job_fraction, text="%d%%" % (100 * s.job_fraction))
+            else:
+                box.prop(s, "job_fraction", text="Stage progress", slider=True)
+        elif s.job_text:
+            _pair(box, "State", s.job_text)
+        if s.report_text:
+            col = box.column(align=True)
+            for line in s.report_text.split("\n"):
+                label, _, value = line.partition("\t")
+                _pair(col, label, value)
+        if s.result_object is not None:
+            _pair(box, "Result", s.result_object.name)
+
+
+def _pair(layout, label, value):
+    split = layout.split(factor=0.4)
+    split.label(text=label)
+    split.label(text=value)
+
+
+CLASSES = (VecsetSettings, VECSET_OT_check_server, VECSET_OT_capture_view, VECSET_OT_run,
+           VECSET_OT_cancel, VECSET_OT_show_images, VECSET_PT_panel)
+
+
+def register():
+    """Registers the classes and Scene.vecset."""
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.vecset = PointerProperty(type=VecsetSettings)
+
+
+def unregister():
+    """Stops the poll, removes Scene.vecset and the classes."""
+    core.stop_polling()
+    if hasattr(bpy.types.Scene, "vecset"):
+        del bpy.types.Scene.vecset
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

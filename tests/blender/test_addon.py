@@ -1,0 +1,429 @@
+"""The add-on inside Blender, end to end, against a real `vecset serve`.
+
+    blender -b --factory-startup --python-exit-code 1 --python tests/blender/test_addon.py -- \\
+        <vecset-binary> <model-dir> <artefact-dir>
+
+tests/blender/run_blender_test.sh starts the server and passes its URL in $VECSET_URL; without it
+this script starts one itself. With $BLENDER_USER_SCRIPTS set (the wrapper points it at a
+temporary folder) the add-on is installed from a zip of integrations/blender/vecset_edit through
+Preferences' installer, else it is enabled from the repository folder.
+
+Checks: the capture (operator with the scene camera, function with a direction) gives the
+expected azimuth/elevation for a transformed object and exports it in its own frame; the server's
+silhouette of a view and Blender's render of the same view from a camera placed by convention.py
+agree (IoU >= 0.98 on the demo and on an asymmetric object, four views each, while a mirrored
+azimuth does not; <artefact-dir>/iou.json and both silhouettes as PNG); a background job
+can be cancelled; a whole edit (mask over the top fifth, the view painted white there) comes back
+as a new object at the original's matrix_world, the original hidden, changed inside the masked
+region and the same outside. <artefact-dir>/addon_test.json has every figure.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+import zipfile
+
+import addon_utils
+import bpy
+from mathutils import Matrix, Vector
+from mathutils.kdtree import KDTree
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+ADDON_DIR = os.path.join(REPO, "integrations", "blender", "vecset_edit")
+DEMO = os.path.join(REPO, "web", "demos", "snowman.glb")
+IOU_MIN = 0.98
+IOU_VIEWS = [(30.0, 15.0), (0.0, 0.0), (-120.0, 35.0), (90.0, -20.0)]
+EDIT_VIEW = (30.0, 15.0)
+SIZE = 256
+
+FAILURES = []
+FIGURES = {}
+
+
+def check(ok, what):
+    """Records a failed check (the script fails at the end) and prints every check."""
+    print("[addon-test] %s: %s" % ("ok" if ok else "FAIL", what), flush=True)
+    if not ok:
+        FAILURES.append(what)
+    return ok
+
+
+def script_args():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    if len(argv) != 3:
+        raise SystemExit("usage: blender -b --factory-startup --python-exit-code 1 --python "
+                         "tests/blender/test_addon.py -- <vecset-binary> <model-dir> "
+                         "<artefact-dir>")
+    return os.path.abspath(argv[0]), os.path.abspath(argv[1]), os.path.abspath(argv[2])
+
+
+def install_addon(art):
+    """Installs the add-on from a zip (Preferences' installer) or enables it from the repo."""
+    if os.environ.get("BLENDER_USER_SCRIPTS"):
+        zip_path = os.path.join(art, "vecset_edit.zip")
+        with zipfile.ZipFile(zip_path, "w", zipfile.ZIP_DEFLATED) as z:
+            for name in sorted(os.listdir(ADDON_DIR)):
+                if name.endswith(".py"):
+                    z.write(os.path.join(ADDON_DIR, name), "vecset_edit/" + name)
+        bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
+        bpy.ops.preferences.addon_enable(module="vecset_edit")
+        how = "installed from " + zip_path
+    else:
+        sys.path.insert(0, os.path.dirname(ADDON_DIR))
+        addon_utils.enable("vecset_edit", default_set=True, handle_error=None)
+        how = "enabled from " + ADDON_DIR
+    import vecset_edit
+    where = os.path.dirname(os.path.abspath(vecset_edit.__file__))
+    expected = os.path.abspath(os.environ.get("BLENDER_USER_SCRIPTS") or ADDON_DIR)
+    check(hasattr(bpy.types.Scene, "vecset") and where.startswith(expected),
+          "add-on registered (%s; loaded from %s)" % (how, where))
+    check(hasattr(bpy.types, "VECSET_PT_panel"), "the panel is registered")
+    return vecset_edit
+
+
+def matrix_rows(m):
+    return [list(row) for row in m]
+
+
+def place_camera(cam, obj_matrix, convention, azimuth, elevation):
+    """The camera of the edit's view (az, el) for an object at obj_matrix (uniform scale)."""
+    world = obj_matrix @ Matrix(convention.camera_matrix(azimuth, elevation))
+    loc, rot, _ = world.decompose()
+    cam.matrix_world = Matrix.Translation(loc) @ rot.to_matrix().to_4x4()
+
+
+def setup_render(scene, cam):
+    scene.camera = cam
+    cam.data.sensor_fit = "VERTICAL"
+    cam.data.lens_unit = "FOV"
+    cam.data.angle_y = math.radians(49.13)
+    cam.data.clip_start = 0.01
+    cam.data.clip_end = 100.0
+    r = scene.render
+    r.engine = "CYCLES"
+    r.resolution_x = r.resolution_y = SIZE
+    r.resolution_percentage = 100
+    r.film_transparent = True
+    r.threads_mode = "FIXED"
+    r.threads = 1
+    r.image_settings.file_format = "PNG"
+    r.image_settings.color_mode = "RGBA"
+    r.image_settings.color_depth = "8"
+    cy = scene.cycles
+    cy.device = "CPU"
+    cy.samples = 4
+    for name, value in (("use_denoising", False), ("max_bounces", 0), ("filter_width", 0.01),
+                        ("use_adaptive_sampling", False)):
+        if hasattr(cy, name):
+            setattr(cy, name, value)
+    if hasattr(r, "filter_size"):
+        r.filter_size = 0.01
+
+
+def blender_silhouette(scene, path, png):
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    w, h, ch, px = png.read(path)
+    return w, h, bytes(255 if px[i * ch + ch - 1] >= 128 else 0 for i in range(w * h))
+
+
+def make_asymmetric_object(context):
+    """Suzanne with a box on one side and a cone above the other, turned, moved and scaled."""
+    import bmesh
+    bm = bmesh.new()
+    bmesh.ops.create_monkey(bm, matrix=Matrix.Scale(0.3, 4))
+    bmesh.ops.create_cube(bm, size=0.16, matrix=Matrix.Translation((0.32, 0.05, 0.12)))
+    bmesh.ops.create_cone(bm, cap_ends=True, segments=12, radius1=0.08, radius2=0.0, depth=0.2,
+                          matrix=Matrix.Translation((-0.15, 0.1, 0.33)))
+    mesh = bpy.data.meshes.new("asymmetric")
+    bm.to_mesh(mesh)
+    bm.free()
+    o = bpy.data.objects.new("asymmetric", mesh)
+    context.scene.collection.objects.link(o)
+    o.location = (-0.4, 0.8, -0.3)
+    o.rotation_euler = (math.radians(-35), math.radians(20), math.radians(-70))
+    o.scale = (0.9, 0.9, 0.9)
+    context.view_layer.update()
+    return o
+
+
+def silhouette_iou(context, cam, target, target_id, az, el, name, art, c, convention, png,
+                   blender_view=None):
+    """IoU of the server's mask pass at (az, el) and Blender's render (at blender_view)."""
+    tag = "%s_az%+04d_el%+03d" % (name, az, el)
+    server_png = c.render(target_id, az, el, SIZE, "mask")
+    with open(os.path.join(art, "server_silhouette_%s.png" % tag), "wb") as f:
+        f.write(server_png)
+    w, h, _, sv = png.decode(server_png)
+    sv = bytes(255 if v >= 128 else 0 for v in sv)
+    place_camera(cam, target.matrix_world, convention, *(blender_view or (az, el)))
+    context.view_layer.update()
+    bw, bh, bv = blender_silhouette(context.scene,
+                                    os.path.join(art, "blender_render_%s.png" % tag), png)
+    png.write(os.path.join(art, "blender_silhouette_%s.png" % tag), bw, bh, 1, bv)
+    value = iou(sv, bv) if (w, h) == (bw, bh) else 0.0
+    return {"object": name, "azimuth": az, "elevation": el, "iou": round(value, 5),
+            "server_pixels": sum(1 for v in sv if v), "blender_pixels": sum(1 for v in bv if v)}
+
+
+def iou(a, b):
+    inter = sum(1 for x, y in zip(a, b) if x and y)
+    union = sum(1 for x, y in zip(a, b) if x or y)
+    return inter / union if union else 0.0
+
+
+def nearest(tree_points, queries):
+    tree = KDTree(len(tree_points))
+    for i, p in enumerate(tree_points):
+        tree.insert(p, i)
+    tree.balance()
+    return [tree.find(q)[2] for q in queries]
+
+
+def percentile(values, q):
+    if not values:
+        return 0.0
+    v = sorted(values)
+    return v[min(len(v) - 1, int(q * (len(v) - 1) + 0.5))]
+
+
+def main():
+    binary, model, art = script_args()
+    os.makedirs(art, exist_ok=True)
+    t0 = time.monotonic()
+    addon = install_addon(art)  # before test_client, which imports the repository's copy
+    sys.path.insert(0, HERE)
+    import test_client  # the server helper and the top-fifth inputs
+    test_client.BINARY, test_client.MODEL = binary, model
+    server = None
+    url = os.environ.get("VECSET_URL")
+    if not url:
+        server = test_client.Server()
+        url = server.url
+    try:
+        run(url, art, test_client, addon)
+    finally:
+        if server is not None:
+            server.stop()
+    FIGURES["seconds_total"] = round(time.monotonic() - t0, 1)
+    FIGURES["failures"] = FAILURES
+    with open(os.path.join(art, "addon_test.json"), "w") as f:
+        json.dump(FIGURES, f, indent=2)
+    print("[addon-test] %d failure(s); figures in %s" % (
+        len(FAILURES), os.path.join(art, "addon_test.json")), flush=True)
+    if FAILURES:
+        raise RuntimeError("test_addon: %d check(s) failed: %s" % (len(FAILURES), FAILURES))
+
+
+def run(url, art, test_client, addon):
+    from vecset_edit import convention, core, glb, png
+
+    context = bpy.context
+    scene = context.scene
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
+    bpy.ops.import_scene.gltf(filepath=DEMO, import_shading="SMOOTH")
+    obj = next(o for o in bpy.data.objects if o.type == "MESH")
+    obj.name = "snowman"
+    obj.location = (0.6, -0.35, 0.2)
+    obj.rotation_mode = "XYZ"  # the glTF importer leaves quaternions
+    obj.rotation_euler = (math.radians(25), math.radians(-10), math.radians(40))
+    obj.scale = (1.3, 1.3, 1.3)
+    context.view_layer.update()
+    context.view_layer.objects.active = obj
+    obj.select_set(True)
+    M = obj.matrix_world.copy()
+    off_diagonal = max(abs(M[r][k]) for r in range(3) for k in range(3) if r != k)
+    check(off_diagonal > 0.3 and abs(M.to_scale()[0] - 1.3) < 1e-6 and M.translation.length > 0.5,
+          "the demo is moved, turned and scaled: %s" % [list(map(lambda x: round(x, 3), row))
+                                                        for row in M])
+    src_vertices = [v.co.copy() for v in obj.data.vertices]
+
+    s = scene.vecset
+    s.server_url = url
+    s.render_size = SIZE
+    s.seed = 7
+    c = core.make_client(s)
+    check(bpy.ops.vecset.check_server() == {"FINISHED"}, "Check server: " + s.server_info)
+
+    # The Capture view operator with the scene camera (no viewport under -b).
+    cam = bpy.data.objects.new("check camera", bpy.data.cameras.new("check camera"))
+    scene.collection.objects.link(cam)
+    setup_render(scene, cam)
+    place_camera(cam, M, convention, -60.0, 20.0)
+    context.view_layer.update()
+    s.use_camera = True
+    check(bpy.ops.vecset.capture_view() == {"FINISHED"}, "Capture view operator (scene camera)")
+    check(abs(s.azimuth + 60.0) < 1e-3 and abs(s.elevation - 20.0) < 1e-3,
+          "camera view -> azimuth %.4f, elevation %.4f (expected -60, 20)" % (
+              s.azimuth, s.elevation))
+    s.use_camera = False
+
+    # The capture function with a world direction: the edit's view (30, 15) of the object.
+    direction = Vector(convention.world_view_from_angles(matrix_rows(M), *EDIT_VIEW))
+    info = core.capture_view(context, obj, direction=direction)
+    FIGURES["capture"] = {"direction_world": list(direction), "azimuth": info["azimuth"],
+                          "elevation": info["elevation"]}
+    check(abs(info["azimuth"] - EDIT_VIEW[0]) < 1e-3 and
+          abs(info["elevation"] - EDIT_VIEW[1]) < 1e-3,
+          "world direction %s -> azimuth %.4f, elevation %.4f (expected %s)" % (
+              tuple(round(x, 4) for x in direction), info["azimuth"], info["elevation"],
+              EDIT_VIEW))
+    check(info["warning"] == "", "no framing warning for the demo (%r)" % info["warning"])
+    check(s.view_image is not None and tuple(s.view_image.size) == (SIZE, SIZE),
+          "the view image %s" % (tuple(s.view_image.size) if s.view_image else None,))
+    mw, mh, mgrey = core.image_bytes(s.mask_image, 1)
+    check((mw, mh) == (SIZE, SIZE) and max(mgrey) == 0, "a black mask of the view's size")
+    check(info["export"].endswith(".glb"), "exported as glTF binary: " + info["export"])
+    exported = glb.read(info["export"])[0].vertices
+    demo = glb.read(DEMO)[0].vertices
+    lo_e, hi_e = glb.bounds(exported)
+    lo_d, hi_d = glb.bounds(demo)
+    err = max(abs(a - b) for a, b in zip(lo_e + hi_e, lo_d + hi_d))
+    check(len(exported) == len(demo) and err < 1e-5,
+          "the export is in the object's own glTF frame (%d vertices, bounds error %.2g)" % (
+              len(exported), err))
+    colour_of = {tuple(round(x, 5) for x in v): c
+                 for v, c in zip(demo, glb.read(DEMO)[0].colors)}
+    exported_mesh = glb.read(info["export"])[0]
+    colour_err = max(max(abs(a - b) for a, b in zip(c, colour_of[tuple(round(x, 5) for x in v)]))
+                     for v, c in zip(exported_mesh.vertices, exported_mesh.colors))
+    check(colour_err < 0.01, "the export keeps the vertex colours (max error %.3g)" % colour_err)
+    moved = max(abs(obj.matrix_world[r][k] - M[r][k]) for r in range(4) for k in range(4))
+    check(moved == 0.0 and obj.select_get(),
+          "the object is untouched and still selected")
+    mesh_id = s.mesh_id
+
+    # The view convention: the server's silhouette against Blender's render of the same view,
+    # for the demo (round about its axis: elevation, roll and framing) and for an asymmetric
+    # object (azimuth too), with a mirrored azimuth as a control that must not match.
+    asym = make_asymmetric_object(context)
+    asym_path = core.export_object(context, asym, os.path.join(art, "asymmetric"))
+    asym_id = c.upload(asym_path)["id"]
+    views = []
+    for target, target_id, name in ((obj, mesh_id, "demo"), (asym, asym_id, "asymmetric")):
+        for o in (obj, asym):
+            o.hide_render = o is not target
+        for az, el in IOU_VIEWS:
+            v = silhouette_iou(context, cam, target, target_id, az, el, name, art, c, convention,
+                               png)
+            views.append(v)
+            check(v["iou"] >= IOU_MIN, "%s: silhouette IoU %.4f at azimuth %g, elevation %g" % (
+                name, v["iou"], az, el))
+    control = silhouette_iou(context, cam, asym, asym_id, 30.0, 15.0, "control", art, c,
+                             convention, png, blender_view=(-30.0, 15.0))
+    check(control["iou"] < 0.9, "control: the asymmetric object at azimuth -30 against the "
+                                "server's +30 gives IoU %.4f (< 0.9)" % control["iou"])
+    obj.hide_render = False
+    bpy.data.objects.remove(asym)
+    iou_doc = {"views": views, "min_iou": min(v["iou"] for v in views), "threshold": IOU_MIN,
+               "control_mirrored_azimuth": control, "engine": scene.render.engine,
+               "samples": scene.cycles.samples, "demo_matrix_world": matrix_rows(M),
+               "fov_deg": 49.13, "distance": convention.DISTANCE, "size": SIZE,
+               "blender": bpy.app.version_string}
+    with open(os.path.join(art, "iou.json"), "w") as f:
+        json.dump(iou_doc, f, indent=2)
+    FIGURES["iou"] = iou_doc
+    bpy.data.objects.remove(cam)
+
+    # Inputs: the mask over the top fifth of the view's silhouette, the view painted white there.
+    mask_png, edited_png = test_client.top_fifth_inputs(c, mesh_id, *EDIT_VIEW, size=SIZE)
+    mask_path = os.path.join(art, "mask.png")
+    edited_path = os.path.join(art, "edited_view.png")
+    for path, data in ((mask_path, mask_png), (edited_path, edited_png)):
+        with open(path, "wb") as f:
+            f.write(data)
+    core.use_mask_file(context, mask_path)
+    core.use_edited_file(context, edited_path)
+
+    # The background path: submit, follow in the thread, cancel (timers do not fire under -b:
+    # the poll is called here).
+    job = core.start_edit(context)
+    check(core.running() is not None and job["state"] in ("queued", "running"),
+          "Run in the background: job %s %s" % (job["id"], job["state"]))
+    start = time.monotonic()
+    while core.running() is not None and core.running().job.get("state") != "running":
+        core._poll()
+        time.sleep(0.1)
+        if time.monotonic() - start > 120:
+            break
+    check(bpy.ops.vecset.cancel() == {"FINISHED"}, "Cancel operator")
+    while core.running() is not None and time.monotonic() - start < 300:
+        core._poll()
+        time.sleep(0.1)
+    check(core.running() is None and s.job_state in ("cancelled", "done"),
+          "the background job ended: %s (%s)" % (s.job_state, s.job_text))
+    bpy.app.timers.is_registered(core._poll) and bpy.app.timers.unregister(core._poll)
+    check(obj.name in bpy.data.objects and not obj.hide_get(),
+          "a cancelled job leaves the original as it was")
+
+    # The whole edit, waited for.
+    progress = []
+    start = time.monotonic()
+    new = core.run_edit(context, timeout=1200, on_progress=progress.append)
+    seconds = time.monotonic() - start
+    FIGURES["edit"] = {"seconds": round(seconds, 1), "progress_updates": len(progress),
+                       "job": s.job_id, "report": s.report_text.split("\n")}
+    print("[addon-test] edit in %.1f s, %d progress updates; %s" % (
+        seconds, len(progress), s.report_text.replace("\n", "; ")), flush=True)
+    check(new is not None and new.name in bpy.data.objects and new is not obj,
+          "a new object: %s" % (new.name if new else None))
+    check(len([j for j in progress if j.get("state") == "running"]) > 3,
+          "progress seen (%d updates)" % len(progress))
+    diff = max(abs(new.matrix_world[r][k] - M[r][k]) for r in range(4) for k in range(4))
+    check(diff < 1e-5, "the new object is at the original's matrix_world (max diff %.2g)" % diff)
+    check(obj.name in bpy.data.objects and obj.hide_get() and obj.hide_render,
+          "the original is hidden, not deleted")
+    check(not new.hide_get(), "the result is visible")
+    has_colour = (len(getattr(new.data, "color_attributes", [])) > 0 or
+                  len(getattr(new.data, "vertex_colors", [])) > 0)
+    check(has_colour and any(m is not None for m in new.data.materials),
+          "the result has vertex colours and a material (%s)" % [
+              m.name for m in new.data.materials if m])
+    check("Tokens" in s.report_text and "Seconds" in s.report_text, "report figures in the panel")
+    check(core.REPORT_TEXT in bpy.data.texts, "the report is kept as a text block")
+
+    # Geometry in the object frame (Blender +Z is glTF's +Y, the height).
+    out_vertices = [v.co.copy() for v in new.data.vertices]
+    zs = [v.z for v in src_vertices]
+    zmin, zmax = min(zs), max(zs)
+    height = zmax - zmin
+    cut = zmax - height / 5.0
+    margin = 0.1 * height
+    top_src = [v for v in src_vertices if v.z > cut]
+    low_src = [v for v in src_vertices if v.z < cut - margin]
+    low_out = [v for v in out_vertices if v.z < cut - margin]
+    d_top = nearest(out_vertices, top_src)  # source's top -> result
+    d_low_out = nearest(src_vertices, low_out)  # result's lower part -> source
+    d_low_src = nearest(out_vertices, low_src)  # source's lower part -> result
+    changed = sum(1 for d in d_top if d > 0.01) / max(1, len(d_top))
+    geo = {"height": height, "cut_z": cut, "margin": margin,
+           "top_source_vertices": len(top_src),
+           "top_changed_fraction_over_0.01": round(changed, 4),
+           "top_mean_distance": round(sum(d_top) / max(1, len(d_top)), 5),
+           "low_result_to_source_p99": round(percentile(d_low_out, 0.99), 6),
+           "low_result_to_source_max": round(max(d_low_out or [0.0]), 6),
+           "low_source_to_result_p99": round(percentile(d_low_src, 0.99), 6),
+           "low_source_to_result_max": round(max(d_low_src or [0.0]), 6),
+           "result_vertices": len(out_vertices), "source_vertices": len(src_vertices),
+           "result_top_z": max(v.z for v in out_vertices), "source_top_z": zmax}
+    FIGURES["geometry"] = geo
+    print("[addon-test] geometry: %s" % json.dumps(geo), flush=True)
+    check(changed > 0.3, "inside the masked region the mesh changed (%.0f%% of the source's top "
+                         "vertices are over 0.01 from the result)" % (100 * changed))
+    check(geo["low_result_to_source_p99"] < 1e-4 and geo["low_result_to_source_max"] < 0.02,
+          "outside, the result's vertices lie on the source's (p99 %.2g, max %.2g)" % (
+              geo["low_result_to_source_p99"], geo["low_result_to_source_max"]))
+    check(geo["low_source_to_result_p99"] < 1e-4 and geo["low_source_to_result_max"] < 0.02,
+          "outside, the source's vertices are all kept (p99 %.2g, max %.2g)" % (
+              geo["low_source_to_result_p99"], geo["low_source_to_result_max"]))
+    out_path = os.path.join(art, "scene.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=out_path, check_existing=False)
+    print("[addon-test] scene saved to " + out_path, flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,499 @@
+// Headless-browser test of the web editor against a running `vecset serve`:
+// load the snowman demo, render the front view, paint a mask over the top of the object and
+// paint that area white in the edited view, run the edit, wait for it, and check the 3-D view,
+// the result download, the report and the console.
+// Usage: node tests/browser/editor_test.mjs <server-url> <artefact-dir>
+// (tests/browser/run.sh starts the server and runs this.) CHROMIUM: the browser's path.
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+import { fileURLToPath } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const require = createRequire(path.join(here, '..', '..', 'web', 'package.json'));
+const puppeteer = require('puppeteer-core');
+
+const [url, artefacts] = process.argv.slice(2);
+if (!url || !artefacts) {
+  console.error('usage: node tests/browser/editor_test.mjs <server-url> <artefact-dir>');
+  process.exit(2);
+}
+fs.mkdirSync(artefacts, { recursive: true });
+
+const JOB_TIMEOUT_MS = 10 * 60 * 1000;
+const STEP_TIMEOUT_MS = 60 * 1000;
+const t0 = Date.now();
+const timings = [];
+const failures = [];
+const consoleErrors = [];
+const logLines = [];
+
+function log(msg) {
+  const line = `[browser ${((Date.now() - t0) / 1000).toFixed(1).padStart(6)} s] ${msg}`;
+  console.log(line);
+  logLines.push(line);
+}
+
+async function step(name, fn) {
+  const start = Date.now();
+  log(`${name} ...`);
+  try {
+    const out = await fn();
+    const s = (Date.now() - start) / 1000;
+    timings.push({ name, seconds: s, ok: true });
+    log(`${name}: ok (${s.toFixed(1)} s)`);
+    return out;
+  } catch (e) {
+    const s = (Date.now() - start) / 1000;
+    timings.push({ name, seconds: s, ok: false });
+    failures.push(`${name}: ${e.message}`);
+    log(`${name}: FAILED (${s.toFixed(1)} s): ${e.message}`);
+    throw e;
+  }
+}
+
+function check(cond, message) {
+  if (!cond) throw new Error(message);
+}
+
+// Share of the 3-D view's pixels that differ from its background (the top-left pixel), read
+// from the WebGL canvas (preserveDrawingBuffer) after two animation frames.
+async function viewportCoverage(page) {
+  return page.evaluate(
+    () =>
+      new Promise((resolve) => {
+        requestAnimationFrame(() =>
+          requestAnimationFrame(() => {
+            const c = document.querySelector('#viewport canvas');
+            const tmp = document.createElement('canvas');
+            tmp.width = c.width;
+            tmp.height = c.height;
+            const ctx = tmp.getContext('2d', { willReadFrequently: true });
+            ctx.drawImage(c, 0, 0);
+            const d = ctx.getImageData(0, 0, tmp.width, tmp.height).data;
+            const bg = [d[0], d[1], d[2]];
+            let n = 0;
+            for (let i = 0; i < d.length; i += 4) {
+              if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 24)
+                n += 1;
+            }
+            resolve({ share: n / (tmp.width * tmp.height), width: tmp.width, height: tmp.height });
+          }),
+        );
+      }),
+  );
+}
+
+// The object's top in the picture on `selector` (non-white pixels), in canvas pixels.
+async function objectTop(page, selector) {
+  return page.$eval(selector, (c) => {
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const ink = (x, y) => {
+      const i = 4 * (y * c.width + x);
+      return 765 - d[i] - d[i + 1] - d[i + 2] > 60;
+    };
+    let top = -1;
+    for (let y = 0; y < c.height && top < 0; y += 1) {
+      for (let x = 0; x < c.width; x += 1) {
+        if (ink(x, y)) {
+          top = y;
+          break;
+        }
+      }
+    }
+    if (top < 0) return null;
+    let x0 = c.width;
+    let x1 = -1;
+    for (let y = top; y < Math.min(c.height, top + 24); y += 1) {
+      for (let x = 0; x < c.width; x += 1) {
+        if (ink(x, y)) {
+          x0 = Math.min(x0, x);
+          x1 = Math.max(x1, x);
+        }
+      }
+    }
+    return { top, x0, x1, width: c.width, height: c.height };
+  });
+}
+
+// A zigzag stroke with the mouse over the box (canvas pixels) on the canvas `selector`.
+async function paintBox(page, selector, box) {
+  const rect = await page.$eval(selector, (c) => {
+    const r = c.getBoundingClientRect();
+    return { left: r.left, top: r.top, width: r.width, height: r.height, cw: c.width, ch: c.height };
+  });
+  const toClient = (x, y) => [rect.left + (x * rect.width) / rect.cw, rect.top + (y * rect.height) / rect.ch];
+  const rows = [];
+  for (let y = box.y0; y <= box.y1; y += 8) rows.push(y);
+  await page.mouse.move(...toClient(box.x0, rows[0]));
+  await page.mouse.down();
+  rows.forEach((y, k) => {
+    rows[k] =
+      k % 2 === 0
+        ? [
+            [box.x0, y],
+            [box.x1, y],
+          ]
+        : [
+            [box.x1, y],
+            [box.x0, y],
+          ];
+  });
+  for (const [[xa, ya], [xb, yb]] of rows) {
+    for (let s = 0; s <= 8; s += 1) {
+      const x = xa + ((xb - xa) * s) / 8;
+      const y = ya + ((yb - ya) * s) / 8;
+      await page.mouse.move(...toClient(x, y));
+    }
+  }
+  await page.mouse.up();
+}
+
+async function text(page, selector) {
+  return page.$eval(selector, (e) => e.textContent.trim());
+}
+
+async function shot(page, name, element) {
+  const file = path.join(artefacts, name);
+  if (element) {
+    const handle = await page.$(element);
+    await handle.screenshot({ path: file });
+  } else {
+    await page.screenshot({ path: file });
+  }
+  log(`saved ${file}`);
+}
+
+async function main() {
+  const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
+  const browser = await step('start chromium', () =>
+    puppeteer.launch({
+      executablePath,
+      headless: true,
+      args: [
+        '--no-sandbox',
+        '--use-angle=swiftshader',
+        '--enable-unsafe-swiftshader',
+        '--ignore-gpu-blocklist',
+        '--window-size=1440,960',
+      ],
+    }),
+  );
+  const browserPid = browser.process() ? browser.process().pid : null;
+  try {
+    const origin = new URL(url).origin;
+    await browser
+      .defaultBrowserContext()
+      .overridePermissions(origin, ['clipboard-read', 'clipboard-write', 'clipboard-sanitized-write']);
+    const page = await browser.newPage();
+    await page.setViewport({ width: 1440, height: 960 });
+    page.on('console', (m) => {
+      const line = `console.${m.type()}: ${m.text()}`;
+      logLines.push(line);
+      if (m.type() === 'error') {
+        const loc = m.location();
+        consoleErrors.push(`${m.text()}${loc && loc.url ? ` (${loc.url})` : ''}`);
+        log(line);
+      }
+    });
+    page.on('pageerror', (e) => {
+      consoleErrors.push(`page error: ${e.message}`);
+      log(`page error: ${e.message}`);
+    });
+    page.on('response', (r) => {
+      if (r.status() >= 400) logLines.push(`HTTP ${r.status()} ${r.request().method()} ${r.url()}`);
+    });
+
+    await step('open the page', async () => {
+      await page.goto(url, { waitUntil: 'load', timeout: STEP_TIMEOUT_MS });
+      await page.waitForSelector('body[data-ready="1"]', { timeout: STEP_TIMEOUT_MS });
+      const options = await page.$$eval('#demo-select option', (os) => os.map((o) => o.textContent));
+      check(
+        options.length > 0 && options.some((o) => /snowman/i.test(o)),
+        `no snowman among the demos: ${options.join(', ')}`,
+      );
+    });
+
+    await step('load the snowman demo', async () => {
+      const value = await page.$$eval(
+        '#demo-select option',
+        (os) => (os.find((o) => /snowman/i.test(o.textContent)) || os[0]).value,
+      );
+      await page.select('#demo-select', value);
+      await page.click('#load-demo');
+      await page.waitForFunction(
+        () =>
+          document.querySelector('#viewport-empty').hidden && !document.querySelector('#load-demo').disabled,
+        { timeout: STEP_TIMEOUT_MS },
+      );
+      const info = await text(page, '#mesh-info');
+      check(/snowman/i.test(info), `mesh info: "${info}"`);
+      const cov = await viewportCoverage(page);
+      log(`3-D view: ${(cov.share * 100).toFixed(1)} % of ${cov.width}x${cov.height} pixels are the object`);
+      check(cov.share > 0.005, `the 3-D view looks blank (${(cov.share * 100).toFixed(2)} % non-background)`);
+      await shot(page, 'loaded.png');
+    });
+
+    await step('render the view at azimuth 0, elevation 0', async () => {
+      for (const [id, v] of [
+        ['#azimuth', '0'],
+        ['#elevation', '0'],
+      ]) {
+        await page.$eval(
+          id,
+          (e, val) => {
+            e.value = val;
+            e.dispatchEvent(new Event('change', { bubbles: true }));
+          },
+          v,
+        );
+      }
+      await page.click('#render-view');
+      await page.waitForFunction(
+        () =>
+          /azimuth 0°, elevation 0°/.test(document.querySelector('#view-label').textContent) &&
+          !document.querySelector('#render-view').disabled,
+        { timeout: STEP_TIMEOUT_MS },
+      );
+      const error = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
+      check(!error, `error shown: ${error}`);
+    });
+
+    const area = await step('paint the mask over the top of the object', async () => {
+      const top = await objectTop(page, '#mask-canvas');
+      check(top, 'the rendered view shows no object');
+      log(`object top at y=${top.top}, x ${top.x0}..${top.x1} in a ${top.width}x${top.height} picture`);
+      const box = { x0: top.x0 - 6, x1: top.x1 + 6, y0: Math.max(2, top.top - 6), y1: top.top + 28 };
+      await page.$eval('#brush-size', (e) => {
+        e.value = '20';
+        e.dispatchEvent(new Event('input', { bubbles: true }));
+      });
+      await page.click('#tool-brush');
+      await paintBox(page, '#mask-canvas', box);
+      const coverage = parseFloat(await text(page, '#mask-coverage'));
+      log(`mask coverage ${coverage} %`);
+      check(coverage > 0, `mask coverage is ${coverage} % after painting`);
+      return box;
+    });
+
+    await step('paint the edited view white over the same area', async () => {
+      await page.click('#color-white');
+      await page.$eval('#edited-size', (e) => {
+        e.value = '20';
+        e.dispatchEvent(new Event('input', { bubbles: true }));
+      });
+      await paintBox(page, '#edited-canvas', area);
+      const cx = Math.round((area.x0 + area.x1) / 2);
+      const cy = Math.round((area.y0 + area.y1) / 2);
+      const px = await page.$eval(
+        '#edited-canvas',
+        (c, x, y) => [...c.getContext('2d').getImageData(x, y, 1, 1).data],
+        cx,
+        cy,
+      );
+      check(
+        px[0] > 245 && px[1] > 245 && px[2] > 245,
+        `the edited view at (${cx}, ${cy}) is not white: ${px}`,
+      );
+      await shot(page, 'masked.png', '#step-mask');
+      await shot(page, 'edited.png', '#step-edited');
+    });
+
+    const jobId = await step('run the edit until it is done', async () => {
+      await page.click('#run');
+      await page.waitForFunction(
+        () =>
+          ['queued', 'running', 'done', 'failed', 'cancelled'].includes(
+            document.querySelector('#state').textContent.trim(),
+          ) || !document.querySelector('#message').hidden,
+        { timeout: STEP_TIMEOUT_MS },
+      );
+      const shown = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
+      check(!shown, `error shown: ${shown}`);
+      const deadline = Date.now() + JOB_TIMEOUT_MS;
+      let lastReport = 0;
+      let state = '';
+      let runningShot = false;
+      for (;;) {
+        state = await text(page, '#state');
+        if (['done', 'failed', 'cancelled'].includes(state)) break;
+        if (!runningShot && state === 'running' && (await text(page, '#step-count'))) {
+          runningShot = true;
+          await shot(page, 'running.png', '#step-run');
+        }
+        if (Date.now() > deadline)
+          throw new Error(`the job is still ${state} after ${JOB_TIMEOUT_MS / 60000} min`);
+        if (Date.now() - lastReport > 15000) {
+          lastReport = Date.now();
+          const [stage, steps, eta, progress] = await page.evaluate(() => [
+            document.querySelector('#stage').textContent,
+            document.querySelector('#step-count').textContent,
+            document.querySelector('#eta').textContent,
+            document.querySelector('#progress').value,
+          ]);
+          log(
+            `job ${state}: stage ${stage} ${steps} ETA ${eta} progress ${(Number(progress) * 100).toFixed(0)} %`,
+          );
+        }
+        await new Promise((r) => setTimeout(r, 1000));
+      }
+      if (state !== 'done') {
+        const err = await page.$eval('#job-error', (e) => e.textContent.trim());
+        throw new Error(`the job ended ${state}: ${err}`);
+      }
+      await page.waitForSelector('#results[data-loaded]', { timeout: STEP_TIMEOUT_MS });
+      return page.$eval('#results', (e) => e.dataset.loaded);
+    });
+
+    await step('check the result in the 3-D view', async () => {
+      const shown = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
+      check(!shown, `error shown: ${shown}`);
+      const cov = await viewportCoverage(page);
+      log(`3-D view after the edit: ${(cov.share * 100).toFixed(1)} % object`);
+      check(cov.share > 0.005, `the 3-D view looks blank after the edit (${(cov.share * 100).toFixed(2)} %)`);
+      await shot(page, 'done.png');
+    });
+
+    await step('compare side by side and by distance', async () => {
+      await page.click('#mode-split');
+      const cov = await viewportCoverage(page);
+      check(cov.share > 0.005, 'the side-by-side view looks blank');
+      await shot(page, 'compare.png');
+      await page.click('#distance-colors');
+      await page.waitForSelector('#legend:not([hidden])', { timeout: STEP_TIMEOUT_MS });
+      const legend = await text(page, '#legend');
+      log(`legend: ${legend.replace(/\s+/g, ' ')}`);
+      await shot(page, 'distance.png');
+      await page.click('#mode-result');
+    });
+
+    await step('download result.glb', async () => {
+      const href = await page.$eval('#download-result', (a) => a.href);
+      check(href && href.includes(`/api/v1/jobs/${jobId}/files/result.glb`), `download link: ${href}`);
+      const head = await page.evaluate(async (u) => {
+        const r = await fetch(u);
+        const b = new Uint8Array(await r.arrayBuffer());
+        return {
+          status: r.status,
+          type: r.headers.get('content-type'),
+          bytes: b.length,
+          magic: String.fromCharCode(...b.slice(0, 4)),
+        };
+      }, href);
+      log(`result.glb: HTTP ${head.status}, ${head.type}, ${head.bytes} bytes, starts with "${head.magic}"`);
+      check(
+        head.status === 200 && head.magic === 'glTF',
+        `result.glb does not start with glTF: ${JSON.stringify(head)}`,
+      );
+    });
+
+    await step('the uploaded mask and edited view', async () => {
+      const inputs = await page.evaluate(async (id) => {
+        const job = await (await fetch(`/api/v1/jobs/${id}`)).json();
+        const out = {};
+        for (const name of ['mask', 'edited_view']) {
+          const asset = job.request.inputs[name];
+          const info = await (await fetch(`/api/v1/assets/${asset}/info`)).json();
+          const bitmap = await createImageBitmap(await (await fetch(`/api/v1/assets/${asset}`)).blob());
+          const c = document.createElement('canvas');
+          c.width = bitmap.width;
+          c.height = bitmap.height;
+          const ctx = c.getContext('2d', { willReadFrequently: true });
+          ctx.drawImage(bitmap, 0, 0);
+          const d = ctx.getImageData(0, 0, c.width, c.height).data;
+          let white = 0;
+          let other = 0;
+          for (let i = 0; i < d.length; i += 4) {
+            const bw = d[i] === d[i + 1] && d[i + 1] === d[i + 2] && (d[i] === 0 || d[i] === 255);
+            if (!bw) other += 1;
+            else if (d[i] === 255) white += 1;
+          }
+          out[name] = { format: info.format, width: bitmap.width, height: bitmap.height, white, other };
+        }
+        return out;
+      }, jobId);
+      const m = inputs.mask;
+      log(
+        `mask: ${m.format} ${m.width}x${m.height}, ${m.white} white pixels, ${m.other} neither black nor white`,
+      );
+      check(m.format === 'png' && m.width === 512 && m.height === 512, `mask: ${JSON.stringify(m)}`);
+      check(
+        m.other === 0 && m.white > 0,
+        `the mask is not black/white with white pixels: ${JSON.stringify(m)}`,
+      );
+      const e = inputs.edited_view;
+      log(`edited view: ${e.format} ${e.width}x${e.height}`);
+      check(e.width === 512 && e.height === 512, `edited view: ${JSON.stringify(e)}`);
+    });
+
+    await step('report, diagnostics, history and command', async () => {
+      const rows = await page.$$eval('#report-table tr', (trs) => trs.map((tr) => tr.textContent.trim()));
+      log(`report table: ${rows.length} rows (${rows.slice(0, 6).join(' | ')} ...)`);
+      check(rows.length > 1, 'the report table is empty');
+      const images = await page.$$eval('#diagnostics img', (imgs) =>
+        imgs.map((i) => ({ src: i.src, ok: i.complete && i.naturalWidth > 0 })),
+      );
+      log(
+        `diagnostics images: ${images.map((i) => `${i.src.split('/').pop()} ${i.ok ? 'ok' : 'not loaded'}`).join(', ') || 'none'}`,
+      );
+      check(
+        images.every((i) => i.ok),
+        'a diagnostics image did not load',
+      );
+      const ids = await page.$$eval('#history li', (lis) => lis.map((li) => li.dataset.id));
+      check(ids.includes(jobId), `the history does not list job ${jobId}: ${ids}`);
+      const command = await text(page, '#command');
+      check(command.length > 0, 'no command line shown');
+      await page.click('#copy-command');
+      await page.waitForFunction(() => document.querySelector('#copy-status').textContent !== '', {
+        timeout: 5000,
+      });
+      const copied = await text(page, '#copy-status');
+      log(`copy command: ${copied}; command: ${command.slice(0, 160)}${command.length > 160 ? '...' : ''}`);
+      await page.evaluate(() => document.querySelector('#step-run').scrollIntoView());
+      await shot(page, 'report.png');
+    });
+
+    await step('console', async () => {
+      check(
+        consoleErrors.length === 0,
+        `${consoleErrors.length} console error(s): ${consoleErrors.join(' | ')}`,
+      );
+    });
+  } finally {
+    await browser.close().catch(() => {
+      if (browserPid) {
+        try {
+          process.kill(browserPid, 'SIGKILL');
+        } catch {
+          // already gone
+        }
+      }
+    });
+  }
+}
+
+let ok = true;
+try {
+  await main();
+} catch (e) {
+  ok = false;
+  if (!failures.length) failures.push(e.message);
+}
+if (consoleErrors.length && !failures.some((f) => f.startsWith('console'))) {
+  ok = false;
+  failures.push(`console errors: ${consoleErrors.join(' | ')}`);
+}
+fs.writeFileSync(path.join(artefacts, 'browser.log'), `${logLines.join('\n')}\n`);
+console.log('');
+console.log('[browser] timings:');
+for (const t of timings)
+  console.log(`  ${t.ok ? 'ok  ' : 'FAIL'} ${t.seconds.toFixed(1).padStart(7)} s  ${t.name}`);
+console.log(`  total ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+if (ok) {
+  console.log(`[browser] PASS (screenshots and log in ${artefacts})`);
+  process.exit(0);
+}
+console.log(`[browser] FAIL: ${failures.join('; ')}`);
+console.log(`[browser] screenshots and log in ${artefacts}`);
+process.exit(1);
