@@ -7,26 +7,15 @@
 # Needs: bash scripts/setup-blender.sh (Debian's blender and python3-numpy).
 set -euo pipefail
 
-if [ $# -ne 3 ]; then
-  echo "usage: bash tests/blender/run_blender_test.sh <vecset-binary> <model-dir> <artefact-dir>" >&2
-  exit 2
-fi
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
-BIN=$(realpath "$1")
-MODEL=$(realpath "$2")
-mkdir -p "$3"
-ART=$(cd "$3" && pwd)
-
-fail() { echo "[blender] FAIL: $*" >&2; exit 1; }
-[ -x "$BIN" ] || fail "$BIN is not an executable"
-[ -d "$MODEL" ] || fail "$MODEL is not a folder"
+TAG=blender
+# shellcheck source=../lib/serve_fixture.sh
+source "$REPO/tests/lib/serve_fixture.sh"
+fixture_args "bash tests/blender/run_blender_test.sh" "$@"
 BLENDER=${BLENDER:-blender}
 command -v "$BLENDER" >/dev/null 2>&1 || fail "$BLENDER is missing (bash scripts/setup-blender.sh)"
 command -v python3 >/dev/null 2>&1 || fail "python3 is missing"
 
-TAG=blender
-# shellcheck source=../lib/serve_fixture.sh
-source "$REPO/tests/lib/serve_fixture.sh"
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/vecset-blender.XXXXXX")
 DATA="$TMP/data"
 SERVER_PID=""

@@ -6,19 +6,11 @@
 # Needs: bash scripts/setup-web.sh (chromium, node, web/node_modules).
 set -euo pipefail
 
-if [ $# -ne 3 ]; then
-  echo "usage: bash tests/browser/run.sh <vecset-binary> <model-dir> <artefact-dir>" >&2
-  exit 2
-fi
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
-BIN=$(realpath "$1")
-MODEL=$(realpath "$2")
-mkdir -p "$3"
-ART=$(cd "$3" && pwd)
-
-fail() { echo "[browser] FAIL: $*" >&2; exit 1; }
-[ -x "$BIN" ] || fail "$BIN is not an executable"
-[ -d "$MODEL" ] || fail "$MODEL is not a folder"
+TAG=browser
+# shellcheck source=../lib/serve_fixture.sh
+source "$REPO/tests/lib/serve_fixture.sh"
+fixture_args "bash tests/browser/run.sh" "$@"
 command -v node >/dev/null 2>&1 || fail "node is missing (bash scripts/setup-web.sh)"
 [ -d "$REPO/web/node_modules/puppeteer-core" ] || fail "web/node_modules is missing (bash scripts/setup-web.sh)"
 [ -d "$REPO/web/node_modules/three" ] || fail "web/node_modules/three is missing (bash scripts/setup-web.sh)"
@@ -26,9 +18,6 @@ CHROMIUM=${CHROMIUM:-/usr/bin/chromium}
 [ -x "$CHROMIUM" ] || fail "$CHROMIUM is missing (bash scripts/setup-web.sh)"
 export CHROMIUM
 
-TAG=browser
-# shellcheck source=../lib/serve_fixture.sh
-source "$REPO/tests/lib/serve_fixture.sh"
 DATA=$(mktemp -d "${TMPDIR:-/tmp}/vecset-browser.XXXXXX")
 SERVER_PID=""
 cleanup() {

@@ -1,10 +1,33 @@
 # Shared by the tests that drive a live `vecset serve` (tests/browser, tests/blender); sourced.
-# Needs: TAG (the log prefix), ART (the artefact folder), fail() (prints and exits).
+# Needs: TAG (the log prefix).
+#   fixture_args USAGE "$@"             <vecset-binary> <model-dir> <artefact-dir>: sets BIN, MODEL
+#                                       and ART (created) as absolute paths, or exits 2 with USAGE
+#   fail MESSAGE                        prints "[TAG] FAIL: MESSAGE" and exits 1
 #   stop_pid PID                        TERM, up to 10 s, then KILL; waits for it
 #   start_server BIN MODEL DATA [ARG..] `BIN --threads 1 serve` on a free port of 127.0.0.1 with the
 #                                       data folder DATA, its log in $ART/server.log; sets
 #                                       SERVER_PID, PORT and URL (no trailing slash) once
 #                                       /api/v1/health answers (at most 120 s)
+
+fail() {
+  echo "[$TAG] FAIL: $*" >&2
+  exit 1
+}
+
+fixture_args() {
+  local usage=$1
+  shift
+  if [ $# -ne 3 ]; then
+    echo "usage: $usage <vecset-binary> <model-dir> <artefact-dir>" >&2
+    exit 2
+  fi
+  BIN=$(realpath "$1")
+  MODEL=$(realpath "$2")
+  mkdir -p "$3"
+  ART=$(cd "$3" && pwd)
+  [ -x "$BIN" ] || fail "$BIN is not an executable"
+  [ -d "$MODEL" ] || fail "$MODEL is not a folder"
+}
 
 stop_pid() {
   local pid=$1
