@@ -49,13 +49,6 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
   sfs::rename(tmp, path);
 }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 }  // namespace
 
 AssetStore::AssetStore(std::string folder) : folder_(std::move(folder)) {

@@ -22,4 +22,7 @@ class HttpError : public Error {
 // The status of an error of the library: its code's.
 int status_of(ErrorCode code);
 
+// The whole file as bytes (empty when it cannot be read).
+std::string read_file(const std::string& path);
+
 }  // namespace vecset::serve

@@ -32,13 +32,6 @@ bool ended(const std::string& state) {
   return state == "done" || state == "failed" || state == "cancelled";
 }
 
-nlohmann::json read_json_file(const sfs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return nlohmann::json::parse(s.str());
-}
-
 // Files a job wrote (its outputs): everything in its folder but its own records and temporaries.
 std::vector<std::string> output_files(const std::string& folder) {
   std::vector<std::string> out;
@@ -110,8 +103,8 @@ JobQueue::JobQueue(std::string folder, int max_queue, JobRunner runner)
     job->id = id;
     job->folder = e.path().string();
     try {
-      job->request = read_json_file(e.path() / "job.json");
-      const auto st = read_json_file(e.path() / "state.json");
+      job->request = nlohmann::json::parse(read_file((e.path() / "job.json").string()));
+      const auto st = nlohmann::json::parse(read_file((e.path() / "state.json").string()));
       job->state = st.value("state", "failed");
       job->stage = st.value("stage", "");
       job->step = st.value("step", 0);

@@ -15,6 +15,13 @@
 namespace vecset::serve {
 namespace sfs = std::filesystem;
 
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 int status_of(ErrorCode code) {
   switch (code) {
     case ErrorCode::kUsage:
@@ -35,13 +42,6 @@ int status_of(ErrorCode code) {
 }
 
 namespace {
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 const char* content_type(const std::string& path) {
   const std::string ext = sfs::path(path).extension().string();
