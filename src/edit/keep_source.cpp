@@ -25,7 +25,8 @@ nlohmann::json KeepSourceOptions::to_json() const {
           {"margin", margin},
           {"mask_grow", mask_grow},
           {"max_gap", max_gap},
-          {"depth_band", depth_band}};
+          {"depth_band", depth_band},
+          {"keep_hidden", keep_hidden}};
 }
 
 void KeepSourceOptions::check() const {
@@ -136,8 +137,10 @@ ChangeRegion change_region(const Mesh& source_model, const Mesh& edited_model,
   for (size_t v = 0; v < appeared.size(); ++v) {
     const Vec3& p = edited_model.vertices[v];
     const int64_t i = voxel(p);
-    // Drift: in front of (or on) a source surface that I_E shows unchanged, it would be seen.
-    if (appeared[v] && i >= 0 && view.allowed(p) && !view.seen_unchanged_front(p, o.depth_band))
+    // Drift: in front of (or on) a source surface that I_E shows unchanged, it would be seen;
+    // in a hidden part of the source, it cannot have been asked for.
+    if (appeared[v] && i >= 0 && view.allowed(p) && !view.seen_unchanged_front(p, o.depth_band) &&
+        !(o.keep_hidden && view.is_hidden(p)))
       marks[i] = 1;
   }
   // Went away, as I_E shows: source vertices and face centres on I_E's background.
@@ -145,11 +148,14 @@ ChangeRegion change_region(const Mesh& source_model, const Mesh& edited_model,
     const int64_t i = voxel(p);
     if (i >= 0 && view.allowed(p) && view.seen_empty(p)) marks[i] = 1;
   };
-  // Seen and unchanged: the source's surface that I_E shows as I_S did is protected.
+  // Seen and unchanged: the source's surface that I_E shows as I_S did is protected, and so are
+  // its hidden parts.
   auto visit_source = [&](const Vec3& p) {
     went_away(p);
     const int64_t i = voxel(p);
-    if (i >= 0 && view.seen_unchanged_surface(p, o.depth_band)) protect[i] = 1;
+    if (i >= 0 && (view.seen_unchanged_surface(p, o.depth_band) ||
+                   (o.keep_hidden && view.allowed(p) && view.is_hidden(p))))
+      protect[i] = 1;
   };
   for (const auto& p : source_model.vertices) visit_source(p);
   for (const auto& t : source_model.faces)
@@ -165,7 +171,8 @@ ChangeRegion change_region(const Mesh& source_model, const Mesh& edited_model,
     const Vec3& p = roundtrip_model.vertices[v];
     const int64_t i = voxel(p);
     if (i < 0) continue;
-    if (view.seen_same && view.seen_same(p) && !view.seen_empty(p))
+    if ((view.seen_same && view.seen_same(p) && !view.seen_empty(p)) ||
+        (o.keep_hidden && view.is_hidden(p)))
       protect[i] = 1;
     else if (view.allowed(p))
       marks[i] = 1;

@@ -21,8 +21,10 @@
 //     shows the object there just as I_S did (then the decode broke it, and the source keeps it).
 // The marks grow by `margin` voxels; then the voxels of such broken points, and those of the
 // source's surface that I_E shows unchanged (visible, within depth_band of the visible depth), are
-// taken out again, so that the growth does not eat source parts next to the edit. The result is
-// smoothed into a field phi (trilinear, > 0 inside R).
+// taken out again, so that the growth does not eat source parts next to the edit. So are the
+// source's hidden parts (keep_hidden): behind the first solid that the mask's rays pass through,
+// what the view cannot show is not the edit's; the decode's changes there are its drift. The
+// result is smoothed into a field phi (trilinear, > 0 inside R).
 //
 // Inside R the decode is carved by what I_E shows: within the mask frustum, whatever projects onto
 // I_E's background would be visible in I_E and is not there; wherever I_E shows the source
@@ -52,6 +54,7 @@ struct KeepSourceOptions {
   float mask_grow = 0.03f;   // the 2-D mask grows by this fraction of the view's width
   float max_gap = 0.1f;      // model frame: cut loops farther apart than this are not zipped
   float depth_band = 0.04f;  // model frame: "on the visible surface" along the view ray
+  bool keep_hidden = true;   // the source keeps its parts hidden behind the first solid in view
   nlohmann::json to_json() const;
   void check() const;  // throws kUsage naming the field
 };
@@ -79,7 +82,12 @@ struct EditViewTests {
   // View depth of p minus the source's visible depth at its pixel (model frame; +inf where the
   // source is not seen there).
   std::function<float(const geometry::Vec3&)> depth_behind;
+  // p lies in a part of the source that the edit view cannot see: behind the first solid the
+  // ray of its pixel passes through, at a pixel where I_E shows the object (where I_E shows the
+  // background, everything along the ray went away).
+  std::function<bool(const geometry::Vec3&)> hidden;
   bool seen_empty(const geometry::Vec3& p) const { return silhouette && silhouette(p) < 0.f; }
+  bool is_hidden(const geometry::Vec3& p) const { return hidden && hidden(p); }
   // p lies in front of, or within `band` behind, a source surface that I_E shows unchanged.
   bool seen_unchanged_front(const geometry::Vec3& p, float band) const;
   // p lies within `band` of a source surface that I_E shows unchanged (the visible surface).

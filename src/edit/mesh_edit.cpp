@@ -52,6 +52,40 @@ geometry::Mesh with_grey(geometry::Mesh m) {
   return m;
 }
 
+// Along the ray of each pixel of the edit view that `where` marks: the view depths (user frame)
+// at which the ray leaves the first solid of `mesh` it crosses (its second surface) and enters
+// the next (its third surface), where the source's hidden part begins; +inf where the ray meets
+// fewer surfaces. Hits within `eps` of the previous one (an edge shared by two faces) count once.
+struct LayerDepths {
+  std::vector<float> exit, hidden;
+};
+LayerDepths layer_depths(const geometry::Mesh& mesh, const render::Camera& cam, const Image& where,
+                         float eps) {
+  const int W = cam.width, H = cam.height;
+  const float inf = std::numeric_limits<float>::infinity();
+  LayerDepths d{std::vector<float>(static_cast<size_t>(W) * H, inf),
+                std::vector<float>(static_cast<size_t>(W) * H, inf)};
+  const render::RayCaster caster(mesh);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (where.at(x, y, 0) <= 0.5f) continue;
+      const auto ray = cam.ray(x + 0.5f, y + 0.5f);
+      float t[3];
+      int found = 0;
+      float from = 0.f;
+      while (found < 3) {
+        const auto hit = caster.intersect(ray.origin, ray.dir, from);
+        if (!hit.hit()) break;
+        if (found == 0 || hit.t > t[found - 1] + eps) t[found++] = hit.t;
+        from = hit.t + eps;
+      }
+      const size_t i = static_cast<size_t>(y) * W + x;
+      if (found >= 2) d.exit[i] = cam.depth_along(ray, t[1]);
+      if (found >= 3) d.hidden[i] = cam.depth_along(ray, t[2]);
+    }
+  return d;
+}
+
 }  // namespace
 
 Image grow_mask(const Image& mask, int radius) {
@@ -396,6 +430,21 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
       const float d = depth_render.depth[static_cast<size_t>(y) * W + x];
       if (!std::isfinite(d)) return std::numeric_limits<float>::infinity();
       return (depth - d) * to_model.scale;
+    };
+    // The source's hidden parts: past the first solid that a masked ray crosses, where I_E shows
+    // the object (where it shows the background, everything along the ray went away).
+    Image masked_object = grown;
+    for (size_t i = 0; i < masked_object.data.size(); ++i)
+      if (foreground.data[i] <= 0.5f) masked_object.data[i] = 0.f;
+    const auto layers = layer_depths(job.mesh, cam, masked_object, 1e-4f / to_model.scale);
+    const float band_user = params.keep_source.depth_band / to_model.scale;
+    view.hidden = [&](const geometry::Vec3& p) {
+      int x, y;
+      float depth = 0;
+      if (!pixel(p, &x, &y, &depth)) return false;
+      const size_t i = static_cast<size_t>(y) * W + x;
+      const float h = layers.hidden[i];
+      return std::isfinite(h) && depth >= std::max(h - band_user, 0.5f * (layers.exit[i] + h));
     };
     const auto roundtrip = pipe.decode_to_mesh(enc.latents, options.extract).mesh;
     out.kept_source =

@@ -270,6 +270,54 @@ TEST(UnitKeepSource, ChangesOutsideTheMaskFrustumAreIgnored) {
   EXPECT_LT(front.phi(Vec3(5.f, 0.f, 0.f)), 0.f);     // outside the box
 }
 
+// Two balls on the view axis (the camera on +z): the front one grows, the back one, hidden
+// behind it, comes back from the decode moved sideways (drift). The hidden ball is the source's.
+geometry::FieldFn two_balls(float front_radius, float back_shift) {
+  return [=](const float* xyz, int64_t n, float* out) {
+    for (int64_t i = 0; i < n; ++i) {
+      const Vec3 p(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+      out[i] = std::max(front_radius - (p - Vec3(0, 0, 0.45f)).norm(),
+                        0.3f - (p - Vec3(back_shift, 0, -0.45f)).norm());
+    }
+  };
+}
+
+TEST(UnitKeepSource, HiddenPartsBehindTheFirstSolidAreKept) {
+  Mesh source = geometry::make_icosphere(4, 0.3f, Vec3(0, 0, 0.45f));
+  const Mesh back = geometry::make_icosphere(4, 0.3f, Vec3(0, 0, -0.45f));
+  const int front_vertices = static_cast<int>(source.vertices.size());
+  for (const auto& f : back.faces)
+    source.faces.emplace_back(f[0] + front_vertices, f[1] + front_vertices, f[2] + front_vertices);
+  source.vertices.insert(source.vertices.end(), back.vertices.begin(), back.vertices.end());
+  geometry::ExtractOptions e;
+  e.resolutions = {64};
+  const Mesh roundtrip = geometry::extract_mesh(two_balls(0.3f, 0.f), e).mesh;
+  const Mesh edited = geometry::extract_mesh(two_balls(0.38f, 0.06f), e).mesh;
+  EditViewTests view;
+  view.allowed = [](const Vec3& p) { return std::abs(p.x()) < 0.5f && std::abs(p.y()) < 0.5f; };
+  // What run_edit derives from the source's layers: the back ball's surface starts at z = -0.15.
+  view.hidden = [](const Vec3& p) { return p.z() < -0.11f; };
+  KeepSourceOptions o;
+  const auto kept = keep_source(source, edited, roundtrip, geometry::identity_transform(), view, o);
+  ASSERT_FALSE(kept.region_empty);
+  std::map<Key, int> in_kept;
+  for (const auto& v : kept.kept.vertices) ++in_kept[key(v)];
+  int back_kept = 0;
+  for (int v = front_vertices; v < static_cast<int>(source.vertices.size()); ++v)
+    back_kept += in_kept.count(key(source.vertices[v])) > 0;
+  EXPECT_EQ(back_kept, static_cast<int>(back.vertices.size()));  // all of it, bit for bit
+  int front_kept = 0;
+  for (int v = 0; v < front_vertices; ++v) front_kept += in_kept.count(key(source.vertices[v])) > 0;
+  EXPECT_LT(front_kept, front_vertices / 10);  // the grown front ball is the decode's
+
+  // Without the rule the decode's drift behind the front ball replaces part of the hidden one.
+  o.keep_hidden = false;
+  const auto region = change_region(source, edited, roundtrip, view, o);
+  int back_in_region = 0;
+  for (const auto& v : back.vertices) back_in_region += region.phi(v) > 0.f;
+  EXPECT_GT(back_in_region, 0);
+}
+
 TEST(UnitKeepSource, OptionsNameTheBadField) {
   KeepSourceOptions o;
   o.tau = -1;

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -37,6 +38,7 @@ using nlohmann::json;
 constexpr const char* kRunFormat = "vecset-bench-run/1";
 
 const std::vector<std::string> kMetrics = {"unedited_chamfer",
+                                           "unedited_surface_chamfer",
                                            "edited_chamfer_to_target",
                                            "selection_precision",
                                            "selection_recall",
@@ -53,6 +55,15 @@ double peak_rss_mb() {
 
 json number(double v) {
   return std::isfinite(v) ? json(v) : json(nullptr);
+}
+
+// The geometry scores of one result; the two directions of the surface Chamfer as details.
+void put_geometry(json& j, const CaseGeometryScore& s) {
+  j["unedited_chamfer"] = number(s.unedited.chamfer);
+  j["unedited_surface_chamfer"] = number(s.unedited_surface.chamfer);
+  j["edited_chamfer_to_target"] = number(s.edited.chamfer);
+  j["unedited_surface_directions"] = {{"source_to_result", number(s.unedited_surface.a_to_b)},
+                                      {"result_to_source", number(s.unedited_surface.b_to_a)}};
 }
 
 struct MethodResult {
@@ -327,8 +338,7 @@ int run_bench(const BenchRunOptions& o,
       const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
       VECSET_CHECK(!r.mesh.empty(), ErrorCode::kRuntime, "the result decoded to an empty surface");
       const auto s = score_toy_case(c, r.mesh, o.chamfer);
-      j["unedited_chamfer"] = number(s.unedited.chamfer);
-      j["edited_chamfer_to_target"] = number(s.edited.chamfer);
+      put_geometry(j, s);
       if (r.has_selection) {
         const auto relevant =
             tokens_inside(c.region_mesh, points_of(r.query_points), 1.f / toy::kModelScale);
@@ -358,6 +368,28 @@ int run_bench(const BenchRunOptions& o,
     if (progress) progress(++done, static_cast<long>(todo.size()), names[i] + " " + m);
   }
   return static_cast<int>(done);
+}
+
+int rescore_bench(const BenchRunOptions& o) {
+  check_run_folder(o);
+  const auto names = toy::list_toy_cases(o.cases_dir);
+  int scored = 0;
+  for (const auto& n : names) {
+    std::optional<toy::ToyCase> c;
+    for (const auto& m : o.methods) {
+      const auto path = pair_path(o, n, m, ".json");
+      const auto glb = pair_path(o, n, m, ".glb");
+      if (!fs::exists(path) || !fs::exists(glb)) continue;
+      json j = fs::read_json(path, "bench result");
+      if (j.contains("error")) continue;
+      if (!c) c = toy::read_toy_case(fs::join(o.cases_dir, n));
+      const auto s = score_toy_case(*c, io::read_mesh(glb, "bench result mesh"), o.chamfer);
+      put_geometry(j, s);
+      fs::write_json_atomic(path, j);
+      ++scored;
+    }
+  }
+  return scored;
 }
 
 json collect_bench(const BenchRunOptions& o) {

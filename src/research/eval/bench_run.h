@@ -62,6 +62,11 @@ struct BenchRunOptions {
 int run_bench(const BenchRunOptions& options,
               const std::function<void(long, long, const std::string&)>& progress = {});
 
+// Scores the geometry of every result already in the work folder again from its .glb (the
+// metrics of score_toy_case and the selection figures as they are), for results made by a build
+// with other metrics. Returns the number of results scored.
+int rescore_bench(const BenchRunOptions& options);
+
 // The summary of all results found in the work folder: "methods".<name>.<metric> means (and
 // <metric>_cases counts), "cases".<case>.<method> per-case figures, "missing" pairs.
 nlohmann::json collect_bench(const BenchRunOptions& options);

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "geometry/closest_point.h"
 #include "geometry/metrics.h"
 #include "geometry/sample.h"
 
@@ -45,6 +46,34 @@ RegionChamfer unedited_chamfer(const Mesh& source, const Mesh& result, const Mes
   geometry::validate(result, "unedited_chamfer result");
   return chamfer_of(region_samples(source, region, false, options),
                     region_samples(result, region, false, options));
+}
+
+RegionChamfer unedited_surface_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
+                                       const ChamferOptions& options) {
+  geometry::validate(source, "unedited_surface_chamfer source");
+  geometry::validate(result, "unedited_surface_chamfer result");
+  // No voxel downsampling: a voxel's mean point lies off a curved surface.
+  ChamferOptions raw = options;
+  raw.voxel = 0.f;
+  const auto a = region_samples(source, region, false, raw);
+  const auto b = region_samples(result, region, false, raw);
+  RegionChamfer r;
+  r.a_points = a.size();
+  r.b_points = b.size();
+  if (a.empty() || b.empty()) {
+    r.chamfer = std::numeric_limits<double>::quiet_NaN();
+    return r;
+  }
+  auto mean_to = [](const Mesh& surface, const std::vector<Vec3>& points) {
+    const auto d = geometry::SurfaceLocator(surface).distances(points);
+    double sum = 0;
+    for (float v : d) sum += v;
+    return sum / static_cast<double>(d.size());
+  };
+  r.a_to_b = mean_to(result, a);
+  r.b_to_a = mean_to(source, b);
+  r.chamfer = 0.5 * (r.a_to_b + r.b_to_a);
+  return r;
 }
 
 RegionChamfer edited_chamfer_to_target(const Mesh& result, const Mesh& target, const Mesh& region,
@@ -100,6 +129,7 @@ CaseGeometryScore score_toy_case(const toy::ToyCase& c, const Mesh& result,
                                  const ChamferOptions& options) {
   CaseGeometryScore s;
   s.unedited = unedited_chamfer(c.source_mesh, result, &c.region_mesh, options);
+  s.unedited_surface = unedited_surface_chamfer(c.source_mesh, result, &c.region_mesh, options);
   s.edited = edited_chamfer_to_target(result, c.target_mesh, c.region_mesh, options);
   return s;
 }

@@ -5,6 +5,13 @@
 //   of both meshes, samples inside the edit-region volume removed, voxel downsampling, symmetric
 //   mean nearest-neighbour distance (not squared). Both meshes are sampled with the SAME seed
 //   (the reference is unseeded), so identical meshes score exactly 0.
+// * unedited_surface_chamfer: the same samples (not voxel-downsampled: a voxel's mean point lies
+//   off a curved surface), each measured to the other mesh's surface instead of to its samples (0.5
+//   * (mean source-sample to result surface + mean result-sample to source surface)).
+//   Point-to-point Chamfer has a floor where two meshes are one surface triangulated differently (a
+//   source cut and re-joined): their samples differ, and at 20480 samples that floor is about 0.004
+//   on the toy shapes. Point-to-surface is 0 there, so it can tell a result that keeps the source
+//   from one that is merely close to it.
 // * edited_chamfer_to_target: the same recipe restricted to the samples INSIDE the edit region,
 //   between a method's result and the true edited mesh.
 // * selection precision / recall: a method's selected tokens against the relevant tokens (those
@@ -32,6 +39,9 @@ struct ChamferOptions {
 struct RegionChamfer {
   double chamfer = 0;                 // NaN when either side keeps no point
   size_t a_points = 0, b_points = 0;  // kept points after filtering and downsampling
+  // unedited_surface_chamfer only: the two directions (a's samples to b's surface: what b lost
+  // or moved of a; b's samples to a's surface: what b has that a has not).
+  double a_to_b = 0, b_to_a = 0;
 };
 
 // Samples of `mesh` kept by the region filter: keep_inside false keeps the points outside
@@ -40,6 +50,8 @@ std::vector<Vec3> region_samples(const Mesh& mesh, const Mesh* region, bool keep
                                  const ChamferOptions& options);
 
 // Chamfer between `source` and `result` outside the edit region (null: no removal).
+RegionChamfer unedited_surface_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
+                                       const ChamferOptions& options = {});
 RegionChamfer unedited_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
                                const ChamferOptions& options = {});
 // Chamfer between `result` and `target` inside the edit region.
@@ -71,7 +83,7 @@ double psnr_masked_capped(const Image& a, const Image& b, const Image* mask, dou
 // Chamfer against the case's source and the edited Chamfer against its true target, both with the
 // case's edit-region volume.
 struct CaseGeometryScore {
-  RegionChamfer unedited, edited;
+  RegionChamfer unedited, unedited_surface, edited;
 };
 CaseGeometryScore score_toy_case(const toy::ToyCase& c, const Mesh& result,
                                  const ChamferOptions& options = {});

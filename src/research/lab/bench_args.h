@@ -18,6 +18,7 @@ struct RunArgs {
   std::string methods = "all";
   std::string json, report, work, shard;
   int jobs = 1;
+  bool rescore = false;  // score the results already in the work folder again first
   std::shared_ptr<EditParamValues> params = std::make_shared<EditParamValues>();
 };
 

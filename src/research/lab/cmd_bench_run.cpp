@@ -92,6 +92,8 @@ void run(RunArgs a) {
     return;
   }
   VECSET_CHECK(!a.json.empty(), ErrorCode::kUsage, "bench run: --json is required");
+  if (a.rescore)
+    log::info("bench run: ", eval::rescore_bench(a.o), " results scored again in ", a.o.work_dir);
   if (a.jobs > 1) {
     log::info("bench run: ", a.jobs, " shards in parallel; results in ", a.o.work_dir);
     run_children(a);
@@ -117,6 +119,9 @@ vecset::lab::Registrar reg("bench_run", [](CLI::App& root) {
   c->add_option("--work", a->work, "per-case results (default: <json>.work); reused when rerun");
   c->add_option("--jobs", a->jobs, "shards run in parallel processes")->check(CLI::Range(1, 64));
   c->add_option("--shard", a->shard, "run only shard K/N (what --jobs starts)");
+  c->add_flag("--rescore", a->rescore,
+              "score the geometry of the results already in the work folder again (their .glb) "
+              "with this build's metrics, then run what is missing");
   c->callback([a] {
     RunArgs args = *a;
     args.o.work_dir = a->work;

@@ -27,6 +27,7 @@ void run(const ScoreEditArgs& a) {
   const auto result = io::read_mesh(a.result, "--result");
   const auto region = io::read_mesh(a.region, "--region");
   const auto cd = eval::unedited_chamfer(source, result, &region, a.chamfer);
+  const auto cs = eval::unedited_surface_chamfer(source, result, &region, a.chamfer);
   std::vector<Image> masks;
   for (const auto& view : render::benchmark_views(a.view_size))
     masks.push_back(render::render(region, view).mask);
@@ -40,6 +41,7 @@ void run(const ScoreEditArgs& a) {
                         {"result", a.result},
                         {"region", a.region},
                         {"unedited_chamfer", number(cd.chamfer)},
+                        {"unedited_surface_chamfer", number(cs.chamfer)},
                         {"psnr_masked", number(pm.psnr_masked)},
                         {"ssim_masked", number(pm.ssim_masked)},
                         {"result_faces", result.faces.size()},

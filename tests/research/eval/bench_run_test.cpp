@@ -9,7 +9,9 @@
 #include "cli_run.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "eval/metrics.h"
 #include "expect_error.h"
+#include "io/mesh_io.h"
 #include "toy/cases.h"
 #include "toy/world.h"
 
@@ -125,6 +127,38 @@ TEST(UnitBenchRun, SummaryMeansCommonCasesAndGoals) {
   // A missing pair is listed.
   stdfs::remove(fs::join(fs::join(o.work_dir, names[1]), "repaint.json"));
   EXPECT_EQ(eval::collect_bench(o)["missing"].size(), 1u);
+}
+
+// --rescore: the geometry of a stored result is scored again from its .glb with this build's
+// metrics; a result that is an error stays as it was.
+TEST(UnitBenchRun, RescoreScoresTheStoredMeshAgain) {
+  eval::BenchRunOptions o;
+  o.cases_dir = cases_dir();
+  o.model_dir = "/nonexistent/model";
+  o.work_dir = tmp_dir("rescore");
+  o.methods = {"roundtrip", "full"};
+  const auto names = toy::list_toy_cases(o.cases_dir);
+  const auto c = toy::read_toy_case(fs::join(o.cases_dir, names[0]));
+  put(o, names[0], "roundtrip",
+      {{"unedited_chamfer", 0.5}, {"edited_chamfer_to_target", 0.5}, {"seconds", 1.0}});
+  io::write_glb(fs::join(fs::join(o.work_dir, names[0]), "roundtrip.glb"), c.source_mesh);
+  put(o, names[0], "full", {{"error", "token seeding selected no token"}, {"seconds", 0.5}});
+  put(o, names[1], "roundtrip", {{"unedited_chamfer", 0.03}, {"seconds", 1.0}});  // no .glb
+  put(o, names[1], "full", {{"unedited_chamfer", 0.04}, {"seconds", 1.0}});
+  EXPECT_EQ(eval::run_bench(o), 0);  // writes run.json
+
+  EXPECT_EQ(eval::rescore_bench(o), 1);
+  const auto j = fs::read_json(fs::join(fs::join(o.work_dir, names[0]), "roundtrip.json"), "r");
+  // The result is the source itself: nothing outside the region differs.
+  EXPECT_NEAR(j["unedited_chamfer"].get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(j["unedited_surface_chamfer"].get<double>(), 0.0, 1e-6);  // float closest points
+  EXPECT_NEAR(j["edited_chamfer_to_target"].get<double>(),
+              eval::score_toy_case(c, c.source_mesh).edited.chamfer, 1e-12);
+  EXPECT_EQ(j["seconds"].get<double>(), 1.0);  // the rest of the record is kept
+  const auto e = fs::read_json(fs::join(fs::join(o.work_dir, names[0]), "full.json"), "r");
+  EXPECT_FALSE(e.contains("unedited_chamfer"));
+  const auto k = fs::read_json(fs::join(fs::join(o.work_dir, names[1]), "full.json"), "r");
+  EXPECT_EQ(k["unedited_chamfer"].get<double>(), 0.04);
 }
 
 // bench merge reads the options back from the work folder's run.json and gives the summary a run

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "geometry/primitives.h"
@@ -76,6 +77,40 @@ TEST(UnitEvalChamfer, MovedUneditedPartGivesItsOffset) {
   // Nothing of the result left outside an all-covering region: NaN, not a number.
   const Mesh everything = vecset::geometry::make_box(Vec3(-1, -1, -1), Vec3(1, 1, 1));
   EXPECT_TRUE(std::isnan(vecset::eval::unedited_chamfer(src, res, &everything, small()).chamfer));
+}
+
+// Each triangle split into four at its edge midpoints: the same surface, other samples.
+Mesh split4(const Mesh& m) {
+  Mesh out;
+  for (const auto& f : m.faces) {
+    const Vec3 a = m.vertices[f[0]], b = m.vertices[f[1]], c = m.vertices[f[2]];
+    const Vec3 ab = 0.5f * (a + b), bc = 0.5f * (b + c), ca = 0.5f * (c + a);
+    for (const auto& t : {std::array<Vec3, 3>{a, ab, ca}, std::array<Vec3, 3>{ab, b, bc},
+                          std::array<Vec3, 3>{ca, bc, c}, std::array<Vec3, 3>{ab, bc, ca}}) {
+      const int o = static_cast<int>(out.vertices.size());
+      out.vertices.insert(out.vertices.end(), t.begin(), t.end());
+      out.faces.emplace_back(o, o + 1, o + 2);
+    }
+  }
+  return out;
+}
+
+TEST(UnitEvalChamfer, SurfaceChamferIsZeroForTheSameSurfaceTriangulatedOtherwise) {
+  const Mesh src = merge(kPartA, square(0.1f, -0.1f, 0.2f, 0.f));
+  const Mesh res = split4(src);
+  // Point to point: the samples differ, so two samplings of one surface are apart (the floor).
+  const auto p2p = vecset::eval::unedited_chamfer(src, res, &kRegion, small());
+  EXPECT_GT(p2p.chamfer, 1e-3);
+  const auto p2s = vecset::eval::unedited_surface_chamfer(src, res, &kRegion, small());
+  EXPECT_LT(p2s.chamfer, 1e-6);
+  // An unedited part moved along its normal by e is e away either way.
+  const float e = 0.03f;
+  const Mesh moved = merge(square(-0.4f, -0.15f, 0.3f, e), square(0.1f, -0.1f, 0.2f, 0.f));
+  EXPECT_NEAR(vecset::eval::unedited_surface_chamfer(src, moved, &kRegion, small()).chamfer, e,
+              1e-5);
+  // Only the samples outside the region count: a change inside it leaves the figure at 0.
+  const Mesh edited = merge(kPartA, square(0.1f, -0.1f, 0.2f, 0.1f));
+  EXPECT_LT(vecset::eval::unedited_surface_chamfer(src, edited, &kRegion, small()).chamfer, 1e-6);
 }
 
 TEST(UnitEvalChamfer, ToyCaseScoresOfTheNoEditAndOracleResults) {
