@@ -4,21 +4,30 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <optional>
+#include <ostream>
 #include <string>
 
 #include "core/error.h"
 
+namespace vecset {
+// gtest prints codes by name ("corrupt file (4)") instead of their bytes.
+inline void PrintTo(ErrorCode code, std::ostream* os) {
+  *os << error_code_name(code) << " (" << static_cast<int>(code) << ")";
+}
+}  // namespace vecset
+
 namespace vecset::testing {
 
-// The code of the vecset::Error that f throws; kRuntime when it throws none (callers expect
-// another code).
-inline ErrorCode code_of(const std::function<void()>& f) {
+// The code of the vecset::Error that f throws, or no value when it throws none: an expectation of
+// any code fails on a call that succeeds (another exception type escapes and fails the test).
+inline std::optional<ErrorCode> code_of(const std::function<void()>& f) {
   try {
     f();
   } catch (const Error& e) {
     return e.code();
   }
-  return ErrorCode::kRuntime;
+  return std::nullopt;
 }
 
 // f must throw a vecset::Error with `code` whose message contains `needle`.

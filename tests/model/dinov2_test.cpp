@@ -194,12 +194,7 @@ TEST(UnitDinov2, ConfigFromJson) {
   EXPECT_EQ(c.mlp_dim(), 4096);
   EXPECT_DOUBLE_EQ(c.layer_norm_eps, 1e-6);
   auto code = [](const char* text) {
-    try {
-      Dinov2Config::from_json(nlohmann::json::parse(text));
-    } catch (const vecset::Error& e) {
-      return e.code();
-    }
-    return vecset::ErrorCode::kRuntime;
+    return vecset::testing::code_of([&] { Dinov2Config::from_json(nlohmann::json::parse(text)); });
   };
   EXPECT_EQ(code(R"({"use_swiglu_ffn": true})"), vecset::ErrorCode::kUnsupported);
   EXPECT_EQ(code(R"({"hidden_act": "relu"})"), vecset::ErrorCode::kUnsupported);

@@ -7,6 +7,7 @@
 
 #include <sys/wait.h>
 
+#include "cli_run.h"
 #include "core/fs.h"
 #include "core/image.h"
 #include "geometry/mesh.h"
@@ -53,12 +54,16 @@ TEST(E2ERender, OrthographicMaskOfABox) {
       const bool inside = x >= 16 && x < 48 && y >= 24 && y < 40;
       ASSERT_EQ(im.at(x, y, 0) > 0.5f, inside) << x << "," << y;
     }
-  // A bad pass name is a usage error (exit code 2) and writes nothing.
+  // A bad pass name is a usage error (exit code 2) naming the option and writes nothing; so is a
+  // mesh that is not there (exit code 3, the path named).
   std::filesystem::remove(out);
-  const std::string bad =
-      bin + " -q render --mesh " + mesh + " --pass albedo -o " + out + " 2>/dev/null";
-  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
-  EXPECT_FALSE(vecset::fs::exists(out));
+  vecset::testing::expect_cli_failure(
+      vecset::testing::run_vecset("render --mesh " + mesh + " --pass albedo -o " + out), 2,
+      "albedo", {out});
+  const std::string absent = (dir / "absent.glb").string();
+  vecset::testing::expect_cli_failure(
+      vecset::testing::run_vecset("render --mesh " + absent + " --pass mask -o " + out), 3, absent,
+      {out});
 #endif
 }
 

@@ -27,6 +27,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
+#include "expect_error.h"
 #include "geometry/fps.h"
 #include "geometry/frame.h"
 #include "geometry/primitives.h"
@@ -195,15 +196,7 @@ double max_level_error(const Mesh& m) {
   return e;
 }
 
-template <typename F>
-ErrorCode code_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.code();
-  }
-  return ErrorCode::kRuntime;
-}
+using vecset::testing::code_of;
 
 // ---------------------------------------------------------------------------------------------
 
@@ -523,20 +516,21 @@ TEST_F(E2EPipelineCli, GenerateWritesAReadableGlb) {
 }
 
 TEST_F(E2EPipelineCli, BadInputsFailWithClearMessages) {
+  using vecset::testing::expect_cli_failure;
   const std::string model = " --model " + model_folder();
-  auto r = run_cli("roundtrip" + model + " -o " + dir_ + "/x.glb");
-  EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.out.find("--mesh"), std::string::npos) << r.out;
+  const std::string x = dir_ + "/x.glb", y = dir_ + "/y.glb", z = dir_ + "/z.glb";
+  for (const auto& p : {x, y, z}) stdfs::remove(p);
+  expect_cli_failure(run_cli("roundtrip" + model + " -o " + x), int(ErrorCode::kUsage),
+                     "--mesh is required", {x});
 
   const std::string missing = dir_ + "/no_such_mesh.glb";
-  r = run_cli("roundtrip" + model + " --mesh " + missing + " -o " + dir_ + "/x.glb");
-  EXPECT_EQ(r.code, int(ErrorCode::kNotFound)) << r.out;
-  EXPECT_NE(r.out.find(missing), std::string::npos) << r.out;
+  expect_cli_failure(run_cli("roundtrip" + model + " --mesh " + missing + " -o " + x),
+                     int(ErrorCode::kNotFound), missing, {x});
 
   const std::string in = dir_ + "/keep.glb";
   io::write_glb(in, geometry::make_icosphere(1, 0.4f));
   const auto size_before = stdfs::file_size(in);
-  r = run_cli("roundtrip" + model + " --mesh " + in + " -o " + in);
+  auto r = run_cli("roundtrip" + model + " --mesh " + in + " -o " + in);
   EXPECT_EQ(r.code, int(ErrorCode::kUsage)) << r.out;
   EXPECT_NE(r.out.find("refusing to overwrite"), std::string::npos) << r.out;
   EXPECT_EQ(stdfs::file_size(in), size_before);
@@ -546,19 +540,17 @@ TEST_F(E2EPipelineCli, BadInputsFailWithClearMessages) {
     std::ofstream f(not_image);
     f << "this is text, not a PNG";
   }
-  r = run_cli("generate" + model + " --image " + not_image + " -o " + dir_ + "/y.glb --steps 1");
-  EXPECT_EQ(r.code, int(ErrorCode::kCorrupt)) << r.out;
-  EXPECT_NE(r.out.find("--image"), std::string::npos) << r.out;
+  expect_cli_failure(
+      run_cli("generate" + model + " --image " + not_image + " -o " + y + " --steps 1"),
+      int(ErrorCode::kCorrupt), "--image", {y});
 
   const std::string empty = dir_ + "/empty.obj";
   {
     std::ofstream f(empty);
     f << "v 0 0 0\nv 1 0 0\n";
   }
-  r = run_cli("roundtrip" + model + " --mesh " + empty + " -o " + dir_ + "/z.glb");
-  EXPECT_NE(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("--mesh"), std::string::npos) << r.out;
-  EXPECT_FALSE(stdfs::exists(dir_ + "/z.glb"));
+  expect_cli_failure(run_cli("roundtrip" + model + " --mesh " + empty + " -o " + z),
+                     int(ErrorCode::kInvalidInput), "--mesh", {z});
 }
 
 }  // namespace

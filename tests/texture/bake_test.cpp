@@ -399,11 +399,11 @@ TEST(UnitBake, BadInputErrors) {
             ErrorCode::kUsage);
   o = fast_options();
   o.mv_command = "false";
-  EXPECT_EQ(code_of([&] { tx::bake_texture(s.source, s.edited, view, cam, o); }),
-            ErrorCode::kRuntime);
+  vecset::testing::expect_error([&] { tx::bake_texture(s.source, s.edited, view, cam, o); },
+                                ErrorCode::kRuntime, "multi-view command failed");
   o.mv_command = "true";
-  EXPECT_EQ(code_of([&] { tx::bake_texture(s.source, s.edited, view, cam, o); }),
-            ErrorCode::kNotFound);
+  vecset::testing::expect_error([&] { tx::bake_texture(s.source, s.edited, view, cam, o); },
+                                ErrorCode::kNotFound, "the multi-view command wrote no");
 }
 
 }  // namespace

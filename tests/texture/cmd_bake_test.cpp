@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <string>
 
+#include "cli_run.h"
 #include "core/fs.h"
 #include "core/image.h"
 #include "geometry/primitives.h"
@@ -48,13 +49,20 @@ TEST(E2EBakeCli, BakesAndReports) {
   const auto j = vecset::fs::read_json(rep, "report");
   EXPECT_GT(j["stats"]["changed_fraction"].get<double>(), 0.0);
   EXPECT_GT(j["stats"]["projected_fraction"].get<double>(), 0.0);
-  // Missing input: exit code 3 (not found); the output may not overwrite an input: 2 (usage).
-  EXPECT_EQ(run_status(bin + " bake --source " + s + " --edited " + (dir / "none.glb").string() +
-                       " --edited-view " + view + " --azimuth 0 --elevation 0 -o " + out),
-            3);
-  EXPECT_EQ(run_status(bin + " bake --source " + s + " --edited " + e + " --edited-view " + view +
-                       " --azimuth 0 --elevation 0 -o " + s),
-            2);
+  // Missing input: exit code 3 (not found) naming the file, nothing written; the output may not
+  // overwrite an input: 2 (usage), the input unchanged.
+  const std::string none = (dir / "none.glb").string(), out2 = (dir / "out2.glb").string();
+  vecset::testing::expect_cli_failure(
+      vecset::testing::run_vecset("bake --source " + s + " --edited " + none + " --edited-view " +
+                                  view + " --azimuth 0 --elevation 0 -o " + out2),
+      3, none, {out2});
+  const auto size_before = std::filesystem::file_size(s);
+  const auto r =
+      vecset::testing::run_vecset("bake --source " + s + " --edited " + e + " --edited-view " +
+                                  view + " --azimuth 0 --elevation 0 -o " + s);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("refusing to overwrite"), std::string::npos) << r.out;
+  EXPECT_EQ(std::filesystem::file_size(s), size_before);
 }
 
 }  // namespace

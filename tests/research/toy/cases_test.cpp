@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "cli_run.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "expect_error.h"
@@ -198,8 +199,13 @@ TEST(E2EToyCli, ShowAndMakeCasesWriteTheirOutputs) {
   const auto names = list_toy_cases(cases);
   ASSERT_EQ(names.size(), 1u);
   EXPECT_NO_THROW(read_toy_case(vecset::fs::join(cases, names[0])));
-  EXPECT_NE(std::system((bin + " -q toy show -o " + png + " 2> /dev/null").c_str()), 0)
-      << "--seed is required";
+  const std::string png2 = vecset::fs::join(dir, "sheet2.png");
+  vecset::testing::expect_cli_failure(vecset::testing::run_vecset("toy show -o " + png2), 2,
+                                      "--seed is required", {png2});
+  const std::string cases2 = vecset::fs::join(dir, "cases2");
+  vecset::testing::expect_cli_failure(
+      vecset::testing::run_vecset("toy make-cases --seed-base 1 --count 0 -o " + cases2), 2,
+      "count", {cases2});
 }
 
 }  // namespace
