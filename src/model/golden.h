@@ -10,9 +10,11 @@
 //       "dec"/"ae"; DiT: forward cases "a", "b", ... and the 4-step "loop" with the file's sigmas)
 //       and compares every tensor the case holds. Inputs are listed, never compared; any other
 //       tensor without a check ends up in `unchecked`.
-//   A tensor passes when |ours - golden| <= tol + rtol |golden| everywhere; tolerances per group:
-//       vae.* 2e-5, *.probs 1e-5, dit.temb 1e-5, dit.blocks/dit.output 5e-5, dit.cfg 5e-4,
-//       dit.loop 1e-3, vae.fps exact, structure exact.
+//   A tensor passes when |ours - golden| <= tol + rtol |golden| everywhere, with rtol 0 unless the
+//   caller sets one: the tolerance is absolute. Per group: vae.* 2e-5, *.probs 1e-5, dit.temb 1e-5,
+//   dit.blocks/dit.output 5e-5, dit.cfg 5e-4, dit.loop 1e-3, vae.fps exact, structure exact.
+//   (DiT block values reach about 11, so an rtol of 1e-5 would widen 5e-5 to about 1.6e-4 and let
+//   the LayerNorm/RMSNorm eps mistakes of 6e-5 to 7e-5 through.)
 #pragma once
 
 #include <string>
@@ -48,7 +50,7 @@ struct GoldenReport {
 };
 
 struct GoldenOptions {
-  double rtol = 1e-5;
+  double rtol = 0;           // relative term on top of the group's absolute tolerance
   int64_t decode_chunk = 0;  // query chunk of the VAE decoder; 0: all queries at once
 };
 

@@ -23,6 +23,8 @@ using vecset::testing::have_golden;
 
 using vecset::testing::CliRun;
 
+constexpr double kDitOutputScale = 2.2e-5;
+
 CliRun run(const std::string& args) {
   return vecset::testing::run_vecset(args);
 }
@@ -44,25 +46,29 @@ TEST_F(E2EModelCli, SelftestGoldenPassesOnTheGoldenFolder) {
 }
 
 TEST_F(E2EModelCli, SelftestGoldenFailsOnATamperedWeight) {
-  const auto dir = stdfs::temp_directory_path() / "vecset_golden_tampered";
-  stdfs::remove_all(dir);
-  stdfs::copy(golden_dir(), dir, stdfs::copy_options::recursive);
-  const std::string w = (dir / "vae" / "weights.safetensors").string();
-  std::vector<std::pair<std::string, torch::Tensor>> tensors;
-  {
-    vecset::io::SafeTensors st(w);
-    for (const auto& name : st.names()) {
-      auto t = st.load(name);
-      if (name == "decoder.proj_out.bias") t = t + 1e-3;
-      tensors.emplace_back(name, t);
-    }
-  }
-  stdfs::permissions(w, stdfs::perms::owner_write, stdfs::perm_options::add);
-  vecset::io::save_safetensors(w, tensors);
-  auto r = run("selftest golden " + dir.string());
-  EXPECT_NE(r.code, 0) << r.out;
+  const std::string dir = vecset::testing::tampered_golden_copy(
+      "vecset_golden_tampered", "vae",
+      {{"decoder.proj_out.bias", [](torch::Tensor t) { return t + 1e-3; }}});
+  auto r = run("selftest golden " + dir);
+  EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("FAIL"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("logits"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("tensors outside tolerance"), std::string::npos) << r.out;
+}
+
+// The DiT's output scaled by 1 + kDitOutputScale: an error proportional to the values, of the size
+// of the LayerNorm/RMSNorm eps mistakes (6e-5 to 7e-5 at the largest outputs). The absolute 5e-5
+// catches it; a relative term of 1e-5 on top would let it through.
+TEST_F(E2EModelCli, SelftestGoldenFailsOnADitOffByAnEpsSizedError) {
+  const std::string dir = vecset::testing::tampered_golden_copy(
+      "vecset_golden_tampered_dit", "transformer",
+      {{"proj_out.weight", [](torch::Tensor t) { return t * (1 + kDitOutputScale); }},
+       {"proj_out.bias", [](torch::Tensor t) { return t * (1 + kDitOutputScale); }}});
+  auto r = run("selftest golden " + dir + " --all");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("FAIL transformer/cases.safetensors:a.output"), std::string::npos) << r.out;
+  // The VAE is untouched and passes.
+  EXPECT_EQ(r.out.find("FAIL vae/"), std::string::npos) << r.out;
 }
 
 TEST_F(E2EModelCli, InspectLoadsAndWritesJson) {
@@ -80,8 +86,10 @@ TEST_F(E2EModelCli, InspectLoadsAndWritesJson) {
   EXPECT_FALSE(c.at("image_encoder_dinov2").at("present").get<bool>());
   EXPECT_NE(r.out.find("missing:"), std::string::npos) << r.out;
 
-  auto bad = run("inspect --model /nonexistent/folder");
-  EXPECT_EQ(bad.code, 3) << bad.out;  // not found
+  const auto json2 = (stdfs::temp_directory_path() / "vecset_inspect_absent.json").string();
+  stdfs::remove(json2);
+  vecset::testing::expect_cli_failure(run("inspect --model /nonexistent/folder --json " + json2), 3,
+                                      "/nonexistent/folder", {json2});
 }
 
 }  // namespace

@@ -67,6 +67,36 @@ TEST_F(ParityDit, EveryTensorIsAnInputOrChecked) {
   EXPECT_EQ(r.inputs.size(), 2u * 3u + 5u);  // a, b inputs; loop init, embeds, t, sigmas, g
 }
 
+// The DiT's output scaled by 1 + 2.2e-5 (proj_out's weight and bias): an error proportional to the
+// values, as large as the LayerNorm/RMSNorm eps mistakes at the largest outputs (about 6.8e-5). The
+// absolute tolerance of 5e-5 fails it; with the relative term of 1e-5 the check used to have, the
+// same tensor passes (tolerance 5e-5 + 1e-5 |golden|).
+TEST_F(ParityDit, AnEpsSizedErrorInTheOutputFailsWithoutARelativeTerm) {
+  const double scale = 1 + 2.2e-5;
+  const std::string dir = vecset::testing::tampered_golden_copy(
+      "vecset_golden_dit_scaled", "transformer",
+      {{"proj_out.weight", [&](torch::Tensor t) { return t * scale; }},
+       {"proj_out.bias", [&](torch::Tensor t) { return t * scale; }}});
+  auto find = [](const GoldenReport& r, const std::string& name) {
+    for (const auto& c : r.checks)
+      if (c.name == name) return c;
+    ADD_FAILURE() << "no check " << name;
+    return GoldenCheck{};
+  };
+  const GoldenCheck absolute = find(run_golden_transformer(dir), "a.output");
+  EXPECT_FALSE(absolute.pass) << "max abs " << absolute.max_abs;
+  EXPECT_GT(absolute.max_abs, 5e-5);
+  EXPECT_LT(absolute.max_abs, 1.6e-4);
+  GoldenOptions relative;
+  relative.rtol = 1e-5;
+  const GoldenCheck loose = find(run_golden_transformer(dir, relative), "a.output");
+  EXPECT_TRUE(loose.pass) << "max abs " << loose.max_abs;
+  // The untampered weights pass a.output with the absolute tolerance alone.
+  EXPECT_TRUE(find(dit_report(), "a.output").pass);
+  std::printf("a.output scaled by 1 + 2.2e-5: max abs %.3g (untampered %.3g)\n", absolute.max_abs,
+              find(dit_report(), "a.output").max_abs);
+}
+
 TEST(UnitDit, CondRowTapEqualsARunOnTheCondRowAlone) {
   torch::manual_seed(21);
   TripoSGDiTConfig c;
