@@ -218,6 +218,10 @@ EditResult Engine::edit(const EditFiles& f, const JobControl& control) try {
   in.source_view_path = f.source_view;
   in.edited_view_path = f.edited_view;
   in.mask_path = f.mask;
+  // Before the edit runs (and again when writing): no output may be one of the inputs.
+  const std::vector<std::string> inputs{f.mesh, f.source_view, f.edited_view, f.mask};
+  fs::check_not_input(f.output, inputs);
+  if (!f.report.empty()) fs::check_not_input(f.report, inputs);
   const auto job = edit::load_edit_job(in);
   const auto out = impl_->run_edit(job, f.settings, c);
   c.check();  // the last chance to stop before anything is written

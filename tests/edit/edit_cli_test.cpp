@@ -1,5 +1,6 @@
-// E2E: `vecset edit` rejects bad input with a clear message and a non-zero exit, and writes
-// nothing.
+// E2E: `vecset edit` on the bundled vecset-tiny: one whole edit that writes its outputs, and bad
+// input rejected with a clear message and its exit code, nothing written (with a real model, an
+// unchecked input would give an output).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -12,6 +13,8 @@
 #include "core/image.h"
 #include "geometry/mesh.h"
 #include "io/mesh_io.h"
+
+#include <nlohmann/json.hpp>
 
 namespace {
 namespace stdfs = std::filesystem;
@@ -28,6 +31,8 @@ geometry::Mesh cube(float h) {
 }
 
 using vecset::testing::CliRun;
+
+const std::string kTiny = std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
 
 CliRun run(const std::string& args) {
   return vecset::testing::run_vecset("edit " + args);
@@ -57,18 +62,36 @@ class E2EEditCli : public ::testing::Test {
     write_png(path("corner.png"), corner);
   }
   std::string path(const std::string& f) const { return (dir / f).string(); }
-  std::string args(const std::string& mesh, const std::string& mask,
-                   const std::string& extra = "") {
-    return "--model " + path("no_model") + " --mesh " + path(mesh) + " --edited-view " +
-           path("view.png") + " --mask " + path(mask) + " -o " + path("out.glb") + " " + extra;
+  std::string args(const std::string& mesh, const std::string& mask, const std::string& extra = "",
+                   const std::string& model = kTiny) {
+    return "--model " + model + " --mesh " + path(mesh) + " --edited-view " + path("view.png") +
+           " --mask " + path(mask) + " -o " + path("out.glb") + " --report " + path("report.json") +
+           " --resolution 32 --steps 10 --surface-points 8192 " + extra;
   }
   void expect_failure(const CliRun& r, int code, const std::string& needle) {
-    EXPECT_EQ(r.code, code) << r.out;
-    EXPECT_NE(r.out.find(needle), std::string::npos) << r.out;
-    EXPECT_FALSE(stdfs::exists(path("out.glb"))) << "an output was written for bad input";
+    vecset::testing::expect_cli_failure(r, code, needle, {path("out.glb"), path("report.json")});
   }
   stdfs::path dir;
 };
+
+// The same command line as the bad-input cases below, with good inputs: it edits and writes the
+// mesh and the report (through temporary names: none is left).
+TEST_F(E2EEditCli, AnEditWritesTheMeshAndTheReport) {
+  const auto r = run(args("cube.glb", "mask.png", "--seed 3"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto out = io::read_mesh(path("out.glb"));
+  EXPECT_GT(out.faces.size(), 0u);
+  std::ifstream rf(path("report.json"));
+  const auto report = nlohmann::json::parse(rf);
+  const auto& t = report.at("edit").at("tokens");
+  const auto tokens = t.at("source").get<int64_t>();
+  const auto editable = t.at("editable").get<int64_t>();
+  EXPECT_EQ(report.at("output").at("faces").get<size_t>(), out.faces.size());
+  EXPECT_GT(editable, 0);
+  EXPECT_LT(editable, tokens);
+  for (const auto& e : stdfs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
 
 TEST_F(E2EEditCli, MissingMeshIsNotFound) {
   expect_failure(run(args("nope.glb", "mask.png")), 3, "--mesh");
@@ -90,13 +113,13 @@ TEST_F(E2EEditCli, SourceViewOfAnotherSizeIsRejected) {
                  "same size");
 }
 TEST_F(E2EEditCli, MissingModelFolderIsNotFound) {
-  expect_failure(run(args("cube.glb", "mask.png")), 3, "no_model");
+  expect_failure(run(args("cube.glb", "mask.png", "", path("no_model"))), 3, "no_model");
 }
 TEST_F(E2EEditCli, UnknownPresetIsAUsageError) {
   expect_failure(run(args("cube.glb", "mask.png", "--preset fancy")), 2, "--preset");
 }
 TEST_F(E2EEditCli, BadParameterValueIsAUsageErrorBeforeAnythingIsLoaded) {
-  // Checked before the (missing) model folder is looked at.
+  // Checked before the model folder is looked at.
   expect_failure(run(args("cube.glb", "mask.png", "--duplicate 1.5")), 2,
                  "duplicate: expected an integer");
   expect_failure(run(args("cube.glb", "mask.png", "--strength 2")), 2,
