@@ -4,12 +4,16 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "eval/metrics.h"
 #include "expect_error.h"
+#include "geometry/primitives.h"
+#include "io/mesh_io.h"
 
 namespace {
 namespace stdfs = std::filesystem;
@@ -72,8 +76,26 @@ TEST(E2EEdit3d, WritesPredictionsInTheBenchmarkLayout) {
   ASSERT_FALSE(r.contains("error")) << r["error"];
   EXPECT_TRUE(fs::exists(pred + "/edit.glb"));
   ASSERT_TRUE(r["unedited_chamfer"].is_number());
-  EXPECT_GT(r["unedited_chamfer"].get<double>(), 0.0);
+  const double reported = r["unedited_chamfer"].get<double>();
+  EXPECT_GT(reported, 0.0);
   EXPECT_EQ(summary["unedited_chamfer_samples"].get<int>(), 1);
+  EXPECT_DOUBLE_EQ(summary["unedited_chamfer"].get<double>(), reported);
+  // The figure is the benchmark's recipe on the files as written: the source against edit.glb
+  // read back (its parts merged, so the samples differ a little from the in-memory mesh's).
+  const auto source = io::read_mesh(kChicken + "/model.glb");
+  const auto region = io::read_mesh(kChicken + "/3d_edit_region.glb");
+  const double read_back =
+      eval::unedited_chamfer(source, io::read_mesh(pred + "/edit.glb"), &region).chamfer;
+  EXPECT_NEAR(read_back, reported, 0.1 * reported + 1e-4);
+  // And it says the result resembles the source outside the region: identical meshes score 0,
+  // and a sphere of the source's size at its centre scores far more than the result.
+  EXPECT_EQ(eval::unedited_chamfer(source, source, &region).chamfer, 0.0);
+  const auto box = geometry::bounds(source);
+  const auto blob = geometry::make_icosphere(4, 0.5f * box.extent().maxCoeff(), box.center());
+  const double unrelated = eval::unedited_chamfer(source, blob, &region).chamfer;
+  std::printf("unedited Chamfer %.5f (read back %.5f); a sphere of the source's size: %.5f\n",
+              reported, read_back, unrelated);
+  EXPECT_LT(reported, 0.5 * unrelated);
   // The source is kept outside the change region; the chicken is textured, so edit.glb holds the
   // kept part with its own UVs and image and the added part with vertex colours.
   ASSERT_TRUE(r.contains("keep_source"));

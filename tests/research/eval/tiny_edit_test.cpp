@@ -11,6 +11,7 @@
 #include "core/fs.h"
 #include "eval/toy_edit.h"
 #include "geometry/frame.h"
+#include "toy/cases.h"
 #include "toy/world.h"
 
 namespace {
@@ -95,20 +96,32 @@ TEST(E2ETinyEdit, SameSeedGivesTheSameMesh) {
 }
 
 // Paper §4.1: the tokens in a region carry its geometry. Decoded alone, they reproduce the full
-// decode inside the region better than as many tokens from elsewhere do.
+// decode inside the region better than as many tokens from elsewhere do. A case is left out only
+// when the property cannot be measured on it (no token in the region, or more than half of them),
+// and says so; a case with region tokens whose figure is not finite (their decode leaves the region
+// empty) fails. The library's figure (eval::geometry_property) must be the test's own for case 0.
 TEST(E2ETinyEdit, GeometryPropertyHoldsInTheRegion) {
   ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
   Fixture f;
   double own = 0, elsewhere = 0;
   int measured = 0;
+  double case0 = NAN;
+  size_t case0_tokens = 0;
   for (int k = 0; k < 4; ++k) {
     const auto c = make_case(k);
     const auto frame = sampling::choose_frame(c.source_mesh, sampling::FrameMode::kBench);
     const auto enc =
         f.pipe.encode_mesh(geometry::transformed(c.source_mesh, frame.to_model), f.opt.encode);
-    const auto inside = eval::tokens_inside(c.region_mesh, eval::points_of(enc.query_points), 0.5f);
+    const auto inside = eval::tokens_inside(c.region_mesh, eval::points_of(enc.query_points),
+                                            1.f / toy::kModelScale);
     const int64_t T = enc.latents.size(1);
-    if (inside.empty() || static_cast<int64_t>(inside.size()) * 2 > T) continue;
+    if (k == 0) case0_tokens = inside.size();
+    const bool measurable = !inside.empty() && static_cast<int64_t>(inside.size()) * 2 <= T;
+    if (!measurable)
+      std::printf("%s: %zu of %lld tokens in the region: not measurable, left out\n",
+                  c.name.c_str(), inside.size(), static_cast<long long>(T));
+    // Case 0 is decoded even so (unless it has no region token), for the library's figure.
+    if (inside.empty() || (!measurable && k != 0)) continue;
     std::vector<int64_t> outside;
     for (int64_t i = 0; i < T && outside.size() < inside.size(); ++i)
       if (!std::binary_search(inside.begin(), inside.end(), i)) outside.push_back(i);
@@ -122,11 +135,16 @@ TEST(E2ETinyEdit, GeometryPropertyHoldsInTheRegion) {
       const double d = eval::edited_chamfer_to_target(m, full, c.region_mesh).chamfer;
       return std::isfinite(d) ? d : double(INFINITY);
     };
-    const double a = part(inside), b = part(outside);
+    const double a = part(inside);
+    if (k == 0) case0 = a;
+    if (!measurable) continue;
+    const double b = part(outside);
     std::printf(
         "%s: %zu tokens in the region; in-region Chamfer to the full decode %.4f, with as "
         "many other tokens %.4f\n",
         c.name.c_str(), inside.size(), a, b);
+    EXPECT_TRUE(std::isfinite(a)) << c.name << ": the region's " << inside.size()
+                                  << " tokens decode to nothing inside the region";
     if (!std::isfinite(a)) continue;
     own += a;
     elsewhere += std::min(b, 1.0);
@@ -134,10 +152,15 @@ TEST(E2ETinyEdit, GeometryPropertyHoldsInTheRegion) {
   }
   ASSERT_GE(measured, 2);
   EXPECT_LT(own, elsewhere);
-  // The library's check computes the same figure.
+  // The library's check computes the same figure as the loop above on case 0.
   const auto c = make_case(0);
   const auto g = eval::geometry_property(f.pipe, c, f.opt.encode, f.opt.extract);
   EXPECT_EQ(g.tokens, 256);
+  EXPECT_EQ(g.tokens_in_region, static_cast<int64_t>(case0_tokens));
+  if (std::isfinite(case0))
+    EXPECT_NEAR(g.chamfer.chamfer, case0, 1e-9 + 1e-6 * case0);
+  else
+    EXPECT_FALSE(std::isfinite(g.chamfer.chamfer));
 }
 
 // An edit and the round trip of the same encoding on the first kPreservationCases held-out
