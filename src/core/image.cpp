@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 
@@ -83,9 +84,29 @@ constexpr double kMaxPixels = double(1 << 25);
 const char* image_bytes_problem(const uint8_t* data, size_t size) {
   if (const char* problem = stb_bug_problem(data, size)) return problem;
   int w = 0, h = 0, c = 0;
-  if (size <= size_t(std::numeric_limits<int>::max()) &&
-      stbi_info_from_memory(data, int(size), &w, &h, &c) && double(w) * h > kMaxPixels)
-    return "the image has more than 2^25 pixels";
+  // PNG: the size from IHDR itself (stb's header scan refuses sizes over 2^30 bytes without
+  // saying which); other formats: stb's header scan.
+  const bool png_ihdr = size >= 24 && std::memcmp(data, "\x89PNG\r\n\x1a\n", 8) == 0 &&
+                        std::memcmp(data + 12, "IHDR", 4) == 0;
+  auto be32 = [&](size_t at) {
+    return uint32_t(data[at]) << 24 | uint32_t(data[at + 1]) << 16 | uint32_t(data[at + 2]) << 8 |
+           uint32_t(data[at + 3]);
+  };
+  double pixels = 0;
+  if (png_ihdr) {
+    pixels = double(be32(16)) * be32(20);
+  } else if (size <= size_t(std::numeric_limits<int>::max()) &&
+             stbi_info_from_memory(data, int(size), &w, &h, &c)) {
+    pixels = double(w) * h;
+  }
+  if (pixels > kMaxPixels) {
+    // Per thread, so that the pointer stays valid until this thread's next call.
+    thread_local std::string message;
+    message = "the image declares " + std::to_string(png_ihdr ? be32(16) : uint32_t(w)) + " x " +
+              std::to_string(png_ihdr ? be32(20) : uint32_t(h)) +
+              " pixels, more than 2^25 pixels (33554432, e.g. 8192 x 4096)";
+    return message.c_str();
+  }
   return nullptr;
 }
 

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -239,6 +241,10 @@ class PlyInput {
   PlyInput(const std::vector<uint8_t>& data, size_t pos, int format, std::string what)
       : data_(data), pos_(pos), format_(format), what_(std::move(what)) {}
 
+  // Bytes left after the current position.
+  size_t remaining() const { return data_.size() - pos_; }
+  bool ascii_format() const { return format_ == 0; }
+
   double read(PlyType t) {
     if (format_ == 0) return ascii();
     const int n = ply_size(t);
@@ -339,7 +345,15 @@ Mesh read_ply_native(const std::string& path, const std::string& what) {
       VECSET_CHECK(format >= 0, ErrorCode::kCorrupt, what, ": unknown PLY format '", f, "'");
     } else if (key == "element") {
       PlyElement e;
-      ls >> e.name >> e.count;
+      std::string count;
+      ls >> e.name >> count;
+      char* stop = nullptr;
+      const unsigned long long n = std::strtoull(count.c_str(), &stop, 10);
+      VECSET_CHECK(!count.empty() && std::isdigit(static_cast<unsigned char>(count[0])) && stop &&
+                       *stop == '\0' && n <= (1ull << 31),
+                   ErrorCode::kCorrupt, what, ": PLY element '", e.name, "' count '", count,
+                   "' is not an integer from 0 to 2^31");
+      e.count = static_cast<size_t>(n);
       elements.push_back(e);
     } else if (key == "property") {
       VECSET_CHECK(!elements.empty(), ErrorCode::kCorrupt, what, ": property before element");
@@ -381,9 +395,19 @@ Mesh read_ply_native(const std::string& path, const std::string& what) {
                    ": PLY vertices need x, y and z");
       have_colors = ir >= 0 && ig >= 0 && ib >= 0;
     }
-    VECSET_CHECK(e.count <= (size_t(1) << 31), ErrorCode::kCorrupt, what, ": implausible count");
     // Entries without properties take no bytes: skip them (2^31 of them took seconds).
     if (e.props.empty()) continue;
+    // The declared count against the bytes that follow, before anything is read or stored: a
+    // binary entry takes at least the sizes of its scalars and list counts, an ASCII entry at least
+    // one character and one separator per value.
+    uint64_t entry_bytes = 0;
+    for (const auto& p : e.props)
+      entry_bytes += input.ascii_format() ? 2 : ply_size(p.list ? p.count_type : p.type);
+    const uint64_t need = uint64_t(e.count) * entry_bytes - (input.ascii_format() ? 1 : 0);
+    VECSET_CHECK(e.count == 0 || need <= input.remaining(), ErrorCode::kCorrupt, what,
+                 ": the PLY header declares ", e.count, " '", e.name, "' elements, at least ", need,
+                 " bytes, but only ", input.remaining(),
+                 " bytes are left in the file (truncated, or a wrong count)");
     std::vector<double> vals(e.props.size());
     std::vector<int> poly;
     for (size_t i = 0; i < e.count; ++i) {

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -15,6 +16,8 @@
 
 namespace vecset::io {
 namespace {
+
+constexpr uint64_t kMaxHeaderBytes = uint64_t(16) << 20;
 
 struct DTypeEntry {
   const char* name;
@@ -48,7 +51,8 @@ bool parse_dtype(const std::string& s, DType* out) {
 DType from_scalar(torch::ScalarType t, const std::string& name) {
   for (const auto& e : kDTypes)
     if (e.scalar == t) return e.dtype;
-  fail(ErrorCode::kUnsupported, "safetensors: tensor '", name, "' has a dtype that cannot be saved");
+  fail(ErrorCode::kUnsupported, "safetensors: tensor '", name,
+       "' has a dtype that cannot be saved");
 }
 
 bool is_float(DType d) {
@@ -57,9 +61,15 @@ bool is_float(DType d) {
 
 }  // namespace
 
-const char* dtype_name(DType d) { return entry(d).name; }
-size_t dtype_size(DType d) { return entry(d).size; }
-torch::ScalarType to_scalar_type(DType d) { return entry(d).scalar; }
+const char* dtype_name(DType d) {
+  return entry(d).name;
+}
+size_t dtype_size(DType d) {
+  return entry(d).size;
+}
+torch::ScalarType to_scalar_type(DType d) {
+  return entry(d).scalar;
+}
 
 int64_t TensorInfo::numel() const {
   int64_t n = 1;
@@ -70,7 +80,8 @@ int64_t TensorInfo::numel() const {
 SafeTensors::SafeTensors(const std::string& path) : path_(path) {
   fs::require_file(path, "safetensors");
   int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) fail(ErrorCode::kNotFound, "safetensors: cannot open ", path, ": ", std::strerror(errno));
+  if (fd < 0)
+    fail(ErrorCode::kNotFound, "safetensors: cannot open ", path, ": ", std::strerror(errno));
   struct stat st {};
   ::fstat(fd, &st);
   map_size_ = static_cast<size_t>(st.st_size);
@@ -88,9 +99,15 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
   const auto* bytes = static_cast<const uint8_t*>(map_);
   uint64_t header_len = 0;
   for (int i = 7; i >= 0; --i) header_len = (header_len << 8) | bytes[i];
-  if (header_len > map_size_ - 8 || header_len > (100u << 20)) {
+  if (header_len > map_size_ - 8) {
     fail(ErrorCode::kCorrupt, "safetensors: ", path, " header length ", header_len,
          " exceeds the file size ", map_size_, " (truncated or not a safetensors file)");
+  }
+  // Checked before the JSON is parsed (a parsed header takes many times its size). Released
+  // checkpoints have headers of well under 1 MiB (TripoSG's DiT: 554 tensors, about 60 KB).
+  if (header_len > kMaxHeaderBytes) {
+    fail(ErrorCode::kCorrupt, "safetensors: ", path, " header length ", header_len,
+         " is over the limit of ", kMaxHeaderBytes, " bytes (16 MiB) for a header");
   }
   nlohmann::json header;
   try {
@@ -98,7 +115,8 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
   } catch (const nlohmann::json::exception& e) {
     fail(ErrorCode::kCorrupt, "safetensors: ", path, " header is not valid JSON (", e.what(), ")");
   }
-  if (!header.is_object()) fail(ErrorCode::kCorrupt, "safetensors: ", path, " header is not an object");
+  if (!header.is_object())
+    fail(ErrorCode::kCorrupt, "safetensors: ", path, " header is not an object");
   data_ = bytes + 8 + header_len;
   const uint64_t buffer_size = map_size_ - 8 - header_len;
 
@@ -106,15 +124,18 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
     const std::string& name = it.key();
     const auto& v = it.value();
     if (name == "__metadata__") {
-      if (!v.is_object()) fail(ErrorCode::kCorrupt, "safetensors: ", path, " __metadata__ is not an object");
+      if (!v.is_object())
+        fail(ErrorCode::kCorrupt, "safetensors: ", path, " __metadata__ is not an object");
       for (auto m = v.begin(); m != v.end(); ++m)
-        metadata_[m.key()] = m.value().is_string() ? m.value().get<std::string>() : m.value().dump();
+        metadata_[m.key()] =
+            m.value().is_string() ? m.value().get<std::string>() : m.value().dump();
       continue;
     }
     auto bad = [&](const std::string& why) {
       fail(ErrorCode::kCorrupt, "safetensors: ", path, ": tensor '", name, "': ", why);
     };
-    if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") || !v.contains("data_offsets"))
+    if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") ||
+        !v.contains("data_offsets"))
       bad("entry needs dtype, shape and data_offsets");
     TensorInfo info;
     info.name = name;
@@ -122,11 +143,13 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
       bad("unknown dtype " + v["dtype"].dump());
     if (!v["shape"].is_array()) bad("shape is not an array");
     for (const auto& s : v["shape"]) {
-      if (!s.is_number_integer() || s.get<int64_t>() < 0) bad("shape has a negative or non-integer entry");
+      if (!s.is_number_integer() || s.get<int64_t>() < 0)
+        bad("shape has a negative or non-integer entry");
       info.shape.push_back(s.get<int64_t>());
     }
     const auto& off = v["data_offsets"];
-    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
+    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() ||
+        !off[1].is_number_unsigned())
       bad("data_offsets must be two non-negative integers");
     info.begin = off[0].get<uint64_t>();
     info.end = off[1].get<uint64_t>();
@@ -134,7 +157,14 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
     if (info.end > buffer_size)
       bad(str("data ends at byte ", info.end, " but the buffer holds ", buffer_size,
               " bytes (file truncated?)"));
-    const uint64_t expect = static_cast<uint64_t>(info.numel()) * dtype_size(info.dtype);
+    // The shape's byte count without overflow: a product that would wrap around 2^64 (and could
+    // then match the data offsets) is refused before numel() is asked for.
+    uint64_t expect = dtype_size(info.dtype);
+    for (const int64_t d : info.shape) {
+      if (d != 0 && expect > std::numeric_limits<uint64_t>::max() / static_cast<uint64_t>(d))
+        bad(str("shape ", v["shape"].dump(), " holds more than 2^64 bytes"));
+      expect *= static_cast<uint64_t>(d);
+    }
     if (info.end - info.begin != expect)
       bad(str("holds ", info.end - info.begin, " bytes but shape x dtype needs ", expect));
     index_[name] = tensors_.size();
@@ -147,8 +177,8 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
             [](const TensorInfo* a, const TensorInfo* b) { return a->begin < b->begin; });
   for (size_t i = 1; i < sorted.size(); ++i) {
     if (sorted[i]->begin < sorted[i - 1]->end && sorted[i]->end > sorted[i]->begin)
-      fail(ErrorCode::kCorrupt, "safetensors: ", path, ": tensors '", sorted[i - 1]->name, "' and '",
-           sorted[i]->name, "' overlap");
+      fail(ErrorCode::kCorrupt, "safetensors: ", path, ": tensors '", sorted[i - 1]->name,
+           "' and '", sorted[i]->name, "' overlap");
   }
 }
 
@@ -156,11 +186,14 @@ SafeTensors::~SafeTensors() {
   if (map_) ::munmap(map_, map_size_);
 }
 
-bool SafeTensors::contains(const std::string& name) const { return index_.count(name) > 0; }
+bool SafeTensors::contains(const std::string& name) const {
+  return index_.count(name) > 0;
+}
 
 const TensorInfo& SafeTensors::info(const std::string& name) const {
   auto it = index_.find(name);
-  if (it == index_.end()) fail(ErrorCode::kNotFound, "safetensors: ", path_, " has no tensor '", name, "'");
+  if (it == index_.end())
+    fail(ErrorCode::kNotFound, "safetensors: ", path_, " has no tensor '", name, "'");
   return tensors_[it->second];
 }
 
@@ -183,8 +216,9 @@ torch::Tensor SafeTensors::load(const std::string& name, torch::ScalarType dtype
   torch::Tensor raw = load_raw(name);
   const bool want_float = torch::isFloatingType(dtype);
   if (want_float != is_float(ti.dtype) && ti.dtype != DType::kBool)
-    fail(ErrorCode::kCorrupt, "safetensors: ", path_, ": tensor '", name, "' is ", dtype_name(ti.dtype),
-         " but a ", want_float ? "floating-point" : "integer", " tensor was expected");
+    fail(ErrorCode::kCorrupt, "safetensors: ", path_, ": tensor '", name, "' is ",
+         dtype_name(ti.dtype), " but a ", want_float ? "floating-point" : "integer",
+         " tensor was expected");
   return raw.scalar_type() == dtype ? raw : raw.to(dtype);
 }
 
@@ -192,8 +226,10 @@ void save_safetensors(const std::string& path,
                       const std::vector<std::pair<std::string, torch::Tensor>>& tensors,
                       const std::map<std::string, std::string>& metadata) {
   std::vector<std::pair<std::string, torch::Tensor>> sorted;
-  for (const auto& [name, t] : tensors) sorted.emplace_back(name, t.detach().to(torch::kCPU).contiguous());
-  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [name, t] : tensors)
+    sorted.emplace_back(name, t.detach().to(torch::kCPU).contiguous());
+  std::sort(sorted.begin(), sorted.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
   for (size_t i = 1; i < sorted.size(); ++i)
     if (sorted[i].first == sorted[i - 1].first)
       fail(ErrorCode::kUsage, "safetensors: duplicate tensor name '", sorted[i].first, "'");
@@ -202,7 +238,9 @@ void save_safetensors(const std::string& path,
   for (const auto& [name, t] : sorted) {
     DType d = from_scalar(t.scalar_type(), name);
     const uint64_t nbytes = static_cast<uint64_t>(t.numel()) * dtype_size(d);
-    header[name] = {{"dtype", dtype_name(d)}, {"shape", t.sizes().vec()}, {"data_offsets", {offset, offset + nbytes}}};
+    header[name] = {{"dtype", dtype_name(d)},
+                    {"shape", t.sizes().vec()},
+                    {"data_offsets", {offset, offset + nbytes}}};
     offset += nbytes;
   }
   if (!metadata.empty()) header["__metadata__"] = metadata;

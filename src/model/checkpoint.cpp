@@ -1,5 +1,7 @@
 #include "model/checkpoint.h"
 
+#include <algorithm>
+#include <filesystem>
 #include <map>
 
 #include "core/error.h"
@@ -159,9 +161,28 @@ void load_weights(torch::nn::Module& module, const std::string& path) {
   io::load_state_dict_strict(module, st);
 }
 
+namespace {
+// Before a model is built from its config: the config's largest matrices alone need at least
+// `min_params` values of 2 bytes (fp16/bf16, the smallest dtype a checkpoint holds); a weights file
+// smaller than that cannot be loaded strictly, so nothing is allocated for it.
+void check_weights_can_hold(const std::string& weights, double min_params,
+                            const std::string& config_path) {
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(weights, ec);
+  if (ec) return;  // the loader names an unreadable file itself
+  VECSET_CHECK(double(size) >= 2 * min_params, ErrorCode::kShape, config_path,
+               ": the config needs at least ", static_cast<int64_t>(min_params), " parameters (",
+               static_cast<int64_t>(2 * min_params), " bytes), but ", weights, " has ", size,
+               " bytes");
+}
+}  // namespace
+
 TripoSGDiT load_transformer(const ModelFolder& folder, const torch::TensorOptions& options) {
   auto config = folder.transformer_config();
   const std::string w = folder.weights_path(kTransformer);
+  // Every block has a width x width query projection.
+  check_weights_can_hold(w, double(config.num_layers) * config.width * config.width,
+                         folder.config_path(kTransformer));
   TripoSGDiT model(config, options);
   load_weights(*model, w);
   model->eval();
@@ -172,6 +193,13 @@ TripoSGDiT load_transformer(const ModelFolder& folder, const torch::TensorOption
 TripoSGVAE load_vae(const ModelFolder& folder, const torch::TensorOptions& options) {
   auto config = folder.vae_config();
   const std::string w = folder.weights_path(kVae);
+  // Every self-attention block has a width x width query projection.
+  check_weights_can_hold(w,
+                         double(std::max<int64_t>(config.num_layers_encoder - 1, 0)) *
+                                 config.width_encoder * config.width_encoder +
+                             double(std::max<int64_t>(config.num_layers_decoder - 1, 0)) *
+                                 config.width_decoder * config.width_decoder,
+                         folder.config_path(kVae));
   TripoSGVAE model(config, options);
   load_weights(*model, w);
   model->eval();
@@ -183,6 +211,9 @@ Dinov2Model load_image_encoder(const ModelFolder& folder, const torch::TensorOpt
   auto config = Dinov2Config::from_json(folder.config(kImageEncoderDinov2),
                                         folder.config_path(kImageEncoderDinov2));
   const std::string w = folder.weights_path(kImageEncoderDinov2);
+  check_weights_can_hold(w,
+                         double(config.num_hidden_layers) * config.hidden_size * config.hidden_size,
+                         folder.config_path(kImageEncoderDinov2));
   Dinov2Model model(config, options);
   load_weights(*model, w);
   model->eval();

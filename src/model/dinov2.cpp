@@ -8,6 +8,7 @@
 #include "io/safetensors.h"
 #include "io/state_dict.h"
 #include "model/attention.h"
+#include "model/config_range.h"
 
 namespace vecset::model {
 
@@ -34,6 +35,12 @@ Dinov2Config Dinov2Config::from_json(const nlohmann::json& j, const std::string&
   get("qkv_bias", c.qkv_bias);
   get("use_swiglu_ffn", c.use_swiglu_ffn);
   get("hidden_act", c.hidden_act);
+  check_config_range(c.num_hidden_layers, "num_hidden_layers", 0, kMaxConfigLayers, what);
+  check_config_range(c.hidden_size, "hidden_size", 1, kMaxConfigWidth, what);
+  check_config_range(c.num_attention_heads, "num_attention_heads", 1, kMaxConfigHeads, what);
+  check_config_range(c.patch_size, "patch_size", 1, 1024, what);
+  check_config_range(c.image_size, "image_size", 1, 8192, what);
+  check_config_range(c.num_channels, "num_channels", 1, 16, what);
   VECSET_CHECK(
       c.hidden_size > 0 && c.num_attention_heads > 0 && c.hidden_size % c.num_attention_heads == 0,
       ErrorCode::kCorrupt, what, ": hidden_size ", c.hidden_size,
@@ -42,7 +49,9 @@ Dinov2Config Dinov2Config::from_json(const nlohmann::json& j, const std::string&
                ": num_hidden_layers must be >= 0");
   VECSET_CHECK(c.patch_size > 0 && c.image_size >= c.patch_size, ErrorCode::kCorrupt, what,
                ": patch_size ", c.patch_size, " / image_size ", c.image_size, " are invalid");
-  VECSET_CHECK(c.mlp_ratio > 0, ErrorCode::kCorrupt, what, ": mlp_ratio must be positive");
+  VECSET_CHECK(c.mlp_ratio > 0 && c.mlp_ratio <= 64, ErrorCode::kCorrupt, what,
+               ": config field \"mlp_ratio\" is ", c.mlp_ratio,
+               "; expected more than 0, at most 64");
   VECSET_CHECK(!c.use_swiglu_ffn, ErrorCode::kUnsupported, what,
                ": use_swiglu_ffn=true (DINOv2-giant) is not supported");
   VECSET_CHECK(c.hidden_act == "gelu", ErrorCode::kUnsupported, what, ": hidden_act '",

@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "model/config_range.h"
 
 namespace vecset::model {
 
@@ -88,6 +89,11 @@ TripoSGDiTConfig TripoSGDiTConfig::from_json(const nlohmann::json& j, const std:
   c.use_cross_attention_2 = config_bool(j, "use_cross_attention_2", what, false);
   VECSET_CHECK(!c.use_cross_attention_2, ErrorCode::kUnsupported, what,
                ": use_cross_attention_2 (the scribble variant) is not supported");
+  check_config_range(c.num_layers, "num_layers", 1, kMaxConfigLayers, what);
+  check_config_range(c.width, "width", 1, kMaxConfigWidth, what);
+  check_config_range(c.num_attention_heads, "num_attention_heads", 1, kMaxConfigHeads, what);
+  check_config_range(c.in_channels, "in_channels", 1, kMaxConfigWidth, what);
+  check_config_range(c.cross_attention_dim, "cross_attention_dim", 1, kMaxConfigWidth, what);
   VECSET_CHECK(c.width > 0 && c.num_attention_heads > 0 && c.width % c.num_attention_heads == 0,
                ErrorCode::kCorrupt, what, ": width ", c.width,
                " must be a positive multiple of num_attention_heads ", c.num_attention_heads);

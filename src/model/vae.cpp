@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "geometry/fps.h"
+#include "model/config_range.h"
 
 namespace vecset::model {
 
@@ -20,6 +21,13 @@ TripoSGVAEConfig TripoSGVAEConfig::from_json(const nlohmann::json& j, const std:
   c.num_layers_encoder = config_int(j, "num_layers_encoder", what);
   c.num_layers_decoder = config_int(j, "num_layers_decoder", what);
   c.embed_frequency = config_int(j, "embed_frequency", what);
+  check_config_range(c.latent_channels, "latent_channels", 1, kMaxConfigWidth, what);
+  check_config_range(c.num_attention_heads, "num_attention_heads", 1, kMaxConfigHeads, what);
+  check_config_range(c.width_encoder, "width_encoder", 1, kMaxConfigWidth, what);
+  check_config_range(c.width_decoder, "width_decoder", 1, kMaxConfigWidth, what);
+  check_config_range(c.num_layers_encoder, "num_layers_encoder", 0, kMaxConfigLayers, what);
+  check_config_range(c.num_layers_decoder, "num_layers_decoder", 0, kMaxConfigLayers, what);
+  check_config_range(c.embed_frequency, "embed_frequency", 0, 64, what);
   c.embed_include_pi = config_bool(j, "embed_include_pi", what, false);
   if (j.contains("embedding_type") && !j["embedding_type"].is_null()) {
     VECSET_CHECK(j["embedding_type"].is_string(), ErrorCode::kCorrupt, what,

@@ -2,11 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
+#include "bounded_memory.h"
 #include "core/error.h"
 #include "expect_error.h"
 
@@ -42,6 +47,50 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
                                 ErrorCode::kCorrupt, "more than 2^25 pixels");
   vecset::testing::expect_error([&] { read_image(d + "png_empty_first_idat.png", "png"); },
                                 ErrorCode::kCorrupt, "first IDAT chunk of the PNG is empty");
+}
+
+uint32_t crc32(const uint8_t* p, size_t n) {
+  uint32_t c = 0xffffffffu;
+  for (size_t i = 0; i < n; ++i) {
+    c ^= p[i];
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return ~c;
+}
+
+// A real 4 x 4 PNG whose IHDR chunk (with its CRC) is rewritten to declare w x h pixels.
+std::vector<uint8_t> png_declaring(uint32_t w, uint32_t h) {
+  std::vector<uint8_t> png = encode_png(Image(4, 4, 3, 0.5f));
+  // Signature (8), IHDR length (4), "IHDR" (4), width, height, 5 more bytes, CRC.
+  auto put_be = [&](size_t at, uint32_t v) {
+    for (int i = 0; i < 4; ++i) png[at + i] = static_cast<uint8_t>(v >> (24 - 8 * i));
+  };
+  put_be(16, w);
+  put_be(20, h);
+  put_be(29, crc32(png.data() + 12, 17));
+  return png;
+}
+
+// A PNG declaring 100000 x 100000 pixels (30 GB as 8-bit RGB, 120 GB as floats) with a few bytes of
+// data is refused from its header, in a child whose memory may grow by 256 MB at most.
+TEST(UnitImage, ImageDeclaring100000x100000PixelsIsRefusedFromItsHeader) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("vecset_image_test." + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string p = (dir / "huge.png").string();
+  const auto bytes = png_declaring(100000, 100000);
+  std::ofstream(p, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
+  VECSET_EXPECT_REFUSED_WITHIN([&] { read_image(p, "--edited-view"); }, 256, ErrorCode::kCorrupt,
+                               "the image declares 100000 x 100000 pixels, more than 2^25");
+  // The same file declaring its true size decodes.
+  const auto ok = png_declaring(4, 4);
+  const std::string q = (dir / "ok.png").string();
+  std::ofstream(q, std::ios::binary)
+      .write(reinterpret_cast<const char*>(ok.data()), static_cast<std::streamsize>(ok.size()));
+  EXPECT_EQ(read_image(q).width, 4);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

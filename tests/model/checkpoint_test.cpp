@@ -6,11 +6,14 @@
 #include <filesystem>
 #include <fstream>
 
+#include "bounded_memory.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "expect_error.h"
 #include "golden_util.h"
 #include "io/safetensors.h"
 #include "io/state_dict.h"
+#include "model/dinov2.h"
 
 namespace {
 
@@ -61,7 +64,7 @@ std::pair<ErrorCode, std::string> error_of(const std::function<void()>& f) {
   } catch (const Error& e) {
     return {e.code(), e.what()};
   }
-  return {ErrorCode::kRuntime, "did not throw"};
+  return {static_cast<ErrorCode>(0), "did not throw"};  // 0: no code, so no expectation passes
 }
 
 TEST(UnitCheckpoint, LoadsAWrittenFolderStrictly) {
@@ -164,6 +167,46 @@ TEST(ParityCheckpoint, GoldenFolderLoadsWithWeightsSafetensors) {
   EXPECT_EQ(m.at("components").at("vae").at("num_tensors").get<int64_t>(), 109);
   EXPECT_EQ(m.at("components").at("transformer").at("num_params").get<int64_t>(),
             vecset::io::count_parameters(*dit));
+}
+
+// Configs that ask for 10^6 layers are refused by field, before a module is built; a config within
+// the ranges whose layers need more bytes than its weights file has is refused before it is built
+// (in a child whose memory may grow by 256 MB: 512 layers of width 1024 would take over 20 GB).
+TEST(UnitCheckpoint, ConfigsAskingForHugeModelsAreRefusedBeforeBuilding) {
+  nlohmann::json dit = {{"num_attention_heads", 4},
+                        {"width", 64},
+                        {"in_channels", 8},
+                        {"num_layers", 1000000},
+                        {"cross_attention_dim", 32}};
+  VECSET_EXPECT_REFUSED_WITHIN(
+      [&] { TripoSGDiT m(TripoSGDiTConfig::from_json(dit, "dit.json")); }, 256, ErrorCode::kCorrupt,
+      "dit.json: config field \"num_layers\" is 1000000; expected 1 to 512");
+  auto vae = tiny_vae().to_json();
+  vae["num_layers_decoder"] = 1000000;
+  VECSET_EXPECT_REFUSED_WITHIN([&] { TripoSGVAE m(TripoSGVAEConfig::from_json(vae, "vae.json")); },
+                               256, ErrorCode::kCorrupt,
+                               "config field \"num_layers_decoder\" is 1000000; expected 0 to 512");
+  const nlohmann::json dino = {{"num_hidden_layers", 1000000}};
+  VECSET_EXPECT_REFUSED_WITHIN([&] { Dinov2Model m(Dinov2Config::from_json(dino, "dino.json")); },
+                               256, ErrorCode::kCorrupt,
+                               "config field \"num_hidden_layers\" is 1000000; expected 0 to 512");
+  dit["num_layers"] = 2;
+  dit["width"] = 1 << 20;
+  vecset::testing::expect_error([&] { TripoSGDiTConfig::from_json(dit, "dit.json"); },
+                                ErrorCode::kCorrupt, "\"width\" is 1048576; expected 1 to 16384");
+
+  if (!vecset::testing::have_golden()) GTEST_SKIP() << "no golden data";
+  const std::string root = fresh_dir("huge_config");
+  stdfs::remove_all(root);
+  stdfs::copy(vecset::testing::golden_dir(), root, stdfs::copy_options::recursive);
+  const std::string cfg = root + "/transformer/config.json";
+  auto j = vecset::fs::read_json(cfg, "config");
+  j["num_layers"] = 512;
+  j["width"] = 1024;
+  stdfs::permissions(cfg, stdfs::perms::owner_write, stdfs::perm_options::add);
+  vecset::fs::write_json_atomic(cfg, j);
+  VECSET_EXPECT_REFUSED_WITHIN([&] { load_transformer(ModelFolder(root)); }, 256, ErrorCode::kShape,
+                               "the config needs at least 536870912 parameters (1073741824 bytes)");
 }
 
 }  // namespace
