@@ -2,6 +2,18 @@
 # executable per layer. Test names carry their
 # tier as a label: unit (fast, no data), parity (golden data), e2e (whole commands).
 include(GoogleTest)
+# One discovery per tier, each with its label (a test of another prefix is discovered unlabelled),
+# so that `ctest -L unit` runs the Unit* tests of every program.
+function(vecset_discover target)
+  foreach(tier Unit Parity E2E)
+    string(TOLOWER ${tier} label)
+    gtest_discover_tests(${target} TEST_FILTER "${tier}*" DISCOVERY_TIMEOUT 120
+                         PROPERTIES TIMEOUT 1200 LABELS ${label})
+  endforeach()
+  gtest_discover_tests(${target} TEST_FILTER "-Unit*:Parity*:E2E*" DISCOVERY_TIMEOUT 120
+                       PROPERTIES TIMEOUT 1200)
+endfunction()
+
 function(vecset_test_dir folder)
   get_filename_component(layer ${folder} NAME)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
@@ -21,8 +33,8 @@ function(vecset_test_dir folder)
     VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VECSET_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     VECSET_BINARY="${PROJECT_BINARY_DIR}/vecset")
-  # Labels come from the test-suite name prefix: Unit*, Parity*, E2E*.
-  gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+  # Labels come from the test-suite name prefix: Unit*, Parity*, E2E* (vecset_discover).
+  vecset_discover(test_${layer})
 endfunction()
 foreach(folder core geometry io render model sampling texture edit research/toy research/eval
                research/train)
@@ -36,7 +48,7 @@ add_executable(test_api ${CMAKE_CURRENT_SOURCE_DIR}/api/api_test.cpp
 target_link_libraries(test_api PRIVATE vecset_api GTest::gtest)
 target_compile_options(test_api PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(test_api PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(test_api DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+vecset_discover(test_api)
 
 # The layer graph (scripts/check_layers.py): every include points down it, and the check fails on
 # a tree with deliberate upward includes.
@@ -46,6 +58,8 @@ add_test(NAME UnitLayers.EveryIncludePointsDownTheGraph
                  ${PROJECT_SOURCE_DIR})
 add_test(NAME UnitLayers.TheCheckFailsOnUpwardIncludes
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py --self-test)
+set_tests_properties(UnitLayers.EveryIncludePointsDownTheGraph
+                     UnitLayers.TheCheckFailsOnUpwardIncludes PROPERTIES LABELS unit)
 
 # vecset serve (apps/serve): the HTTP API in process, on 127.0.0.1.
 if(TARGET vecset_serve)
@@ -54,7 +68,7 @@ if(TARGET vecset_serve)
   target_link_libraries(test_serve PRIVATE vecset_serve GTest::gtest)
   target_compile_options(test_serve PRIVATE -Wall -Wextra -Wno-unused-parameter)
   target_compile_definitions(test_serve PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(test_serve DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+  vecset_discover(test_serve)
 
   # The web editor in a real headless Chromium (tests/browser/run.sh; scripts/setup-web.sh
   # installs Chromium and the npm packages).
