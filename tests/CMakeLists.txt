@@ -61,6 +61,14 @@ add_test(NAME UnitLayers.TheCheckFailsOnUpwardIncludes
 set_tests_properties(UnitLayers.EveryIncludePointsDownTheGraph
                      UnitLayers.TheCheckFailsOnUpwardIncludes PROPERTIES LABELS unit)
 
+# Bad and hostile inputs against the program on the bundled model (tests/robustness/bad_inputs.py;
+# the table of docs/robustness.md): each case's exit code and message, and no file written.
+add_test(NAME E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/robustness/bad_inputs.py
+                 ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny)
+set_tests_properties(E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing PROPERTIES
+                     LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 600)
+
 # vecset serve (apps/serve): the HTTP API in process, on 127.0.0.1.
 if(TARGET vecset_serve)
   add_executable(test_serve ${CMAKE_CURRENT_SOURCE_DIR}/serve/serve_test.cpp
