@@ -4,10 +4,11 @@
 # (docs/robustness.md, "Sanitizers").
 #   bash scripts/sanitize.sh [--no-torch] [build-dir]   (default build-dir: build-asan,
 #                                                        build-asan-notorch with --no-torch)
-#   --no-torch   only the layers whose code does not parse LibTorch: the torch-free sources of
-#                core, geometry, io and render and their torch-free tests, built without CMake
-#                and without LibTorch (a much shorter build; see below)
+#   --no-torch   only the sources of core, geometry, io and render that do not parse LibTorch's
+#                headers and their tests (scripts/sanitize/build_notorch.sh, no CMake; LibTorch's
+#                thread pool is linked, not compiled): a build of a few CPU-minutes
 # Extra arguments after "--" go to ctest (full run) or to every test program (--no-torch).
+# VECSET_TEST_TIMEOUT: seconds each GoogleTest test may run (default 3600; 1200 in normal builds).
 # Every sanitizer report of every process (the tests and the vecset processes they start) lands in
 # <build-dir>/sanitizer-logs/; the run fails when a test fails or when any report was written.
 set -euo pipefail
@@ -20,7 +21,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --no-torch) NO_TORCH=1 ;;
     --) shift; EXTRA=("$@"); break ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     -*) echo "sanitize.sh: unknown option $1" >&2; exit 2 ;;
     *) BUILD_DIR=$1 ;;
   esac
@@ -61,7 +62,7 @@ if [ "$NO_TORCH" -eq 0 ]; then
     -DCMAKE_CXX_FLAGS="$SAN_FLAGS" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$OPT_FLAGS -DNDEBUG" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
     -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
-    -DVECSET_BUILD_BENCH=OFF
+    -DVECSET_BUILD_BENCH=OFF -DVECSET_TEST_TIMEOUT="${VECSET_TEST_TIMEOUT:-3600}"
   nice -n 19 cmake --build "$BUILD_DIR" -j "$JOBS"
 else
   bash scripts/sanitize/build_notorch.sh "$BUILD_DIR" "$SAN_FLAGS $OPT_FLAGS"

@@ -2,6 +2,9 @@
 # executable per layer. Test names carry their
 # tier as a label: unit (fast, no data), parity (golden data), e2e (whole commands).
 include(GoogleTest)
+# The time limit of each GoogleTest test (scripts/sanitize.sh raises it: the sanitizers slow the
+# tiny-model e2e tests down several times).
+set(VECSET_TEST_TIMEOUT 1200 CACHE STRING "seconds each GoogleTest test may run")
 function(vecset_test_dir folder)
   get_filename_component(layer ${folder} NAME)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
@@ -21,8 +24,10 @@ function(vecset_test_dir folder)
     VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VECSET_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     VECSET_BINARY="${PROJECT_BINARY_DIR}/vecset")
-  # Labels come from the test-suite name prefix: Unit*, Parity*, E2E*.
-  gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+  # The tier is the test-suite name prefix (Unit*, Parity*, E2E*), not a ctest label: select a tier
+  # with ctest -R '^Unit' (labels: browser, blender and slurm only).
+  gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 120
+                       PROPERTIES TIMEOUT ${VECSET_TEST_TIMEOUT})
 endfunction()
 foreach(folder core geometry io render model sampling texture edit research/toy research/eval
                research/train)
@@ -36,7 +41,8 @@ add_executable(test_api ${CMAKE_CURRENT_SOURCE_DIR}/api/api_test.cpp
 target_link_libraries(test_api PRIVATE vecset_api GTest::gtest)
 target_compile_options(test_api PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(test_api PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(test_api DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+gtest_discover_tests(test_api DISCOVERY_TIMEOUT 120
+                       PROPERTIES TIMEOUT ${VECSET_TEST_TIMEOUT})
 
 # The layer graph (scripts/check_layers.py): every include points down it, and the check fails on
 # a tree with deliberate upward includes.
@@ -54,7 +60,8 @@ if(TARGET vecset_serve)
   target_link_libraries(test_serve PRIVATE vecset_serve GTest::gtest)
   target_compile_options(test_serve PRIVATE -Wall -Wextra -Wno-unused-parameter)
   target_compile_definitions(test_serve PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(test_serve DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 1200)
+  gtest_discover_tests(test_serve DISCOVERY_TIMEOUT 120
+                       PROPERTIES TIMEOUT ${VECSET_TEST_TIMEOUT})
 
   # The web editor in a real headless Chromium (tests/browser/run.sh; scripts/setup-web.sh
   # installs Chromium and the npm packages).
