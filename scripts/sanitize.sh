@@ -69,7 +69,8 @@ else
 fi
 t1=$(date +%s)
 # wall time, and the CPU time of the compilers and linkers (the second line of `times`: children)
-echo "[sanitize] build: $(( (t1 - t0) / 60 )) min $(( (t1 - t0) % 60 )) s wall, CPU (user sys): $(times | tail -1)"
+times > "$BUILD_DIR/.times"  # in this shell: $(times) would run in a subshell with no children
+echo "[sanitize] build: $(( (t1 - t0) / 60 )) min $(( (t1 - t0) % 60 )) s wall, CPU (user sys): $(tail -1 "$BUILD_DIR/.times")"
 
 rm -rf "$LOG_DIR"
 mkdir -p "$LOG_DIR"
@@ -82,7 +83,8 @@ else
   nice -n 19 bash scripts/sanitize/run_notorch.sh "$BUILD_DIR" "${EXTRA[@]}" || rc=$?
 fi
 t2=$(date +%s)
-echo "[sanitize] tests: $(( (t2 - t1) / 60 )) min $(( (t2 - t1) % 60 )) s wall; CPU so far (user sys): $(times | tail -1)"
+times > "$BUILD_DIR/.times"
+echo "[sanitize] tests: $(( (t2 - t1) / 60 )) min $(( (t2 - t1) % 60 )) s wall; CPU of build and tests (user sys): $(tail -1 "$BUILD_DIR/.times")"
 
 reports=$(find "$LOG_DIR" -type f | sort)
 if [ -n "$reports" ]; then
