@@ -2,16 +2,19 @@
 # executable per layer. Test names carry their
 # tier as a label: unit (fast, no data), parity (golden data), e2e (whole commands).
 include(GoogleTest)
+# The time limit of each GoogleTest test (scripts/sanitize.sh raises it: the sanitizers slow the
+# tiny-model e2e tests down several times).
+set(VECSET_TEST_TIMEOUT 1200 CACHE STRING "seconds each GoogleTest test may run")
 # One discovery per tier, each with its label (a test of another prefix is discovered unlabelled),
 # so that `ctest -L unit` runs the Unit* tests of every program.
 function(vecset_discover target)
   foreach(tier Unit Parity E2E)
     string(TOLOWER ${tier} label)
     gtest_discover_tests(${target} TEST_FILTER "${tier}*" DISCOVERY_TIMEOUT 120
-                         PROPERTIES TIMEOUT 1200 LABELS ${label})
+                         PROPERTIES TIMEOUT ${VECSET_TEST_TIMEOUT} LABELS ${label})
   endforeach()
   gtest_discover_tests(${target} TEST_FILTER "-Unit*:Parity*:E2E*" DISCOVERY_TIMEOUT 120
-                       PROPERTIES TIMEOUT 1200)
+                       PROPERTIES TIMEOUT ${VECSET_TEST_TIMEOUT})
 endfunction()
 
 function(vecset_test_dir folder)
