@@ -72,6 +72,14 @@ add_test(NAME E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing
 set_tests_properties(E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing PROPERTIES
                      LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 600)
 
+# SIGKILL at random points of a bench run and of an edit (tests/robustness/kill_resume.py): no
+# file cut short under its final name, and the resumed run gives the uninterrupted run's figures.
+add_test(NAME E2EKillResume.AKilledRunLeavesNoCutFileAndResumesToTheSameFigures
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/robustness/kill_resume.py
+                 ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny)
+set_tests_properties(E2EKillResume.AKilledRunLeavesNoCutFileAndResumesToTheSameFigures PROPERTIES
+                     LABELS e2e TIMEOUT 900)
+
 # vecset serve (apps/serve): the HTTP API in process, on 127.0.0.1.
 if(TARGET vecset_serve)
   add_executable(test_serve ${CMAKE_CURRENT_SOURCE_DIR}/serve/serve_test.cpp
