@@ -153,8 +153,8 @@ ChangeRegion change_region(const Mesh& source_model, const Mesh& edited_model,
   auto visit_source = [&](const Vec3& p) {
     went_away(p);
     const int64_t i = voxel(p);
-    if (i >= 0 && (view.seen_unchanged_surface(p, o.depth_band) ||
-                   (o.keep_hidden && view.allowed(p) && view.is_hidden(p))))
+    if (i >= 0 &&
+        (view.seen_unchanged_surface(p, o.depth_band) || (o.keep_hidden && view.is_hidden(p))))
       protect[i] = 1;
   };
   for (const auto& p : source_model.vertices) visit_source(p);

@@ -50,10 +50,11 @@ std::vector<Vec3> region_samples(const Mesh& mesh, const Mesh* region, bool keep
                                  const ChamferOptions& options);
 
 // Chamfer between `source` and `result` outside the edit region (null: no removal).
-RegionChamfer unedited_surface_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
-                                       const ChamferOptions& options = {});
 RegionChamfer unedited_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
                                const ChamferOptions& options = {});
+// The same samples measured to the other mesh's surface (unedited_surface_chamfer above).
+RegionChamfer unedited_surface_chamfer(const Mesh& source, const Mesh& result, const Mesh* region,
+                                       const ChamferOptions& options = {});
 // Chamfer between `result` and `target` inside the edit region.
 RegionChamfer edited_chamfer_to_target(const Mesh& result, const Mesh& target, const Mesh& region,
                                        const ChamferOptions& options = {});
