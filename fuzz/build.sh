@@ -15,7 +15,8 @@ flags=(-std=c++17 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=unde
 
 # Sources of src/ linked into every target: errors, files, log, images (stb), the mesh type and
 # the mesh readers (OBJ/PLY of our own, glTF through tinygltf compiled here and our own reader;
-# assimp_read.cpp without assimp only refuses). None of them includes LibTorch.
+# assimp_read.cpp without assimp only refuses), the safetensors header and the model folder's
+# configs. None of them includes LibTorch.
 sources=(
   core/error.cpp
   core/fs.cpp
@@ -29,8 +30,11 @@ sources=(
   io/gltf_tinygltf.cpp
   io/gltf_write.cpp
   io/assimp_read.cpp
+  io/safetensors_header.cpp
+  model/config.cpp
+  sampling/scheduler_config.cpp
 )
-all_targets=(ply obj glb glb_native image)
+all_targets=(ply obj glb glb_native image safetensors config)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
 

@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
-# The seeded campaign: every target in turn (never two at once), SECONDS each (default 540), at
-# the lowest priority. Summary lines go to fuzz/corpus-work/campaign.txt.
+# The seeded campaign: every target in turn (never two at once), each until it has made RUNS
+# executions (default 10^7) or run SECONDS (default 3600), whichever comes first, at the lowest
+# priority. Summary lines go to fuzz/corpus-work/campaign.txt.
+#   fuzz/campaign.sh [SECONDS] [TARGET ...]      RUNS=2000000 fuzz/campaign.sh 600 ply
 here="$(cd "$(dirname "$0")" && pwd)"
-secs="${1:-540}"
+secs="${1:-3600}"
+runs="${RUNS:-10000000}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(ply obj glb glb_native image)
+[ ${#targets[@]} -eq 0 ] && targets=(ply obj glb glb_native image safetensors config)
 for t in "${targets[@]}"; do
   start=$(date +%s)
-  "$here/run.sh" "$t" "$secs" > /dev/null 2>&1
+  "$here/run.sh" "$t" "$secs" -runs="$runs" > /dev/null 2>&1
   log="$here/corpus-work/$t.log"
   {
     echo "== $t $(date -u +%FT%TZ) wall $(($(date +%s) - start)) s"

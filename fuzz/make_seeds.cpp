@@ -14,6 +14,8 @@
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #include <stb_image_write.h>
 
+#include <nlohmann/json.hpp>
+
 #include "core/fs.h"
 #include "core/image.h"
 #include "io/mesh_io.h"
@@ -46,6 +48,41 @@ void put(const std::string& path, const std::vector<uint8_t>& bytes) {
 }
 
 }  // namespace
+
+// A safetensors file laid out as the writer does it: tensors by name, data in that order, the
+// header padded with spaces to a multiple of 8.
+struct SeedTensor {
+  std::string name, dtype;
+  std::vector<int64_t> shape;
+  size_t element_size;
+};
+std::vector<uint8_t> safetensors_bytes(const std::vector<SeedTensor>& tensors,
+                                       const nlohmann::json& metadata) {
+  nlohmann::json header = nlohmann::json::object();
+  uint64_t offset = 0;
+  for (const auto& t : tensors) {
+    uint64_t n = t.element_size;
+    for (int64_t d : t.shape) n *= uint64_t(d);
+    header[t.name] = {
+        {"dtype", t.dtype}, {"shape", t.shape}, {"data_offsets", {offset, offset + n}}};
+    offset += n;
+  }
+  if (!metadata.is_null()) header["__metadata__"] = metadata;
+  std::string h = header.dump();
+  while (h.size() % 8 != 0) h.push_back(' ');
+  std::vector<uint8_t> out(8 + h.size() + offset);
+  for (int i = 0; i < 8; ++i) out[i] = uint8_t((uint64_t(h.size()) >> (8 * i)) & 0xff);
+  std::copy(h.begin(), h.end(), out.begin() + 8);
+  for (size_t i = 8 + h.size(); i < out.size(); ++i) out[i] = uint8_t(i * 37);
+  return out;
+}
+
+// A config seed: the selector byte of fuzz/config_fuzz.cpp, then the file.
+void put_config(const std::string& path, uint8_t selector, const std::string& text) {
+  std::vector<uint8_t> bytes{selector};
+  bytes.insert(bytes.end(), text.begin(), text.end());
+  vecset::fs::write_bytes_atomic(path, bytes.data(), bytes.size());
+}
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -84,5 +121,44 @@ int main(int argc, char** argv) {
   std::vector<uint8_t> grey(16 * 8);
   for (size_t i = 0; i < grey.size(); ++i) grey[i] = uint8_t(i * 2);
   if (!stbi_write_jpg((dir + "/image/grey_16x8.jpg").c_str(), 16, 8, 1, grey.data(), 60)) return 1;
+
+  // safetensors: every dtype, an empty tensor, a scalar, metadata.
+  put(dir + "/safetensors/small_written.safetensors",
+      safetensors_bytes({{"a.weight", "F32", {2, 3}, 4},
+                         {"b.bias", "F16", {3}, 2},
+                         {"c", "BF16", {1, 2}, 2},
+                         {"d.index", "I64", {2}, 8},
+                         {"e", "BOOL", {4}, 1},
+                         {"empty", "F32", {0, 5}, 4},
+                         {"scalar", "F64", {}, 8}},
+                        {{"format", "pt"}, {"vecset", "seed"}}));
+  put(dir + "/safetensors/ints_written.safetensors", safetensors_bytes({{"i8", "I8", {3}, 1},
+                                                                        {"i16", "I16", {2, 2}, 2},
+                                                                        {"i32", "I32", {1}, 4},
+                                                                        {"u8", "U8", {2, 1, 2}, 1}},
+                                                                       nullptr));
+
+  // Configs: the shipped model's own files, then forms the readers also accept.
+  const std::string model = dir + "/../../models/vecset-tiny";
+  const std::pair<const char*, uint8_t> files[] = {
+      {"/vae/config.json", 0},
+      {"/transformer/config.json", 1},
+      {"/image_encoder_dinov2/config.json", 2},
+      {"/feature_extractor_dinov2/preprocessor_config.json", 3},
+      {"/scheduler/scheduler_config.json", 4}};
+  const char* names[] = {"vae", "transformer", "dinov2", "preprocessor", "scheduler"};
+  for (const auto& [file, selector] : files)
+    put_config(dir + "/config/" + names[selector] + "_tiny.json", selector,
+               vecset::fs::read_text(model + file, "seed config"));
+  put_config(dir + "/config/preprocessor_int_sizes.json", 3,
+             R"({"size": 224, "crop_size": 224, "resample": 2, "image_mean": [0.5, 0.5, 0.5],)"
+             R"( "image_std": [0.5, 0.5, 0.5], "image_processor_type": "BitImageProcessorFast"})");
+  put_config(
+      dir + "/config/preprocessor_height_width.json", 3,
+      R"({"size": {"height": 252, "width": 196}, "crop_size": {"height": 224, "width": 224},)"
+      R"( "do_center_crop": false, "rescale_factor": 0.00392156862745098})");
+  put_config(dir + "/config/dinov2_defaults.json", 2, "{}");
+  put_config(dir + "/config/scheduler_shift.json", 4,
+             R"({"num_train_timesteps": 1000, "shift": 3.0, "use_dynamic_shifting": false})");
   return 0;
 }

@@ -14,6 +14,8 @@ case "$t" in
   ply | obj) max_len=65536 dict="$t" ;;
   glb | glb_native) max_len=65536 dict=glb ;;
   image) max_len=1048576 dict=image ;;
+  safetensors) max_len=65536 dict=safetensors ;;
+  config) max_len=16384 dict=config ;;
   *) echo "unknown target $t" >&2; exit 2 ;;
 esac
 work="$here/corpus-work"
@@ -23,5 +25,5 @@ cp -n "$here/seeds/$t"/* "$work/$t/" 2>/dev/null || true
 cp -n "$here/regressions/${t%_native}"/* "$work/$t/" 2>/dev/null || true
 export UBSAN_OPTIONS="print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 exec nice -n 19 "$here/out/${t}_fuzz" "$work/$t" -dict="$here/dict/$dict.dict" \
-  -max_len="$max_len" -timeout=5 -rss_limit_mb=2048 -max_total_time="$secs" \
+  -max_len="$max_len" -timeout="${FUZZ_TIMEOUT:-5}" -rss_limit_mb=2048 -max_total_time="$secs" \
   -print_final_stats=1 -artifact_prefix="$work/$t-artifacts/" "$@" 2>&1 | tee "$work/$t.log" | tail -n 40

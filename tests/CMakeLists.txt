@@ -64,6 +64,23 @@ add_test(NAME UnitLayers.TheCheckFailsOnUpwardIncludes
 set_tests_properties(UnitLayers.EveryIncludePointsDownTheGraph
                      UnitLayers.TheCheckFailsOnUpwardIncludes PROPERTIES LABELS unit)
 
+# Every fuzz target's seeds and regressions replayed through the target itself, without fuzzing
+# (fuzz/replay_main.cpp; fuzz/README.md): a crash or an escaping exception fails the test.
+foreach(target ply obj glb glb_native image safetensors config)
+  string(REGEX REPLACE "_native$" "" _inputs ${target})
+  add_executable(fuzz_replay_${target} ${PROJECT_SOURCE_DIR}/fuzz/${target}_fuzz.cpp
+                                        ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+  target_link_libraries(fuzz_replay_${target} PRIVATE vecset_sampling)
+  set(_dirs)
+  foreach(kind seeds regressions)
+    if(EXISTS ${PROJECT_SOURCE_DIR}/fuzz/${kind}/${_inputs})
+      list(APPEND _dirs ${PROJECT_SOURCE_DIR}/fuzz/${kind}/${_inputs})
+    endif()
+  endforeach()
+  add_test(NAME UnitFuzzReplay.${target} COMMAND fuzz_replay_${target} ${_dirs})
+  set_tests_properties(UnitFuzzReplay.${target} PROPERTIES LABELS unit TIMEOUT 300)
+endforeach()
+
 # Bad and hostile inputs against the program on the bundled model (tests/robustness/bad_inputs.py;
 # the table of docs/robustness.md): each case's exit code and message, and no file written.
 add_test(NAME E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing
@@ -71,6 +88,26 @@ add_test(NAME E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing
                  ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny)
 set_tests_properties(E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing PROPERTIES
                      LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# vecset serve under faults (tests/robustness/serve_faults.py): killed during a job and restarted,
+# clients that leave mid-upload and mid event stream, and a bounded flood of bad requests on
+# 127.0.0.1 with the server's memory read before and after.
+if(TARGET vecset_serve)
+  add_test(NAME E2EServeFaults.KilledJobsClientsThatLeaveAndABadRequestFloodLeaveTheServerWhole
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/robustness/serve_faults.py
+                   ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny)
+  set_tests_properties(E2EServeFaults.KilledJobsClientsThatLeaveAndABadRequestFloodLeaveTheServerWhole
+                       PROPERTIES LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()
+
+# Outputs that cannot be written (tests/robustness/disk_faults.py): a file-size limit, a full
+# 16 KB tmpfs and a read-only one (the two mounts where root may mount) under render, roundtrip
+# and edit: exit 1 naming the output and the reason, nothing left, the inputs unchanged.
+add_test(NAME E2EDiskFaults.AnOutputThatCannotBeWrittenIsNamedAndNothingIsLeft
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/robustness/disk_faults.py
+                 ${PROJECT_BINARY_DIR}/vecset ${PROJECT_SOURCE_DIR}/models/vecset-tiny)
+set_tests_properties(E2EDiskFaults.AnOutputThatCannotBeWrittenIsNamedAndNothingIsLeft PROPERTIES
+                     LABELS e2e TIMEOUT 600)
 
 # SIGKILL at random points of a bench run and of an edit (tests/robustness/kill_resume.py): no
 # file cut short under its final name, and the resumed run gives the uninterrupted run's figures.

@@ -39,16 +39,6 @@ std::string sniff_format(const std::string& b) {
   return "";
 }
 
-void write_file_atomic(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".part";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw Error(ErrorCode::kRuntime, "cannot write " + tmp);
-  }
-  sfs::rename(tmp, path);
-}
-
 }  // namespace
 
 AssetStore::AssetStore(std::string folder) : folder_(std::move(folder)) {
@@ -82,7 +72,7 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
   static std::atomic<uint64_t> uploads{0};
   const std::string staged =
       folder_ + "/incoming-" + id + "-" + std::to_string(uploads++) + "." + format;
-  write_file_atomic(staged, bytes);
+  save_text(staged, bytes);  // bytes, not only text: written whole or not at all
   nlohmann::json info = {{"id", id},
                          {"format", format},
                          {"bytes", bytes.size()},

@@ -2,6 +2,8 @@
 
 #include <httplib.h>
 
+#include <algorithm>
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -120,6 +122,7 @@ struct Server::Impl {
   int port = 0;
   nlohmann::json model_info;
   nlohmann::json demos = nlohmann::json::array();
+  std::atomic<int> open_streams{0};  // event streams being served
   std::mutex stop_mutex;
   std::condition_variable stopped_cv;
   bool stopped = false;
@@ -202,10 +205,31 @@ struct Server::Impl {
     };
     h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       res.set_header("X-Content-Type-Options", "nosniff");
-      if (authorised(req, res)) return httplib::Server::HandlerResponse::Unhandled;
-      send_error(res, 401, ErrorCode::kUsage,
-                 "this server needs its token: 'Authorization: Bearer <token>' or '?token='");
-      return httplib::Server::HandlerResponse::Handled;
+      if (!authorised(req, res)) {
+        send_error(res, 401, ErrorCode::kUsage,
+                   "this server needs its token: 'Authorization: Bearer <token>' or '?token='");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      // Answered before the body is read. The HTTP layer limits a body by its Content-Length
+      // alone: a chunked body of any size would be read into memory, and a Content-Length that
+      // is not a number waits for its read timeout.
+      if (req.has_header("Transfer-Encoding")) {
+        res.set_header("Connection", "close");
+        send_error(res, 411, ErrorCode::kUsage,
+                   "request bodies need a Content-Length (Transfer-Encoding is not accepted)");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      if (req.has_header("Content-Length")) {
+        const std::string n = req.get_header_value("Content-Length");
+        if (n.empty() || n.size() > 18 ||
+            !std::all_of(n.begin(), n.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+          res.set_header("Connection", "close");
+          send_error(res, 400, ErrorCode::kUsage,
+                     "Content-Length '" + n.substr(0, 40) + "' is not a number of bytes");
+          return httplib::Server::HandlerResponse::Handled;
+        }
+      }
+      return httplib::Server::HandlerResponse::Unhandled;
     });
     h.set_exception_handler(
         [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
@@ -329,11 +353,26 @@ struct Server::Impl {
           [this](const httplib::Request& req, httplib::Response& res) {
             const std::string id = req.matches[1];
             jobs->get(id);  // an unknown id is a 404 before the stream starts
+            // Each open stream holds one HTTP thread: at most half of them stream, so that a
+            // client opening many streams cannot stop the server from answering anything else.
+            if (open_streams.fetch_add(1) >= std::max(1, options.http_threads / 2)) {
+              open_streams.fetch_sub(1);
+              res.set_header("Retry-After", "5");
+              res.set_header("Connection", "close");  // frees the thread at once
+              throw HttpError(503, ErrorCode::kUsage,
+                              "too many event streams are open; poll GET /api/v1/jobs/" + id +
+                                  " instead, or retry later");
+            }
             auto cursor = std::make_shared<EventCursor>();
+            auto quiet = std::make_shared<int>(0);
             res.set_header("Cache-Control", "no-cache");
             res.set_chunked_content_provider(
-                "text/event-stream", [this, id, cursor](size_t, httplib::DataSink& sink) {
-                  const Events ev = jobs->wait(id, *cursor, std::chrono::seconds(5));
+                "text/event-stream",
+                [this, id, cursor, quiet](size_t, httplib::DataSink& sink) {
+                  // Waits in 1 s slices so that a client that has gone away frees its thread
+                  // within a second; a heartbeat every 5 s keeps idle connections open.
+                  if (!sink.is_writable()) return false;
+                  const Events ev = jobs->wait(id, *cursor, std::chrono::seconds(1));
                   std::string out;
                   for (const auto& l : ev.logs) out += "event: log\ndata: " + l.dump() + "\n\n";
                   if (ev.ended) {
@@ -343,9 +382,11 @@ struct Server::Impl {
                     return true;
                   }
                   if (ev.changed) out += "event: progress\ndata: " + ev.job.dump() + "\n\n";
+                  if (out.empty() && ++*quiet % 5 != 0) return true;
                   if (out.empty()) out = ": heartbeat\n\n";
                   return sink.write(out.data(), out.size());
-                });
+                },
+                [this](bool) { open_streams.fetch_sub(1); });
           });
   }
 

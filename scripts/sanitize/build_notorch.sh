@@ -99,3 +99,32 @@ for layer in "${LAYERS[@]}"; do
   nice -n 19 "$CXX" $FLAGS ${test_srcs[$layer]} "$main_obj" "${lib_objs[@]}" "${libs[@]}" \
     -o "$out/test_$layer"
 done
+
+# The fuzz targets as replay programs (fuzz/replay_main.cpp): run_notorch.sh gives each its seeds
+# and regressions under the sanitizers. The config target also needs the model folder's config
+# readers, which are free of LibTorch (model/config.cpp, sampling/scheduler_config.cpp).
+extra_objs=()
+for s in src/model/config.cpp src/sampling/scheduler_config.cpp fuzz/replay_main.cpp; do
+  o="$out/obj/${s//\//_}.o"
+  compile "$s" "$o" &
+  extra_objs+=("$o")
+done
+fuzz_objs=()
+for t in fuzz/*_fuzz.cpp; do
+  o="$out/obj/${t//\//_}.o"
+  wait_some
+  compile "$t" "$o" -I"$ROOT/fuzz" &
+  fuzz_objs+=("$o")
+done
+wait
+if [ -f "$out/obj/.failed" ]; then
+  echo "build_notorch.sh: a compile of the fuzz replays failed" >&2
+  exit 1
+fi
+for o in "${fuzz_objs[@]}"; do
+  name=$(basename "$o" .cpp.o)
+  name=${name#fuzz_}
+  echo "link fuzz_replay_${name%_fuzz}"
+  nice -n 19 "$CXX" $FLAGS "$o" "${extra_objs[@]}" "${lib_objs[@]}" "${libs[@]}" \
+    -o "$out/fuzz_replay_${name%_fuzz}"
+done

@@ -36,4 +36,22 @@ for i in "${!names[@]}"; do
   skipped=$((skipped + ${s:-0}))
 done
 echo "[sanitize] tests passed $passed, failed $failed, skipped $skipped"
+# Every fuzz target's seeds and regressions, replayed under the sanitizers.
+replayed=0
+for r in "$BUILD_DIR"/fuzz_replay_*; do
+  [ -x "$r" ] || continue
+  t=${r##*/fuzz_replay_}
+  inputs=${t%_native}
+  dirs=()
+  for d in fuzz/seeds/$inputs fuzz/regressions/$inputs; do [ -d "$d" ] && dirs+=("$d"); done
+  if "$r" "${dirs[@]}" > "$r.log" 2>&1; then
+    replayed=$((replayed + 1))
+    echo "$r: $(tail -n 1 "$r.log")"
+  else
+    rc=1
+    echo "==== $r failed:"
+    tail -n 40 "$r.log"
+  fi
+done
+echo "[sanitize] fuzz replays passed: $replayed"
 exit "$rc"

@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json_field.h"
 #include "geometry/extract.h"
 #include "sampling/pipeline.h"
 
@@ -103,18 +104,16 @@ ModelDefaults model_defaults(const std::string& model_dir) {
   if (!fs::exists(path)) return d;
   const auto j = fs::read_json(path, "model defaults");
   VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, path, ": expected a JSON object");
-  try {
-    d.extract_resolution = j.value("extract_resolution", d.extract_resolution);
-    d.surface_points = j.value("surface_points", d.surface_points);
-    d.mask_threshold = j.value("mask_threshold", d.mask_threshold);
-  } catch (const nlohmann::json::exception& e) {
-    fail(ErrorCode::kCorrupt, path, ": ", e.what());
-  }
-  VECSET_CHECK(
-      d.extract_resolution >= 0 && d.surface_points > 0 && d.mask_threshold >= 0.f &&
-          d.mask_threshold < 1.f,
-      ErrorCode::kCorrupt, path,
-      ": extract_resolution must be >= 0, surface_points > 0 and mask_threshold in [0, 1)");
+  read_field(j, "extract_resolution", d.extract_resolution, path);
+  read_field(j, "surface_points", d.surface_points, path);
+  read_field(j, "mask_threshold", d.mask_threshold, path);
+  // TripoSG's finest level is 512 cells and its encoder reads 204,800 points.
+  VECSET_CHECK(d.extract_resolution >= 0 && d.extract_resolution <= 2048, ErrorCode::kCorrupt, path,
+               ": extract_resolution is ", d.extract_resolution, "; expected 0 to 2048");
+  VECSET_CHECK(d.surface_points > 0 && d.surface_points <= 10000000, ErrorCode::kCorrupt, path,
+               ": surface_points is ", d.surface_points, "; expected 1 to 10000000");
+  VECSET_CHECK(d.mask_threshold >= 0.f && d.mask_threshold < 1.f, ErrorCode::kCorrupt, path,
+               ": mask_threshold is ", d.mask_threshold, "; expected 0 or more, less than 1");
   return d;
 }
 

@@ -80,7 +80,8 @@ void make_dirs(const std::string& path) {
 void write_atomic(const std::string& path, const std::function<void(const std::string&)>& writer) {
   static std::atomic<int> counter{0};
   const stdfs::path target(path);
-  if (target.has_parent_path() && !stdfs::exists(target.parent_path()))
+  std::error_code exists_ec;
+  if (target.has_parent_path() && !stdfs::exists(target.parent_path(), exists_ec))
     make_dirs(target.parent_path().string());
   const std::string tmp =
       path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
@@ -102,11 +103,18 @@ void write_atomic(const std::string& path, const std::function<void(const std::s
 void write_bytes_atomic(const std::string& path, const void* data, size_t size) {
   write_atomic(path, [&](const std::string& tmp) {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) fail(ErrorCode::kRuntime, "cannot open ", tmp, " for writing: ", std::strerror(errno));
-    const size_t n = size ? std::fwrite(data, 1, size, f) : 0;
-    const bool ok = n == size && std::fflush(f) == 0;
-    std::fclose(f);
-    if (!ok) fail(ErrorCode::kRuntime, "short write to ", tmp);
+    if (!f)
+      fail(ErrorCode::kRuntime, "cannot write ", path, ": ", std::strerror(errno),
+           " (creating its temporary ", tmp, ")");
+    // A full disk or a file-size limit shows at fwrite, fflush or fclose: each is checked, and
+    // the error is the first one's.
+    int err = 0;
+    errno = 0;
+    if (size && std::fwrite(data, 1, size, f) != size) err = errno ? errno : EIO;
+    if (std::fflush(f) != 0 && !err) err = errno ? errno : EIO;
+    if (std::fclose(f) != 0 && !err) err = errno ? errno : EIO;
+    if (err)
+      fail(ErrorCode::kRuntime, "cannot write ", path, " (", size, " bytes): ", std::strerror(err));
   });
 }
 

@@ -23,14 +23,21 @@ namespace {
 const char* stb_bug_problem(const uint8_t* data, size_t size) {
   static const uint8_t kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   if (size >= 8 && std::memcmp(data, kPng, 8) == 0) {
-    // Chunks: 4-byte big-endian length, 4-byte type, data, 4-byte CRC. Only the first IDAT
-    // matters: stb copies an empty one into a buffer it has not allocated yet.
+    // Chunks: 4-byte big-endian length, 4-byte type, data, 4-byte CRC, up to IEND. stb copies
+    // an empty first IDAT into a buffer it has not allocated yet, and grows its IDAT buffer to a
+    // chunk's declared length before it reads the chunk: a 2 KB file declaring a 1 GB IDAT made
+    // it allocate 1 GB. A chunk must therefore fit in the bytes that are there.
     size_t i = 8;
+    bool seen_idat = false;
     while (i + 8 <= size) {
       const size_t length = (size_t(data[i]) << 24) | (size_t(data[i + 1]) << 16) |
                             (size_t(data[i + 2]) << 8) | size_t(data[i + 3]);
-      if (std::memcmp(data + i + 4, "IDAT", 4) == 0)
-        return length == 0 ? "the first IDAT chunk of the PNG is empty" : nullptr;
+      const bool idat = std::memcmp(data + i + 4, "IDAT", 4) == 0;
+      if (idat && !seen_idat && length == 0) return "the first IDAT chunk of the PNG is empty";
+      seen_idat = seen_idat || idat;
+      if (std::memcmp(data + i + 4, "IEND", 4) == 0) break;
+      if (length > size - i - 8)
+        return "a PNG chunk declares more bytes than the file holds (truncated or corrupt)";
       i += 12 + length;
     }
     return nullptr;

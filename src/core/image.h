@@ -25,8 +25,9 @@ struct Image {
 // Reads PNG/JPEG/BMP/TGA (stb_image). Throws kNotFound / kCorrupt naming `what` and the path.
 Image read_image(const std::string& path, const std::string& what = "image");
 // Why encoded image bytes must not be handed to stb_image, or nullptr: a JPEG Huffman table with
-// more than 256 codes (stb_image 2.27 writes past its tables for those) or a PNG whose first IDAT
-// chunk is empty (stb copies it to a null buffer), or an image of more than 2^25 pixels. Every stb
+// more than 256 codes (stb_image 2.27 writes past its tables for those), a PNG whose first IDAT
+// chunk is empty (stb copies it to a null buffer) or whose chunk runs past the end of the data
+// (stb allocates its declared length first), or an image of more than 2^25 pixels. Every stb
 // decode checks this first.
 const char* image_bytes_problem(const uint8_t* data, size_t size);
 // Writes an 8-bit PNG atomically (values clamped to [0, 1] and rounded).

@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -17,64 +16,32 @@
 namespace vecset::io {
 namespace {
 
-constexpr uint64_t kMaxHeaderBytes = uint64_t(16) << 20;
-
-struct DTypeEntry {
-  const char* name;
+// LibTorch's scalar type of each safetensors dtype.
+struct ScalarEntry {
   DType dtype;
-  size_t size;
   torch::ScalarType scalar;
 };
-const DTypeEntry kDTypes[] = {
-    {"F64", DType::kF64, 8, torch::kFloat64}, {"F32", DType::kF32, 4, torch::kFloat32},
-    {"F16", DType::kF16, 2, torch::kFloat16}, {"BF16", DType::kBF16, 2, torch::kBFloat16},
-    {"I64", DType::kI64, 8, torch::kInt64},   {"I32", DType::kI32, 4, torch::kInt32},
-    {"I16", DType::kI16, 2, torch::kInt16},   {"I8", DType::kI8, 1, torch::kInt8},
-    {"U8", DType::kU8, 1, torch::kUInt8},     {"BOOL", DType::kBool, 1, torch::kBool},
+const ScalarEntry kScalars[] = {
+    {DType::kF64, torch::kFloat64}, {DType::kF32, torch::kFloat32},
+    {DType::kF16, torch::kFloat16}, {DType::kBF16, torch::kBFloat16},
+    {DType::kI64, torch::kInt64},   {DType::kI32, torch::kInt32},
+    {DType::kI16, torch::kInt16},   {DType::kI8, torch::kInt8},
+    {DType::kU8, torch::kUInt8},    {DType::kBool, torch::kBool},
 };
 
-const DTypeEntry& entry(DType d) {
-  for (const auto& e : kDTypes)
-    if (e.dtype == d) return e;
-  fail(ErrorCode::kRuntime, "unknown dtype");
-}
-
-bool parse_dtype(const std::string& s, DType* out) {
-  for (const auto& e : kDTypes)
-    if (s == e.name) {
-      *out = e.dtype;
-      return true;
-    }
-  return false;
-}
-
 DType from_scalar(torch::ScalarType t, const std::string& name) {
-  for (const auto& e : kDTypes)
+  for (const auto& e : kScalars)
     if (e.scalar == t) return e.dtype;
   fail(ErrorCode::kUnsupported, "safetensors: tensor '", name,
        "' has a dtype that cannot be saved");
 }
 
-bool is_float(DType d) {
-  return d == DType::kF64 || d == DType::kF32 || d == DType::kF16 || d == DType::kBF16;
-}
-
 }  // namespace
 
-const char* dtype_name(DType d) {
-  return entry(d).name;
-}
-size_t dtype_size(DType d) {
-  return entry(d).size;
-}
 torch::ScalarType to_scalar_type(DType d) {
-  return entry(d).scalar;
-}
-
-int64_t TensorInfo::numel() const {
-  int64_t n = 1;
-  for (auto s : shape) n *= s;
-  return n;
+  for (const auto& e : kScalars)
+    if (e.dtype == d) return e.scalar;
+  fail(ErrorCode::kRuntime, "unknown dtype");
 }
 
 SafeTensors::SafeTensors(const std::string& path) : path_(path) {
@@ -97,89 +64,20 @@ SafeTensors::SafeTensors(const std::string& path) : path_(path) {
     fail(ErrorCode::kCorrupt, "safetensors: cannot map ", path, ": ", std::strerror(errno));
   }
   const auto* bytes = static_cast<const uint8_t*>(map_);
-  uint64_t header_len = 0;
-  for (int i = 7; i >= 0; --i) header_len = (header_len << 8) | bytes[i];
-  if (header_len > map_size_ - 8) {
-    fail(ErrorCode::kCorrupt, "safetensors: ", path, " header length ", header_len,
-         " exceeds the file size ", map_size_, " (truncated or not a safetensors file)");
-  }
-  // Checked before the JSON is parsed (a parsed header takes many times its size). Released
-  // checkpoints have headers of well under 1 MiB (TripoSG's DiT: 554 tensors, about 60 KB).
-  if (header_len > kMaxHeaderBytes) {
-    fail(ErrorCode::kCorrupt, "safetensors: ", path, " header length ", header_len,
-         " is over the limit of ", kMaxHeaderBytes, " bytes (16 MiB) for a header");
-  }
-  nlohmann::json header;
+  SafeTensorsHeader header;
   try {
-    header = nlohmann::json::parse(bytes + 8, bytes + 8 + header_len);
-  } catch (const nlohmann::json::exception& e) {
-    fail(ErrorCode::kCorrupt, "safetensors: ", path, " header is not valid JSON (", e.what(), ")");
+    header = parse_safetensors_header(bytes, map_size_, path);
+  } catch (...) {
+    // A constructor that throws runs no destructor: unmap here, or every refused file stays
+    // mapped for the life of the process.
+    ::munmap(map_, map_size_);
+    map_ = nullptr;
+    throw;
   }
-  if (!header.is_object())
-    fail(ErrorCode::kCorrupt, "safetensors: ", path, " header is not an object");
-  data_ = bytes + 8 + header_len;
-  const uint64_t buffer_size = map_size_ - 8 - header_len;
-
-  for (auto it = header.begin(); it != header.end(); ++it) {
-    const std::string& name = it.key();
-    const auto& v = it.value();
-    if (name == "__metadata__") {
-      if (!v.is_object())
-        fail(ErrorCode::kCorrupt, "safetensors: ", path, " __metadata__ is not an object");
-      for (auto m = v.begin(); m != v.end(); ++m)
-        metadata_[m.key()] =
-            m.value().is_string() ? m.value().get<std::string>() : m.value().dump();
-      continue;
-    }
-    auto bad = [&](const std::string& why) {
-      fail(ErrorCode::kCorrupt, "safetensors: ", path, ": tensor '", name, "': ", why);
-    };
-    if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") ||
-        !v.contains("data_offsets"))
-      bad("entry needs dtype, shape and data_offsets");
-    TensorInfo info;
-    info.name = name;
-    if (!v["dtype"].is_string() || !parse_dtype(v["dtype"].get<std::string>(), &info.dtype))
-      bad("unknown dtype " + v["dtype"].dump());
-    if (!v["shape"].is_array()) bad("shape is not an array");
-    for (const auto& s : v["shape"]) {
-      if (!s.is_number_integer() || s.get<int64_t>() < 0)
-        bad("shape has a negative or non-integer entry");
-      info.shape.push_back(s.get<int64_t>());
-    }
-    const auto& off = v["data_offsets"];
-    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() ||
-        !off[1].is_number_unsigned())
-      bad("data_offsets must be two non-negative integers");
-    info.begin = off[0].get<uint64_t>();
-    info.end = off[1].get<uint64_t>();
-    if (info.end < info.begin) bad("data_offsets end before they begin");
-    if (info.end > buffer_size)
-      bad(str("data ends at byte ", info.end, " but the buffer holds ", buffer_size,
-              " bytes (file truncated?)"));
-    // The shape's byte count without overflow: a product that would wrap around 2^64 (and could
-    // then match the data offsets) is refused before numel() is asked for.
-    uint64_t expect = dtype_size(info.dtype);
-    for (const int64_t d : info.shape) {
-      if (d != 0 && expect > std::numeric_limits<uint64_t>::max() / static_cast<uint64_t>(d))
-        bad(str("shape ", v["shape"].dump(), " holds more than 2^64 bytes"));
-      expect *= static_cast<uint64_t>(d);
-    }
-    if (info.end - info.begin != expect)
-      bad(str("holds ", info.end - info.begin, " bytes but shape x dtype needs ", expect));
-    index_[name] = tensors_.size();
-    tensors_.push_back(std::move(info));
-  }
-  // Overlap check: sorted by begin, each must start at or after the previous end.
-  std::vector<const TensorInfo*> sorted;
-  for (const auto& t : tensors_) sorted.push_back(&t);
-  std::sort(sorted.begin(), sorted.end(),
-            [](const TensorInfo* a, const TensorInfo* b) { return a->begin < b->begin; });
-  for (size_t i = 1; i < sorted.size(); ++i) {
-    if (sorted[i]->begin < sorted[i - 1]->end && sorted[i]->end > sorted[i]->begin)
-      fail(ErrorCode::kCorrupt, "safetensors: ", path, ": tensors '", sorted[i - 1]->name,
-           "' and '", sorted[i]->name, "' overlap");
-  }
+  data_ = bytes + header.data_begin;
+  metadata_ = std::move(header.metadata);
+  tensors_ = std::move(header.tensors);
+  for (size_t i = 0; i < tensors_.size(); ++i) index_[tensors_[i].name] = i;
 }
 
 SafeTensors::~SafeTensors() {
@@ -215,7 +113,7 @@ torch::Tensor SafeTensors::load(const std::string& name, torch::ScalarType dtype
   const TensorInfo& ti = info(name);
   torch::Tensor raw = load_raw(name);
   const bool want_float = torch::isFloatingType(dtype);
-  if (want_float != is_float(ti.dtype) && ti.dtype != DType::kBool)
+  if (want_float != is_float_dtype(ti.dtype) && ti.dtype != DType::kBool)
     fail(ErrorCode::kCorrupt, "safetensors: ", path_, ": tensor '", name, "' is ",
          dtype_name(ti.dtype), " but a ", want_float ? "floating-point" : "integer",
          " tensor was expected");

@@ -1,9 +1,10 @@
-// safetensors: a memory-mapped reader with a validated header, and an atomic writer.
-// Format: u64-LE header length N, N bytes of JSON {name: {dtype, shape, data_offsets:[b,e]},
-// "__metadata__": {str: str}}, then the raw little-endian data buffer.
+// safetensors: a memory-mapped reader with a validated header (io/safetensors_header.h), and an
+// atomic writer.
 #pragma once
 
 #include <torch/torch.h>
+
+#include "io/safetensors_header.h"
 
 #include <cstdint>
 #include <map>
@@ -14,20 +15,7 @@
 
 namespace vecset::io {
 
-enum class DType { kF64, kF32, kF16, kBF16, kI64, kI32, kI16, kI8, kU8, kBool };
-
-const char* dtype_name(DType d);
-size_t dtype_size(DType d);
 torch::ScalarType to_scalar_type(DType d);
-
-struct TensorInfo {
-  std::string name;
-  DType dtype;
-  std::vector<int64_t> shape;
-  uint64_t begin = 0;  // byte offsets into the data buffer
-  uint64_t end = 0;
-  int64_t numel() const;
-};
 
 class SafeTensors {
  public:

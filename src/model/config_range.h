@@ -14,6 +14,8 @@ namespace vecset::model {
 constexpr int64_t kMaxConfigLayers = 512;
 constexpr int64_t kMaxConfigWidth = 16384;
 constexpr int64_t kMaxConfigHeads = 1024;
+// The side of an image a config resizes or crops to (DINOv2 reads 224-518).
+constexpr int64_t kMaxConfigImageSide = 8192;
 
 inline void check_config_range(int64_t value, const char* key, int64_t lo, int64_t hi,
                                const std::string& what) {

@@ -4,64 +4,11 @@
 
 #include "core/error.h"
 #include "core/fs.h"
-#include "core/json_field.h"
 #include "io/safetensors.h"
 #include "io/state_dict.h"
 #include "model/attention.h"
-#include "model/config_range.h"
 
 namespace vecset::model {
-
-// ---------------------------------------------------------------------------------------------
-// Config.
-
-Dinov2Config Dinov2Config::large() {
-  return Dinov2Config{};
-}
-
-Dinov2Config Dinov2Config::from_json(const nlohmann::json& j, const std::string& what) {
-  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
-  Dinov2Config c;
-  auto get = [&](const char* key, auto& out) { read_field(j, key, out, what); };
-  get("hidden_size", c.hidden_size);
-  get("num_hidden_layers", c.num_hidden_layers);
-  get("num_attention_heads", c.num_attention_heads);
-  get("patch_size", c.patch_size);
-  get("image_size", c.image_size);
-  get("num_channels", c.num_channels);
-  get("mlp_ratio", c.mlp_ratio);
-  get("layer_norm_eps", c.layer_norm_eps);
-  get("layerscale_value", c.layerscale_value);
-  get("qkv_bias", c.qkv_bias);
-  get("use_swiglu_ffn", c.use_swiglu_ffn);
-  get("hidden_act", c.hidden_act);
-  check_config_range(c.num_hidden_layers, "num_hidden_layers", 0, kMaxConfigLayers, what);
-  check_config_range(c.hidden_size, "hidden_size", 1, kMaxConfigWidth, what);
-  check_config_range(c.num_attention_heads, "num_attention_heads", 1, kMaxConfigHeads, what);
-  check_config_range(c.patch_size, "patch_size", 1, 1024, what);
-  check_config_range(c.image_size, "image_size", 1, 8192, what);
-  check_config_range(c.num_channels, "num_channels", 1, 16, what);
-  VECSET_CHECK(
-      c.hidden_size > 0 && c.num_attention_heads > 0 && c.hidden_size % c.num_attention_heads == 0,
-      ErrorCode::kCorrupt, what, ": hidden_size ", c.hidden_size,
-      " must be a positive multiple of num_attention_heads ", c.num_attention_heads);
-  VECSET_CHECK(c.num_hidden_layers >= 0, ErrorCode::kCorrupt, what,
-               ": num_hidden_layers must be >= 0");
-  VECSET_CHECK(c.patch_size > 0 && c.image_size >= c.patch_size, ErrorCode::kCorrupt, what,
-               ": patch_size ", c.patch_size, " / image_size ", c.image_size, " are invalid");
-  VECSET_CHECK(c.mlp_ratio > 0 && c.mlp_ratio <= 64, ErrorCode::kCorrupt, what,
-               ": config field \"mlp_ratio\" is ", c.mlp_ratio,
-               "; expected more than 0, at most 64");
-  VECSET_CHECK(!c.use_swiglu_ffn, ErrorCode::kUnsupported, what,
-               ": use_swiglu_ffn=true (DINOv2-giant) is not supported");
-  VECSET_CHECK(c.hidden_act == "gelu", ErrorCode::kUnsupported, what, ": hidden_act '",
-               c.hidden_act, "' is not supported (only exact 'gelu')");
-  return c;
-}
-
-Dinov2Config Dinov2Config::load(const std::string& path) {
-  return from_json(fs::read_json(path, "dinov2 config"), path);
-}
 
 // ---------------------------------------------------------------------------------------------
 // Position embeddings.

@@ -29,34 +29,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/config.h"
 #include "model/layers.h"
 
 namespace vecset::model {
-
-struct Dinov2Config {
-  int64_t hidden_size = 1024;
-  int64_t num_hidden_layers = 24;
-  int64_t num_attention_heads = 16;
-  int64_t patch_size = 14;
-  int64_t image_size = 518;
-  int64_t num_channels = 3;
-  double mlp_ratio = 4.0;
-  double layer_norm_eps = 1e-6;
-  double layerscale_value = 1.0;
-  bool qkv_bias = true;
-  bool use_swiglu_ffn = false;  // true is not supported (DINOv2-g)
-  std::string hidden_act = "gelu";
-
-  int64_t grid() const { return image_size / patch_size; }  // side of the position table
-  int64_t mlp_dim() const { return static_cast<int64_t>(hidden_size * mlp_ratio); }
-
-  // facebook/dinov2-large, the image encoder of TripoSG.
-  static Dinov2Config large();
-  // Parses image_encoder_dinov2/config.json; absent fields keep the defaults above; unsupported
-  // variants (SwiGLU FFN, other activations) throw kUnsupported.
-  static Dinov2Config from_json(const nlohmann::json& j, const std::string& what = "dinov2 config");
-  static Dinov2Config load(const std::string& path);
-};
 
 enum class PosInterpolation {
   // transformers before ~4.47: interpolate(scale_factor = (g + 0.1) / n), bicubic,

@@ -2,28 +2,8 @@
 
 #include "core/error.h"
 #include "core/log.h"
-#include "model/config_range.h"
 
 namespace vecset::model {
-
-int64_t config_int(const nlohmann::json& j, const std::string& key, const std::string& what) {
-  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
-  auto it = j.find(key);
-  VECSET_CHECK(it != j.end(), ErrorCode::kCorrupt, what, ": missing config field \"", key,
-               "\" (integer)");
-  VECSET_CHECK(it->is_number_integer(), ErrorCode::kCorrupt, what, ": config field \"", key,
-               "\" must be an integer, got ", it->dump());
-  return it->get<int64_t>();
-}
-
-bool config_bool(const nlohmann::json& j, const std::string& key, const std::string& what,
-                 bool fallback) {
-  auto it = j.find(key);
-  if (it == j.end() || it->is_null()) return fallback;
-  VECSET_CHECK(it->is_boolean(), ErrorCode::kCorrupt, what, ": config field \"", key,
-               "\" must be a boolean, got ", it->dump());
-  return it->get<bool>();
-}
 
 DiTBlockImpl::DiTBlockImpl(const DiTBlockOptions& opts, const torch::TensorOptions& options)
     : opts_(opts) {
@@ -77,40 +57,6 @@ torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x,
                "DiTBlock::forward_kv needs a cross-attention-only block");
   x = x + attn2->attend(norm2(x), kv, tap);
   return x + ff(norm3(x));
-}
-
-TripoSGDiTConfig TripoSGDiTConfig::from_json(const nlohmann::json& j, const std::string& what) {
-  TripoSGDiTConfig c;
-  c.num_attention_heads = config_int(j, "num_attention_heads", what);
-  c.width = config_int(j, "width", what);
-  c.in_channels = config_int(j, "in_channels", what);
-  c.num_layers = config_int(j, "num_layers", what);
-  c.cross_attention_dim = config_int(j, "cross_attention_dim", what);
-  c.use_cross_attention_2 = config_bool(j, "use_cross_attention_2", what, false);
-  VECSET_CHECK(!c.use_cross_attention_2, ErrorCode::kUnsupported, what,
-               ": use_cross_attention_2 (the scribble variant) is not supported");
-  check_config_range(c.num_layers, "num_layers", 1, kMaxConfigLayers, what);
-  check_config_range(c.width, "width", 1, kMaxConfigWidth, what);
-  check_config_range(c.num_attention_heads, "num_attention_heads", 1, kMaxConfigHeads, what);
-  check_config_range(c.in_channels, "in_channels", 1, kMaxConfigWidth, what);
-  check_config_range(c.cross_attention_dim, "cross_attention_dim", 1, kMaxConfigWidth, what);
-  VECSET_CHECK(c.width > 0 && c.num_attention_heads > 0 && c.width % c.num_attention_heads == 0,
-               ErrorCode::kCorrupt, what, ": width ", c.width,
-               " must be a positive multiple of num_attention_heads ", c.num_attention_heads);
-  VECSET_CHECK(c.in_channels > 0 && c.num_layers > 0 && c.cross_attention_dim > 0,
-               ErrorCode::kCorrupt, what,
-               ": in_channels, num_layers and cross_attention_dim must be positive");
-  return c;
-}
-
-nlohmann::json TripoSGDiTConfig::to_json() const {
-  return {{"num_attention_heads", num_attention_heads},
-          {"width", width},
-          {"in_channels", in_channels},
-          {"num_layers", num_layers},
-          {"cross_attention_dim", cross_attention_dim},
-          {"use_cross_attention_2", use_cross_attention_2},
-          {"cross_attention_2_dim", nullptr}};
 }
 
 TripoSGDiTImpl::TripoSGDiTImpl(const TripoSGDiTConfig& config, const torch::TensorOptions& options)

@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/attention.h"
+#include "model/config.h"
 #include "model/layers.h"
 
 namespace vecset::model {
@@ -68,20 +69,6 @@ class DiTBlockImpl : public torch::nn::Module {
 };
 TORCH_MODULE(DiTBlock);
 
-struct TripoSGDiTConfig {
-  int64_t num_attention_heads = 16;
-  int64_t width = 2048;
-  int64_t in_channels = 64;
-  int64_t num_layers = 21;
-  int64_t cross_attention_dim = 1024;
-  bool use_cross_attention_2 = false;  // the scribble variant; not supported
-
-  // Required: num_attention_heads, width, in_channels, num_layers, cross_attention_dim.
-  // `what` names the source in errors (e.g. the file path).
-  static TripoSGDiTConfig from_json(const nlohmann::json& j, const std::string& what);
-  nlohmann::json to_json() const;
-};
-
 class TripoSGDiTImpl : public torch::nn::Module {
  public:
   explicit TripoSGDiTImpl(const TripoSGDiTConfig& config, const torch::TensorOptions& options = {});
@@ -100,10 +87,5 @@ class TripoSGDiTImpl : public torch::nn::Module {
   TripoSGDiTConfig config_;
 };
 TORCH_MODULE(TripoSGDiT);
-
-// Reads an integer / boolean config field; throws kCorrupt naming `what` and the field.
-int64_t config_int(const nlohmann::json& j, const std::string& key, const std::string& what);
-bool config_bool(const nlohmann::json& j, const std::string& key, const std::string& what,
-                 bool fallback);
 
 }  // namespace vecset::model

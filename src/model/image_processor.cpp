@@ -5,7 +5,6 @@
 
 #include "core/error.h"
 #include "core/fs.h"
-#include "core/json_field.h"
 
 namespace vecset::model {
 
@@ -184,83 +183,6 @@ ImageU8 resize_pil(const ImageU8& image, int out_w, int out_h, Resample resample
   if (out_h != image.height)
     cur = resample_vertical(cur, out_h, precompute(image.height, out_h, f));
   return cur;
-}
-
-// ---------------------------------------------------------------------------------------------
-// Config.
-
-BitImageProcessorConfig BitImageProcessorConfig::from_json(const nlohmann::json& j,
-                                                           const std::string& what) {
-  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
-  BitImageProcessorConfig c;
-  if (j.contains("image_processor_type") && j["image_processor_type"].is_string()) {
-    const std::string type = j["image_processor_type"];
-    if (type != "BitImageProcessor" && type != "BitImageProcessorFast") {
-      fail(ErrorCode::kUnsupported, what, ": image_processor_type '", type,
-           "' is not BitImageProcessor");
-    }
-  }
-  read_field(j, "do_resize", c.do_resize, what);
-  if (j.contains("size") && !j["size"].is_null()) {
-    const auto& s = j["size"];
-    if (s.is_number_integer()) {
-      c.shortest_edge = s.get<int>();
-    } else if (s.is_object() && s.contains("shortest_edge")) {
-      read_field(s, "shortest_edge", c.shortest_edge, what + " size");
-    } else if (s.is_object() && s.contains("height") && s.contains("width")) {
-      c.shortest_edge = 0;
-      read_field(s, "height", c.resize_h, what + " size");
-      read_field(s, "width", c.resize_w, what + " size");
-    } else {
-      fail(ErrorCode::kCorrupt, what,
-           ": field 'size' must be an int, {shortest_edge} or "
-           "{height, width}, got ",
-           s.dump());
-    }
-  }
-  int resample = static_cast<int>(c.resample);
-  read_field(j, "resample", resample, what);
-  VECSET_CHECK(resample >= 1 && resample <= 5, ErrorCode::kUnsupported, what, ": resample ",
-               resample, " is not a PIL convolution filter (1..5; 3 = bicubic)");
-  c.resample = static_cast<Resample>(resample);
-  read_field(j, "do_center_crop", c.do_center_crop, what);
-  if (j.contains("crop_size") && !j["crop_size"].is_null()) {
-    const auto& s = j["crop_size"];
-    if (s.is_number_integer()) {
-      c.crop_h = c.crop_w = s.get<int>();
-    } else if (s.is_object() && s.contains("height") && s.contains("width")) {
-      read_field(s, "height", c.crop_h, what + " crop_size");
-      read_field(s, "width", c.crop_w, what + " crop_size");
-    } else {
-      fail(ErrorCode::kCorrupt, what, ": field 'crop_size' must be an int or {height, width}, got ",
-           s.dump());
-    }
-  }
-  read_field(j, "do_rescale", c.do_rescale, what);
-  read_field(j, "rescale_factor", c.rescale_factor, what);
-  read_field(j, "do_normalize", c.do_normalize, what);
-  for (const char* key : {"image_mean", "image_std"}) {
-    if (!j.contains(key) || j[key].is_null()) continue;
-    std::vector<float> v;
-    read_field(j, key, v, what);
-    VECSET_CHECK(v.size() == 3, ErrorCode::kCorrupt, what, ": field '", key,
-                 "' must have 3 values, got ", v.size());
-    auto& dst = std::string(key) == "image_mean" ? c.image_mean : c.image_std;
-    std::copy(v.begin(), v.end(), dst.begin());
-  }
-  read_field(j, "do_convert_rgb", c.do_convert_rgb, what);
-  for (float s : c.image_std) {
-    VECSET_CHECK(s > 0.f, ErrorCode::kCorrupt, what, ": image_std values must be positive");
-  }
-  VECSET_CHECK(!c.do_resize || c.shortest_edge > 0 || (c.resize_h > 0 && c.resize_w > 0),
-               ErrorCode::kCorrupt, what, ": resize size must be positive");
-  VECSET_CHECK(!c.do_center_crop || (c.crop_h > 0 && c.crop_w > 0), ErrorCode::kCorrupt, what,
-               ": crop_size must be positive");
-  return c;
-}
-
-BitImageProcessorConfig BitImageProcessorConfig::load(const std::string& path) {
-  return from_json(fs::read_json(path, "preprocessor config"), path);
 }
 
 // ---------------------------------------------------------------------------------------------

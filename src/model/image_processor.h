@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/image.h"
+#include "model/config.h"
 
 namespace vecset::model {
 
@@ -39,36 +40,11 @@ struct ImageU8 {
 ImageU8 to_u8(const Image& image);
 Image to_float(const ImageU8& image);
 
-// PIL's convolution resampling filters, by their PIL number (Image.Resampling). NEAREST (0) is a
-// different code path in PIL and is not offered.
-enum class Resample : int { kLanczos = 1, kBilinear = 2, kBicubic = 3, kBox = 4, kHamming = 5 };
-
 // PIL Image.resize((out_w, out_h), resample) on 8-bit data, reproduced bit for bit: separable
 // filter (bicubic a = -0.5, support widened by the downscale factor), 22-bit fixed-point
 // coefficients, horizontal pass first with uint8 rounding and clipping, then the vertical pass.
 ImageU8 resize_pil(const ImageU8& image, int out_w, int out_h,
                    Resample resample = Resample::kBicubic);
-
-struct BitImageProcessorConfig {
-  bool do_resize = true;
-  int shortest_edge = 256;         // size.shortest_edge; 0 when an explicit size is used
-  int resize_h = 0, resize_w = 0;  // size.{height,width} when given instead of shortest_edge
-  Resample resample = Resample::kBicubic;
-  bool do_center_crop = true;
-  int crop_h = 224, crop_w = 224;
-  bool do_rescale = true;
-  double rescale_factor = 1.0 / 255.0;
-  bool do_normalize = true;
-  std::array<float, 3> image_mean = {0.485f, 0.456f, 0.406f};
-  std::array<float, 3> image_std = {0.229f, 0.224f, 0.225f};
-  bool do_convert_rgb = true;
-
-  // Parses preprocessor_config.json (size as {"shortest_edge": s}, {"height","width"} or an int;
-  // crop_size as {"height","width"} or an int). Throws kCorrupt naming `what` and the field.
-  static BitImageProcessorConfig from_json(const nlohmann::json& j,
-                                           const std::string& what = "preprocessor config");
-  static BitImageProcessorConfig load(const std::string& path);
-};
 
 // Where the pixels of an input image end up.
 struct ProcessorGeometry {

@@ -7,60 +7,8 @@
 
 #include "core/error.h"
 #include "geometry/fps.h"
-#include "model/config_range.h"
 
 namespace vecset::model {
-
-TripoSGVAEConfig TripoSGVAEConfig::from_json(const nlohmann::json& j, const std::string& what) {
-  TripoSGVAEConfig c;
-  c.in_channels = config_int(j, "in_channels", what);
-  c.latent_channels = config_int(j, "latent_channels", what);
-  c.num_attention_heads = config_int(j, "num_attention_heads", what);
-  c.width_encoder = config_int(j, "width_encoder", what);
-  c.width_decoder = config_int(j, "width_decoder", what);
-  c.num_layers_encoder = config_int(j, "num_layers_encoder", what);
-  c.num_layers_decoder = config_int(j, "num_layers_decoder", what);
-  c.embed_frequency = config_int(j, "embed_frequency", what);
-  check_config_range(c.latent_channels, "latent_channels", 1, kMaxConfigWidth, what);
-  check_config_range(c.num_attention_heads, "num_attention_heads", 1, kMaxConfigHeads, what);
-  check_config_range(c.width_encoder, "width_encoder", 1, kMaxConfigWidth, what);
-  check_config_range(c.width_decoder, "width_decoder", 1, kMaxConfigWidth, what);
-  check_config_range(c.num_layers_encoder, "num_layers_encoder", 0, kMaxConfigLayers, what);
-  check_config_range(c.num_layers_decoder, "num_layers_decoder", 0, kMaxConfigLayers, what);
-  check_config_range(c.embed_frequency, "embed_frequency", 0, 64, what);
-  c.embed_include_pi = config_bool(j, "embed_include_pi", what, false);
-  if (j.contains("embedding_type") && !j["embedding_type"].is_null()) {
-    VECSET_CHECK(j["embedding_type"].is_string(), ErrorCode::kCorrupt, what,
-                 ": config field \"embedding_type\" must be a string");
-    c.embedding_type = j["embedding_type"].get<std::string>();
-  }
-  VECSET_CHECK(c.embedding_type == "frequency", ErrorCode::kUnsupported, what,
-               ": embedding_type \"", c.embedding_type, "\" is not supported (only \"frequency\")");
-  VECSET_CHECK(c.in_channels == 3, ErrorCode::kUnsupported, what, ": in_channels ", c.in_channels,
-               " is not supported (xyz points: 3)");
-  const int64_t H = c.num_attention_heads;
-  VECSET_CHECK(H > 0 && c.width_encoder > 0 && c.width_decoder > 0 && c.width_encoder % H == 0 &&
-                   c.width_decoder % H == 0,
-               ErrorCode::kCorrupt, what, ": widths ", c.width_encoder, "/", c.width_decoder,
-               " must be positive multiples of num_attention_heads ", H);
-  VECSET_CHECK(c.latent_channels > 0 && c.num_layers_encoder >= 0 && c.num_layers_decoder >= 0 &&
-                   c.embed_frequency >= 0,
-               ErrorCode::kCorrupt, what, ": negative or zero sizes");
-  return c;
-}
-
-nlohmann::json TripoSGVAEConfig::to_json() const {
-  return {{"in_channels", in_channels},
-          {"latent_channels", latent_channels},
-          {"num_attention_heads", num_attention_heads},
-          {"width_encoder", width_encoder},
-          {"width_decoder", width_decoder},
-          {"num_layers_encoder", num_layers_encoder},
-          {"num_layers_decoder", num_layers_decoder},
-          {"embedding_type", embedding_type},
-          {"embed_frequency", embed_frequency},
-          {"embed_include_pi", embed_include_pi}};
-}
 
 Posterior Posterior::from_moments(const torch::Tensor& moments) {
   VECSET_CHECK(moments.dim() >= 1 && moments.size(-1) % 2 == 0, ErrorCode::kShape,

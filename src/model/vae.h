@@ -32,27 +32,11 @@
 #include <nlohmann/json.hpp>
 
 #include "model/attention.h"
+#include "model/config.h"
 #include "model/dit.h"
 #include "model/layers.h"
 
 namespace vecset::model {
-
-struct TripoSGVAEConfig {
-  int64_t in_channels = 3;
-  int64_t latent_channels = 64;
-  int64_t num_attention_heads = 8;
-  int64_t width_encoder = 512;
-  int64_t width_decoder = 1024;
-  int64_t num_layers_encoder = 8;   // self-attention blocks after the cross block
-  int64_t num_layers_decoder = 16;  // self-attention blocks before the cross block
-  std::string embedding_type = "frequency";
-  int64_t embed_frequency = 8;
-  bool embed_include_pi = false;
-
-  // All fields required except embedding_type ("frequency") and embed_include_pi (false).
-  static TripoSGVAEConfig from_json(const nlohmann::json& j, const std::string& what);
-  nlohmann::json to_json() const;
-};
 
 struct Posterior {
   torch::Tensor mean;    // [B, T, C]

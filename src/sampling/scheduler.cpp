@@ -4,27 +4,8 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "core/fs.h"
-#include "core/json_field.h"
 
 namespace vecset::sampling {
-
-SchedulerConfig SchedulerConfig::from_json(const nlohmann::json& j, const std::string& what) {
-  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
-  SchedulerConfig c;
-  auto get = [&](const char* key, auto& out) { read_field(j, key, out, what); };
-  get("num_train_timesteps", c.num_train_timesteps);
-  get("shift", c.shift);
-  get("use_dynamic_shifting", c.use_dynamic_shifting);
-  VECSET_CHECK(c.num_train_timesteps > 0, ErrorCode::kCorrupt, what,
-               ": num_train_timesteps must be positive, got ", c.num_train_timesteps);
-  VECSET_CHECK(c.shift > 0, ErrorCode::kCorrupt, what, ": shift must be positive, got ", c.shift);
-  return c;
-}
-
-SchedulerConfig SchedulerConfig::load(const std::string& path) {
-  return from_json(fs::read_json(path, "scheduler config"), path);
-}
 
 RectifiedFlowScheduler::RectifiedFlowScheduler(SchedulerConfig config) : config_(config) {
   VECSET_CHECK(!config_.use_dynamic_shifting, ErrorCode::kUnsupported,

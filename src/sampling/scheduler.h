@@ -12,20 +12,9 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
+#include "sampling/scheduler_config.h"
 
 namespace vecset::sampling {
-
-struct SchedulerConfig {
-  int num_train_timesteps = 1000;
-  double shift = 1.0;
-  bool use_dynamic_shifting = false;
-
-  // Reads the fields above from a parsed scheduler_config.json; absent fields keep their defaults,
-  // wrong types throw kCorrupt naming `what` and the field.
-  static SchedulerConfig from_json(const nlohmann::json& j, const std::string& what = "scheduler");
-  static SchedulerConfig load(const std::string& path);
-};
 
 class RectifiedFlowScheduler {
  public:

@@ -47,6 +47,10 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
                                 ErrorCode::kCorrupt, "more than 2^25 pixels");
   vecset::testing::expect_error([&] { read_image(d + "png_empty_first_idat.png", "png"); },
                                 ErrorCode::kCorrupt, "first IDAT chunk of the PNG is empty");
+  // 50 bytes that declare a 1 GB IDAT: stb grew its buffer to that before reading it.
+  vecset::testing::expect_error([&] { read_image(d + "png_idat_longer_than_the_file.png", "png"); },
+                                ErrorCode::kCorrupt,
+                                "a PNG chunk declares more bytes than the file holds");
 }
 
 uint32_t crc32(const uint8_t* p, size_t n) {

@@ -74,6 +74,10 @@ TEST(UnitSafeTensors, CorruptHeadersAreRejectedWithTheTensorName) {
       {R"({"w":{"dtype":"F32","shape":[-2],"data_offsets":[0,8]}})", std::string(8, '\0'),
        "negative"},
       {R"({"w": nope})", "", "not valid JSON"},
+      // An empty tensor between two that overlap must not hide them (the check compared each
+      // tensor with the one before it only).
+      {R"({"w":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"e":{"dtype":"F32","shape":[0],"data_offsets":[4,4]},"v":{"dtype":"F16","shape":[2],"data_offsets":[6,10]}})",
+       std::string(10, '\0'), "tensors 'w' and 'v' overlap"},
   };
   for (const auto& c : cases) {
     write_raw(p, c.header, c.data);

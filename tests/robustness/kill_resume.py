@@ -11,6 +11,10 @@ resumable command continues to the result an uninterrupted run gives.
    the end, and its summary must equal the reference's (the seconds and memory aside).
 3. `vecset edit` killed the same way: the output mesh and the report are either absent or whole,
    and the input is untouched.
+4. `vecset train vae` (a tiny VAE, checkpoints every 5 updates) killed the same way and resumed
+   with --resume each time: every checkpoint and export is whole (a safetensors file's header
+   and data add up to its size), and the run resumed to the end exports the uninterrupted run's
+   weights bit for bit.
 
 Temporaries (`NAME.tmp-PID-N`, which a killed writer leaves behind) are allowed; they are never
 read as results. Exit 0 when all holds, 1 otherwise (each failure named).
@@ -51,6 +55,19 @@ def whole(path):
         if struct.unpack("<I", data[8:12])[0] != len(data):
             return "GLB length field %d, file %d bytes" % (struct.unpack("<I", data[8:12])[0],
                                                            len(data))
+    elif name.endswith(".safetensors"):
+        if len(data) < 8:
+            return "shorter than a safetensors header"
+        n = struct.unpack("<Q", data[:8])[0]
+        if 8 + n > len(data):
+            return "header of %d bytes in a file of %d" % (n, len(data))
+        try:
+            header = json.loads(data[8:8 + n].decode("utf-8"))
+        except (ValueError, UnicodeDecodeError) as e:
+            return "header not JSON (%s)" % e
+        end = max([v["data_offsets"][1] for k, v in header.items() if k != "__metadata__"] + [0])
+        if 8 + n + end != len(data):
+            return "data ends at %d, file %d bytes" % (8 + n + end, len(data))
     elif name.endswith(".png"):
         if not data.startswith(b"\x89PNG") or not data.endswith(b"IEND\xaeB`\x82"):
             return "PNG without its IEND chunk"
@@ -171,6 +188,41 @@ def main():
                 fail("the edit's input mesh changed")
         print("vecset edit: %d kills within its %.1f s, no output cut short" %
               (a.kills, edit_duration), flush=True)
+
+        # vecset train vae: killed and resumed; the export equals the uninterrupted run's.
+        train = ["train", "vae", "--shapes", "8", "--batch", "2", "--steps", "80",
+                 "--checkpoint-every", "5", "--log-every", "5", "--latent-channels", "4",
+                 "--heads", "2", "--width-encoder", "16", "--width-decoder", "16",
+                 "--encoder-layers", "1", "--decoder-layers", "1", "--tokens", "16",
+                 "--surface-points", "256", "--queries", "256", "--stats-shapes", "4",
+                 "--seed", "3"]
+        exported = ["model/vae/diffusion_pytorch_model.safetensors", "model/vae/config.json",
+                    "latent_stats.json"]
+        ref_run = os.path.join(tmp, "train_ref")
+        t0 = time.monotonic()
+        subprocess.run(vecset + train + ["-o", ref_run], check=True, stdout=subprocess.DEVNULL)
+        train_duration = time.monotonic() - t0
+        run = os.path.join(tmp, "train")
+        killed = 0
+        for k in range(a.kills):
+            after = rng.uniform(0.1, 1.0) * train_duration
+            rc = run_and_kill(vecset + train + ["-o", run, "--resume"], after)
+            if rc is None:
+                killed += 1
+            elif rc != 0:
+                fail("train vae --resume exited %d after a kill" % rc)
+            check_folder(run, "train vae killed after %.1f s" % after)
+        rc = subprocess.run(vecset + train + ["-o", run, "--resume"],
+                            stdout=subprocess.DEVNULL).returncode
+        if rc != 0:
+            fail("the resumed training exited %d" % rc)
+        check_folder(run, "the resumed training")
+        for f in exported:
+            with open(os.path.join(ref_run, f), "rb") as x, open(os.path.join(run, f), "rb") as y:
+                if x.read() != y.read():
+                    fail("the resumed training's %s differs from the uninterrupted run's" % f)
+        print("train vae: %d of %d runs killed (reference %.1f s), resumed to the same weights" %
+              (killed, a.kills, train_duration), flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     if failures:

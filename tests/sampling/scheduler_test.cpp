@@ -173,4 +173,25 @@ TEST(ParityScheduler, Img2ImgTableMatchesGolden) {
   }
 }
 
+TEST(UnitScheduler, ConfigNumbersOutsideTheirRangeAreRefusedByName) {
+  using vecset::sampling::SchedulerConfig;
+  using vecset::testing::expect_error;
+  expect_error(
+      [] {
+        SchedulerConfig::from_json({{"shift", 1e300}}, "s.json");
+      },
+      vecset::ErrorCode::kCorrupt, "s.json: shift is 1e+300; expected more than 0, at most 1000");
+  expect_error(
+      [] {
+        SchedulerConfig::from_json({{"num_train_timesteps", 1e9}}, "s.json");
+      },
+      vecset::ErrorCode::kCorrupt, "num_train_timesteps is 1000000000; expected 1 to 1000000");
+  expect_error(
+      [] {
+        SchedulerConfig::from_json({{"num_train_timesteps", 1e30}}, "s.json");
+      },
+      vecset::ErrorCode::kCorrupt, "field 'num_train_timesteps' is 1e+30");
+  EXPECT_DOUBLE_EQ(SchedulerConfig::from_json({{"shift", 3}}, "s.json").shift, 3.0);
+}
+
 }  // namespace
