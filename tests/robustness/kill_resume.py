@@ -25,11 +25,12 @@ import os
 import random
 import shutil
 import signal
-import struct
 import subprocess
 import sys
 import tempfile
 import time
+
+from whole_file import cut_short
 
 failures = []
 
@@ -42,36 +43,7 @@ def fail(what):
 def whole(path):
     """None when the file under this final name is complete, else what is wrong with it."""
     with open(path, "rb") as f:
-        data = f.read()
-    name = os.path.basename(path)
-    if name.endswith(".json"):
-        try:
-            json.loads(data.decode("utf-8"))
-        except (ValueError, UnicodeDecodeError) as e:
-            return "not JSON (%s)" % e
-    elif name.endswith(".glb"):
-        if len(data) < 12 or data[:4] != b"glTF":
-            return "no GLB header"
-        if struct.unpack("<I", data[8:12])[0] != len(data):
-            return "GLB length field %d, file %d bytes" % (struct.unpack("<I", data[8:12])[0],
-                                                           len(data))
-    elif name.endswith(".safetensors"):
-        if len(data) < 8:
-            return "shorter than a safetensors header"
-        n = struct.unpack("<Q", data[:8])[0]
-        if 8 + n > len(data):
-            return "header of %d bytes in a file of %d" % (n, len(data))
-        try:
-            header = json.loads(data[8:8 + n].decode("utf-8"))
-        except (ValueError, UnicodeDecodeError) as e:
-            return "header not JSON (%s)" % e
-        end = max([v["data_offsets"][1] for k, v in header.items() if k != "__metadata__"] + [0])
-        if 8 + n + end != len(data):
-            return "data ends at %d, file %d bytes" % (8 + n + end, len(data))
-    elif name.endswith(".png"):
-        if not data.startswith(b"\x89PNG") or not data.endswith(b"IEND\xaeB`\x82"):
-            return "PNG without its IEND chunk"
-    return None
+        return cut_short(os.path.basename(path), f.read())
 
 
 def check_folder(folder, when):

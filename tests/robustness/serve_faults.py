@@ -47,11 +47,12 @@ import random
 import shutil
 import signal
 import socket
-import struct
 import subprocess
 import sys
 import tempfile
 import time
+
+from whole_file import cut_short
 
 SKIP = 77
 HOST = "127.0.0.1"
@@ -84,22 +85,7 @@ class CannotRun(Exception):
 
 
 def whole(name, data):
-    """None when `data` (a file named `name`) is complete, else what is wrong with it."""
-    if name.endswith(".json"):
-        try:
-            json.loads(data.decode("utf-8"))
-        except (ValueError, UnicodeDecodeError) as e:
-            return "not JSON (%s)" % e
-    elif name.endswith(".glb"):
-        if len(data) < 12 or data[:4] != b"glTF":
-            return "no GLB header"
-        declared = struct.unpack("<I", data[8:12])[0]
-        if declared != len(data):
-            return "GLB length field %d, file %d bytes" % (declared, len(data))
-    elif name.endswith(".png"):
-        if not data.startswith(b"\x89PNG") or not data.endswith(b"IEND\xaeB`\x82"):
-            return "PNG without its IEND chunk"
-    return None
+    return cut_short(name, data)
 
 
 # --- HTTP over a raw socket (for what http.client will not send) -------------------------------
