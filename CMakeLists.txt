@@ -11,20 +11,22 @@ endif()
 option(VECSET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VECSET_BUILD_BENCH "Build the Google Benchmark programs" ON)
 # A runtime-only build needs LibTorch and header-only libraries alone (for machines without the
-# Debian -dev packages of Embree, assimp and friends): mesh I/O falls back to glTF/OBJ/PLY readers
-# of our own and rendering to a software ray caster.
+# Debian -dev packages of Embree, assimp and friends; tinygltf, nlohmann_json, Eigen and stb are
+# headers and can come from the same .deb files): glTF is still read by tinygltf, OBJ/PLY by
+# readers of our own, and rendering and closest points use our own BVHs.
 option(VECSET_RUNTIME_ONLY "Build without Embree/assimp/GoogleTest/benchmark" OFF)
 
 find_package(Torch REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
+# tinygltf: the shared library when Debian's package provides it, else its header (src/io).
+find_package(TinyGLTF QUIET)
 
 if(NOT VECSET_RUNTIME_ONLY)
   find_package(embree 3 REQUIRED)
   set(VECSET_HAVE_ASSIMP 1)
   find_package(assimp REQUIRED)
-  find_package(TinyGLTF QUIET)
 else()
   set(VECSET_BUILD_TESTS OFF)
   set(VECSET_BUILD_BENCH OFF)

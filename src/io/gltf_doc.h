@@ -1,7 +1,6 @@
-// Internal to the glTF reader: the part of a glTF 2.0 document that mesh reading uses, filled
-// either by tinygltf (gltf_tinygltf.cpp) or by the reader of our own on nlohmann::json
-// (gltf_native.cpp), then interpreted once (gltf_read.cpp). Field names and defaults follow the
-// glTF 2.0 schema.
+// Internal to the glTF reader: the part of a glTF 2.0 document that mesh reading uses, filled by
+// tinygltf (gltf_tinygltf.cpp; every build has it, header-only where Debian's shared library is
+// absent), then interpreted (gltf_read.cpp). Field names and defaults follow the glTF 2.0 schema.
 #pragma once
 
 #include <Eigen/Core>
@@ -73,26 +72,12 @@ struct GltfDoc {
   std::vector<std::string> extensions_required;
 };
 
-// Local transform of a node from its matrix (column-major) or T * R * S (quaternion x, y, z, w).
-Eigen::Matrix4d node_transform(const std::vector<double>& matrix,
-                               const std::vector<double>& translation,
-                               const std::vector<double>& rotation,
-                               const std::vector<double>& scale);
-
-// Our own reader: .glb container or .gltf JSON; external buffers and images are resolved
-// against `base_dir` (empty: external references are errors for buffers, warnings for images).
-GltfDoc parse_gltf(const std::vector<uint8_t>& bytes, const std::string& base_dir,
-                   const std::string& what);
-
-// tinygltf: false when this build has no tinygltf (the caller then uses parse_gltf).
-bool load_with_tinygltf(const std::string& path, GltfDoc* doc, const std::string& what);
-bool load_with_tinygltf(const std::vector<uint8_t>& bytes, GltfDoc* doc, const std::string& what);
+// tinygltf: .glb or .gltf by the file's extension (external buffers and images beside it), or
+// .glb bytes. Throws kCorrupt naming `what` for a file tinygltf cannot read.
+GltfDoc load_with_tinygltf(const std::string& path, const std::string& what);
+GltfDoc load_with_tinygltf(const std::vector<uint8_t>& bytes, const std::string& what);
 
 // Flattens the document into one mesh (rules in io/mesh_io.h).
 geometry::Mesh gltf_to_mesh(const GltfDoc& doc, const std::string& what);
-
-// Which reader read_gltf_file / read_gltf_memory use.
-enum class GltfReader { kAuto, kTinygltf, kNative };
-geometry::Mesh read_gltf_with(GltfReader reader, const std::string& path, const std::string& what);
 
 }  // namespace vecset::io::detail

@@ -1,10 +1,9 @@
 // glTF 2.0 interpretation: accessors (checked against their buffers), the scene graph, triangle
-// primitives and baseColor materials, from a GltfDoc read by tinygltf or by our own reader.
+// primitives and baseColor materials, from a GltfDoc read by tinygltf (io/gltf_tinygltf.cpp).
 #include <Eigen/Geometry>
 
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <map>
 
 #include "core/error.h"
@@ -18,7 +17,7 @@ namespace vecset::io {
 
 bool gltf_supported() {
   return true;
-}  // our own reader is always there
+}  // tinygltf is in every build
 
 namespace detail {
 
@@ -352,25 +351,13 @@ Mesh gltf_to_mesh(const GltfDoc& doc, const std::string& what) {
   return r.run();
 }
 
-Mesh read_gltf_with(GltfReader reader, const std::string& path, const std::string& what) {
-  GltfDoc doc;
-  if (reader != GltfReader::kNative && load_with_tinygltf(path, &doc, what))
-    return gltf_to_mesh(doc, what);
-  VECSET_CHECK(reader != GltfReader::kTinygltf, ErrorCode::kUnsupported, what,
-               ": this build has no tinygltf");
-  const std::string dir = std::filesystem::path(path).parent_path().string();
-  doc = parse_gltf(fs::read_bytes(path, what), dir.empty() ? "." : dir, what);
-  return gltf_to_mesh(doc, what);
-}
-
 Mesh read_gltf_file(const std::string& path, const std::string& what) {
-  return read_gltf_with(GltfReader::kAuto, path, str(what, " (", path, ")"));
+  const std::string named = str(what, " (", path, ")");
+  return gltf_to_mesh(load_with_tinygltf(path, named), named);
 }
 
 Mesh read_gltf_memory(const std::vector<uint8_t>& bytes, const std::string& what) {
-  GltfDoc doc;
-  if (!load_with_tinygltf(bytes, &doc, what)) doc = parse_gltf(bytes, "", what);
-  return gltf_to_mesh(doc, what);
+  return gltf_to_mesh(load_with_tinygltf(bytes, what), what);
 }
 
 }  // namespace detail

@@ -1,11 +1,12 @@
 // glTF through tinygltf (JSON, buffers, data URIs and external files), converted to GltfDoc.
 // Images are kept encoded (decoded with stb only when used as baseColor).
+#include <Eigen/Geometry>
+
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
 #include "io/gltf_doc.h"
 
-#ifdef VECSET_HAVE_TINYGLTF
 #ifdef VECSET_TINYGLTF_IMPLEMENTATION
 // No shared libtinygltf: compile its implementation here, without its own stb copy.
 #define TINYGLTF_IMPLEMENTATION
@@ -13,22 +14,30 @@
 #define TINYGLTF_NO_STB_IMAGE_WRITE
 #endif
 #include <tiny_gltf.h>
-#endif
 
 namespace vecset::io::detail {
 
-#ifndef VECSET_HAVE_TINYGLTF
-
-bool load_with_tinygltf(const std::string&, GltfDoc*, const std::string&) {
-  return false;
-}
-bool load_with_tinygltf(const std::vector<uint8_t>&, GltfDoc*, const std::string&) {
-  return false;
-}
-
-#else
-
 namespace {
+
+// Local transform of a node from its matrix (column-major) or T * R * S (quaternion x, y, z, w).
+Eigen::Matrix4d node_transform(const std::vector<double>& matrix,
+                               const std::vector<double>& translation,
+                               const std::vector<double>& rotation,
+                               const std::vector<double>& scale) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  if (matrix.size() == 16) {
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) M(r, c) = matrix[c * 4 + r];
+    return M;
+  }
+  Eigen::Affine3d T = Eigen::Affine3d::Identity();
+  if (translation.size() == 3)
+    T.translate(Eigen::Vector3d(translation[0], translation[1], translation[2]));
+  if (rotation.size() == 4)
+    T.rotate(Eigen::Quaterniond(rotation[3], rotation[0], rotation[1], rotation[2]).normalized());
+  if (scale.size() == 3) T.scale(Eigen::Vector3d(scale[0], scale[1], scale[2]));
+  return T.matrix();
+}
 
 // tinygltf hands an image held in a bufferView to the loader without checking the view against
 // its buffer: those bytes are taken in convert() instead, checked; URI images are copied here.
@@ -163,7 +172,7 @@ void check(bool ok, const std::string& err, const std::string& warn, const std::
 
 }  // namespace
 
-bool load_with_tinygltf(const std::string& path, GltfDoc* doc, const std::string& what) {
+GltfDoc load_with_tinygltf(const std::string& path, const std::string& what) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keep_encoded, nullptr);
   tinygltf::Model model;
@@ -172,11 +181,10 @@ bool load_with_tinygltf(const std::string& path, GltfDoc* doc, const std::string
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
   check(ok, err, warn, what);
-  *doc = convert(model, what);
-  return true;
+  return convert(model, what);
 }
 
-bool load_with_tinygltf(const std::vector<uint8_t>& bytes, GltfDoc* doc, const std::string& what) {
+GltfDoc load_with_tinygltf(const std::vector<uint8_t>& bytes, const std::string& what) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keep_encoded, nullptr);
   tinygltf::Model model;
@@ -184,10 +192,7 @@ bool load_with_tinygltf(const std::vector<uint8_t>& bytes, GltfDoc* doc, const s
   const bool ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
                                               static_cast<unsigned int>(bytes.size()));
   check(ok, err, warn, what);
-  *doc = convert(model, what);
-  return true;
+  return convert(model, what);
 }
-
-#endif  // VECSET_HAVE_TINYGLTF
 
 }  // namespace vecset::io::detail

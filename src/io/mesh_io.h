@@ -2,8 +2,8 @@
 //
 // Reading flattens a whole file into one geometry::Mesh in the file's own frame (glTF: +Y up,
 // metres, no re-centring):
-//   * glTF (parsed by tinygltf when the build has it, else by a reader of our own on
-//     nlohmann::json; both give the same mesh): every node of the default scene (or of all root
+//   * glTF (parsed by tinygltf, which every build has): every node of the default scene (or of all
+//   root
 //     nodes when there is no scene) is visited with its accumulated transform (matrix or T*R*S);
 //     every triangle primitive of every mesh instance is appended (mode TRIANGLES, TRIANGLE_STRIP
 //     and TRIANGLE_FAN; points and lines are skipped with a warning). Indexed and non-indexed

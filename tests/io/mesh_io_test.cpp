@@ -129,12 +129,12 @@ void expect_same(const Mesh& a, const Mesh& b) {
   }
 }
 
-// Reads a .glb with the default reader and with our own glTF reader; both must agree.
+// Reads a .glb from memory and from a file (tinygltf's two entry points); both must agree.
 Mesh read_both(const std::vector<uint8_t>& bytes) {
-  namespace d = vecset::io::detail;
-  const Mesh native = d::gltf_to_mesh(d::parse_gltf(bytes, "", "glb"), "glb");
+  const std::string p = tmp_path("read_both.glb");
+  write_file(p, std::string(bytes.begin(), bytes.end()));
   const Mesh m = io::read_glb_bytes(bytes);
-  expect_same(m, native);
+  expect_same(m, io::read_mesh(p));
   return m;
 }
 
@@ -387,8 +387,6 @@ TEST(UnitMeshIo, AsciiGltfWithExternalBuffer) {
   write_file(tmp_path("tri.gltf"), gltf.dump());
   const Mesh m = io::read_mesh(tmp_path("tri.gltf"));
   ASSERT_EQ(m.faces.size(), 1u);
-  namespace d = vecset::io::detail;
-  expect_same(m, d::read_gltf_with(d::GltfReader::kNative, tmp_path("tri.gltf"), "tri"));
   EXPECT_EQ(m.vertices[1], Vec3(1, 0, 0));
 }
 
@@ -401,14 +399,13 @@ TEST(UnitMeshIo, ClearErrors) {
   auto bytes = io::encode_glb(make_box(Vec3(0, 0, 0), Vec3(1, 1, 1)));
   bytes.resize(bytes.size() / 2);
   EXPECT_EQ(code_of([&] { io::read_glb_bytes(bytes); }), ErrorCode::kCorrupt);
-  namespace d = vecset::io::detail;
-  EXPECT_EQ(code_of([&] { d::parse_gltf(bytes, "", "cut"); }), ErrorCode::kCorrupt);
   // A GLB header declaring 1000 bytes over a 28-byte file.
   const std::vector<uint8_t> junk = {'g', 'l', 'T', 'F', 2,   0,   0,   0,   0xe8, 3,
                                      0,   0,   8,   0,   0,   0,   'J', 'S', 'O',  'N',
                                      '{', '}', ' ', ' ', ' ', ' ', ' ', ' '};
-  EXPECT_EQ(code_of([&] { d::parse_gltf(junk, "", "junk"); }), ErrorCode::kCorrupt);
-  EXPECT_EQ(code_of([&] { d::parse_gltf({'{', '}', '}'}, "", "json"); }), ErrorCode::kCorrupt);
+  EXPECT_EQ(code_of([&] { io::read_glb_bytes(junk, "junk"); }), ErrorCode::kCorrupt);
+  write_file(tmp_path("bad_json.gltf"), "{}}");
+  EXPECT_EQ(code_of([] { io::read_mesh(tmp_path("bad_json.gltf")); }), ErrorCode::kCorrupt);
   // NaN vertex.
   Mesh bad = make_box(Vec3(0, 0, 0), Vec3(1, 1, 1));
   std::vector<uint8_t> bin;
@@ -437,8 +434,6 @@ TEST(UnitMeshIo, ClearErrors) {
   draco["extensionsUsed"] = {"KHR_draco_mesh_compression"};
   draco["extensionsRequired"] = {"KHR_draco_mesh_compression"};
   EXPECT_EQ(code_of([&] { io::read_glb_bytes(make_glb(draco, bin)); }), ErrorCode::kUnsupported);
-  EXPECT_EQ(code_of([&] { d::gltf_to_mesh(d::parse_gltf(make_glb(draco, bin), "", "x"), "x"); }),
-            ErrorCode::kUnsupported);
   // No triangles at all (a point primitive only).
   json points = gltf;
   points["meshes"][0]["primitives"][0]["mode"] = 0;
@@ -608,8 +603,7 @@ TEST(UnitMeshIo, ChickenRacerExample) {
   const std::string dir = std::string(VECSET_SHARED_DIR) + "/data/chicken_racer";
   if (!vecset::fs::exists(dir + "/model.glb")) GTEST_SKIP() << "no " << dir;
   const Mesh m = io::read_mesh(dir + "/model.glb");
-  namespace d = vecset::io::detail;
-  expect_same(m, d::read_gltf_with(d::GltfReader::kNative, dir + "/model.glb", "model"));
+  expect_same(m, io::read_glb_bytes(vecset::fs::read_bytes(dir + "/model.glb", "model")));
   EXPECT_EQ(m.vertices.size(), 10064u);
   EXPECT_EQ(m.faces.size(), 16788u);
   const Bounds b = bounds(m);
@@ -631,7 +625,6 @@ TEST(UnitMeshIo, ChickenRacerExample) {
   EXPECT_GT((hi - lo).maxCoeff(), 0.5f);
 
   const Mesh region = io::read_mesh(dir + "/3d_edit_region.glb");
-  expect_same(region, d::read_gltf_with(d::GltfReader::kNative, dir + "/3d_edit_region.glb", "r"));
   EXPECT_EQ(region.faces.size(), 960u);
   const Bounds rb = bounds(region);
   // UV sphere of radius ~0.347 (node scale) around (-0.0038, 0.2052, -0.1026) (node translation).
@@ -695,8 +688,6 @@ TEST(UnitMeshIo, FuzzRegressionsAreReadOrRefused) {
     reads_or_refuses(
         f, [&] { io::read_glb_bytes(vecset::fs::read_bytes(f, "fuzz glb"), "fuzz glb"); });
     reads_or_refuses(f, [&] { io::read_mesh(f, "fuzz glb"); });
-    reads_or_refuses(
-        f, [&] { validate(d::read_gltf_with(d::GltfReader::kNative, f, "fuzz glb"), "fuzz glb"); });
     ++n;
   }
   for (const std::string& f : fuzz_regressions("image")) {
@@ -720,12 +711,11 @@ TEST(UnitMeshIo, FuzzRegressionsAreReadOrRefused) {
             "fuzz glb");
       },
       ErrorCode::kCorrupt, "runs past its buffer");
+  // A float where an integer field belongs (once crashed the glTF reader of our own, removed since;
+  // tinygltf refuses it too).
   vecset::testing::expect_error(
-      [&] {
-        d::read_gltf_with(d::GltfReader::kNative, dir + "glb/float_index_out_of_int_range.glb",
-                          "fuzz glb");
-      },
-      ErrorCode::kCorrupt, "does not fit an integer field");
+      [&] { io::read_mesh(dir + "glb/float_index_out_of_int_range.glb", "fuzz glb"); },
+      ErrorCode::kCorrupt, "is not a positive integer");
   const std::vector<uint8_t> jpeg =
       vecset::fs::read_bytes(dir + "image/jpeg_huffman_table_over_256_codes.jpg", "jpeg");
   vecset::testing::expect_error([&] { d::decode_image(jpeg.data(), jpeg.size(), "fuzz jpeg"); },
