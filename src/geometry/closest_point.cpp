@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "geometry/embree_scene.h"
 
 namespace vecset::geometry {
 
@@ -69,16 +70,89 @@ Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, cons
   return a + v * ab + w * ac;
 }
 
-SurfaceLocator::SurfaceLocator(const Mesh& mesh) : vertices_(mesh.vertices), faces_(mesh.faces) {
+// Embree's point query where the build has it: 100k queries, one thread, the same triangle routine
+// and tie rule, identical distances and faces; near-surface queries 2.07x (50k faces) and 1.26x
+// (500k) faster than our BVH, queries spread over the bounding box 1.40x and 0.91-1.08x (noise
+// of a shared 2-core machine); docs/architecture.md, "Libraries". Our BVH stays for builds
+// without Embree and for ray_crossings.
+#ifdef VECSET_HAVE_EMBREE
+struct SurfaceLocator::Embree {
+  RTCScene scene = nullptr;
+  const SurfaceLocator* owner = nullptr;
+  Embree(const SurfaceLocator* o, const Mesh& mesh)
+      : scene(embree_triangle_scene(mesh, RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_NONE,
+                                    "point-to-mesh distance")),
+        owner(o) {}
+  ~Embree() { rtcReleaseScene(scene); }
+
+  struct Query {
+    const SurfaceLocator* owner;
+    ClosestPoint best;
+    float best_sq;
+  };
+  // Called for each face whose bounds meet the query sphere; shrinking the radius prunes the rest.
+  static bool visit(RTCPointQueryFunctionArguments* args) {
+    Query* q = static_cast<Query*>(args->userPtr);
+    const int f = static_cast<int>(args->primID);
+    const Tri& t = q->owner->faces_[f];
+    const std::vector<Vec3>& v = q->owner->vertices_;
+    const Vec3 p(args->query->x, args->query->y, args->query->z);
+    Vec2 bc;
+    const Vec3 c = closest_point_on_triangle(p, v[t[0]], v[t[1]], v[t[2]], &bc);
+    const float d = (c - p).squaredNorm();
+    if (!(d < q->best_sq || (d == q->best_sq && f < q->best.face))) return false;
+    q->best_sq = d;
+    q->best.face = f;
+    q->best.barycentrics = bc;
+    q->best.point = c;
+    args->query->radius = std::sqrt(d);
+    return true;
+  }
+  ClosestPoint closest(const Vec3& p) const {
+    RTCPointQuery pq;
+    pq.x = p.x();
+    pq.y = p.y();
+    pq.z = p.z();
+    pq.time = 0.f;
+    pq.radius = std::numeric_limits<float>::infinity();
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    Query q{owner, {}, std::numeric_limits<float>::infinity()};
+    rtcPointQuery(scene, &pq, &ctx, &Embree::visit, &q);
+    q.best.distance = std::sqrt(q.best_sq);
+    return q.best;
+  }
+};
+#else
+struct SurfaceLocator::Embree {
+  Embree(const SurfaceLocator*, const Mesh&) {}
+  ClosestPoint closest(const Vec3&) const { return {}; }
+};
+#endif
+
+SurfaceLocator::SurfaceLocator(const Mesh& mesh, bool embree)
+    : vertices_(mesh.vertices), faces_(mesh.faces) {
   VECSET_CHECK(!faces_.empty(), ErrorCode::kInvalidInput,
                "point-to-mesh distance: the mesh has no faces");
-  order_.resize(faces_.size());
-  for (size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
-  nodes_.reserve(2 * faces_.size() / 4 + 2);
-  build(0, static_cast<int>(faces_.size()), 0);
+#ifdef VECSET_HAVE_EMBREE
+  if (embree) embree_ = std::make_unique<Embree>(this, mesh);
+#endif
+  if (!embree_) bvh();
 }
 
-int SurfaceLocator::build(int first, int count, int depth) {
+SurfaceLocator::~SurfaceLocator() = default;
+
+const std::vector<SurfaceLocator::Node>& SurfaceLocator::bvh() const {
+  std::call_once(bvh_once_, [this] {
+    order_.resize(faces_.size());
+    for (size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
+    nodes_.reserve(2 * faces_.size() / 4 + 2);
+    build(0, static_cast<int>(faces_.size()), 0);
+  });
+  return nodes_;
+}
+
+int SurfaceLocator::build(int first, int count, int depth) const {
   Node node;
   node.lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
   node.hi = -node.lo;
@@ -130,6 +204,10 @@ inline float box_distance_sq(const Vec3& p, const Eigen::Vector3f& lo, const Eig
 }  // namespace
 
 ClosestPoint SurfaceLocator::closest(const Vec3& p) const {
+  return embree_ ? embree_->closest(p) : closest_bvh(p);
+}
+
+ClosestPoint SurfaceLocator::closest_bvh(const Vec3& p) const {
   ClosestPoint best;
   float best_sq = std::numeric_limits<float>::infinity();
   int stack[128];
@@ -137,7 +215,9 @@ ClosestPoint SurfaceLocator::closest(const Vec3& p) const {
   stack[top++] = 0;
   while (top > 0) {
     const Node& n = nodes_[stack[--top]];
-    if (box_distance_sq(p, n.lo, n.hi) >= best_sq) continue;
+    // Boxes exactly at the best distance are still opened: every face at the minimum distance is
+    // compared, so the lowest index wins whatever the traversal order (as with Embree).
+    if (box_distance_sq(p, n.lo, n.hi) > best_sq) continue;
     if (n.left < 0) {
       for (int i = n.first; i < n.first + n.count; ++i) {
         const int f = order_[i];
@@ -159,11 +239,11 @@ ClosestPoint SurfaceLocator::closest(const Vec3& p) const {
     const float dr = box_distance_sq(p, nodes_[n.right].lo, nodes_[n.right].hi);
     // Push the farther child first so that the nearer one is visited first.
     if (dl <= dr) {
-      if (dr < best_sq) stack[top++] = n.right;
-      if (dl < best_sq) stack[top++] = n.left;
+      if (dr <= best_sq) stack[top++] = n.right;
+      if (dl <= best_sq) stack[top++] = n.left;
     } else {
-      if (dl < best_sq) stack[top++] = n.left;
-      if (dr < best_sq) stack[top++] = n.right;
+      if (dl <= best_sq) stack[top++] = n.left;
+      if (dr <= best_sq) stack[top++] = n.right;
     }
   }
   best.distance = std::sqrt(best_sq);
@@ -175,12 +255,13 @@ int SurfaceLocator::ray_crossings(const Vec3& origin, const Vec3& dir, bool* amb
   const Eigen::Vector3d inv(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());  // +-inf for 0 components
   *ambiguous = false;
   int hits = 0;
+  const std::vector<Node>& nodes = bvh();
   int stack[128];
   int top = 0;
   stack[top++] = 0;
   constexpr double kEdge = 1e-7;
   while (top > 0) {
-    const Node& n = nodes_[stack[--top]];
+    const Node& n = nodes[stack[--top]];
     // Slab test against the node box (t >= 0).
     double t0 = 0, t1 = std::numeric_limits<double>::infinity();
     bool miss = false;

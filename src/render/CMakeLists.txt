@@ -1,5 +1,2 @@
-if(VECSET_RUNTIME_ONLY)
-  vecset_library(NAME render DEPS vecset_geometry)
-else()
-  vecset_library(NAME render DEPS vecset_geometry embree DEFS VECSET_HAVE_EMBREE=1)
-endif()
+# Embree, where the build has it, comes with vecset_geometry (VECSET_HAVE_EMBREE, embree_scene.h).
+vecset_library(NAME render DEPS vecset_geometry)

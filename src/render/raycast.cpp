@@ -9,14 +9,14 @@
 
 #include "core/error.h"
 
-#ifdef VECSET_HAVE_EMBREE
-#include <embree3/rtcore.h>
-#endif
+#include "geometry/embree_scene.h"
 
 namespace vecset::render {
 
 // ---------------------------------------------------------------------------------------------
-// Own BVH: binned SAH over triangle centroids, leaves of up to 4 triangles.
+// Own BVH: binned SAH over triangle centroids, leaves of up to 4 triangles. Kept (Backend::kBvh)
+// because runtime-only builds (VECSET_RUNTIME_ONLY) have no Embree and must still render; where
+// Embree is present it is the default (kAuto) and this BVH only serves tests comparing the two.
 
 struct RayCaster::Bvh {
   struct Node {
@@ -241,44 +241,11 @@ struct RayCaster::Bvh {
 // Embree 3.
 
 #ifdef VECSET_HAVE_EMBREE
-namespace {
-RTCDevice shared_device() {
-  static RTCDevice device = [] {
-    RTCDevice d = rtcNewDevice(nullptr);
-    VECSET_CHECK(d != nullptr, ErrorCode::kRuntime, "Embree: cannot create a device (error ",
-                 static_cast<int>(rtcGetDeviceError(nullptr)), ")");
-    return d;
-  }();
-  return device;
-}
-}  // namespace
-
 struct RayCaster::Embree {
   RTCScene scene = nullptr;
-  explicit Embree(const geometry::Mesh& mesh) {
-    RTCDevice device = shared_device();
-    scene = rtcNewScene(device);
-    rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
-    rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_HIGH);
-    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                           RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                           mesh.vertices.size()));
-    auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.faces.size()));
-    VECSET_CHECK(vb && ib, ErrorCode::kRuntime, "Embree: cannot allocate geometry buffers");
-    for (size_t i = 0; i < mesh.vertices.size(); ++i)
-      for (int a = 0; a < 3; ++a) vb[3 * i + a] = mesh.vertices[i][a];
-    for (size_t f = 0; f < mesh.faces.size(); ++f)
-      for (int a = 0; a < 3; ++a) ib[3 * f + a] = static_cast<unsigned>(mesh.faces[f][a]);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(scene, geom);
-    rtcReleaseGeometry(geom);
-    rtcCommitScene(scene);
-    const RTCError err = rtcGetDeviceError(device);
-    VECSET_CHECK(err == RTC_ERROR_NONE, ErrorCode::kRuntime, "Embree: scene build failed (error ",
-                 static_cast<int>(err), ")");
-  }
+  explicit Embree(const geometry::Mesh& mesh)
+      : scene(geometry::embree_triangle_scene(mesh, RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_ROBUST,
+                                              "ray caster")) {}
   ~Embree() {
     if (scene) rtcReleaseScene(scene);
   }

@@ -67,4 +67,38 @@ TEST(UnitClosestPoint, BvhMatchesBruteForceAndBarycentricsReproduceThePoint) {
   }
 }
 
+// Embree's point query (where the build has it) and our BVH give the same answer, ties included:
+// a grid of points over a triangulated grid meets shared vertices and edges, where several faces
+// are at the very same distance and the lowest face index must win in both.
+TEST(UnitClosestPoint, EmbreeAndOwnBvhAgreeExactlyTiesIncluded) {
+  Mesh m;
+  const int n = 12;
+  for (int y = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x) m.vertices.emplace_back(float(x) / n, float(y) / n, 0.f);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const int a = y * (n + 1) + x;
+      m.faces.push_back(Tri(a, a + 1, a + n + 2));
+      m.faces.push_back(Tri(a, a + n + 2, a + n + 1));
+    }
+  const Mesh sphere = make_icosphere(3);
+  for (const Mesh* mesh : std::vector<const Mesh*>{&m, &sphere}) {
+    const SurfaceLocator with(*mesh), without(*mesh, false);
+    EXPECT_FALSE(without.uses_embree());
+    std::vector<Vec3> pts;
+    for (int i = -4; i <= 2 * n + 4; ++i)
+      for (int j = -4; j <= 2 * n + 4; ++j)
+        pts.emplace_back(float(i) / (2 * n), float(j) / (2 * n), float((i + j) % 3) * 0.1f);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+    for (int k = 0; k < 500; ++k) pts.emplace_back(u(rng), u(rng), u(rng));
+    const auto a = with.closest(pts), b = without.closest(pts);
+    for (size_t i = 0; i < pts.size(); ++i) {
+      EXPECT_EQ(a[i].distance, b[i].distance) << i;
+      EXPECT_EQ(a[i].face, b[i].face) << i;
+      EXPECT_EQ(a[i].barycentrics, b[i].barycentrics) << i;
+    }
+  }
+}
+
 }  // namespace
