@@ -11,6 +11,8 @@
 #define STBI_WINDOWS_UTF8
 #include <stb_image.h>
 #include <stb_image_write.h>
+#define STB_IMAGE_RESIZE_IMPLEMENTATION
+#include <stb_image_resize.h>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -225,6 +227,23 @@ Image hstack(const std::vector<Image>& images, float fill) {
 }
 Image vstack(const std::vector<Image>& images, float fill) {
   return stack(images, fill, false);
+}
+
+Image resize_linear(const Image& image, int width, int height) {
+  VECSET_CHECK(width > 0 && height > 0, ErrorCode::kUsage, "resize: output size ", width, "x",
+               height, " must be positive");
+  VECSET_CHECK(image.width > 0 && image.height > 0 && image.channels > 0 &&
+                   image.data.size() == size_t(image.width) * image.height * image.channels,
+               ErrorCode::kInvalidInput, "resize: the ", image.width, "x", image.height, "x",
+               image.channels, " image is empty or its pixels do not match its size");
+  Image out(width, height, image.channels);
+  const int ok = stbir_resize_float_generic(
+      image.data.data(), image.width, image.height, 0, out.data.data(), width, height, 0,
+      image.channels, STBIR_ALPHA_CHANNEL_NONE, 0, STBIR_EDGE_CLAMP, STBIR_FILTER_TRIANGLE,
+      STBIR_COLORSPACE_LINEAR, nullptr);
+  VECSET_CHECK(ok, ErrorCode::kRuntime, "resize: stb_image_resize failed for ", image.width, "x",
+               image.height, " -> ", width, "x", height);
+  return out;
 }
 
 }  // namespace vecset

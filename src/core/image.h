@@ -42,5 +42,10 @@ Image to_rgb(const Image& image);
 // Places images left to right (heights padded with `fill`), for side-by-side sheets.
 Image hstack(const std::vector<Image>& images, float fill = 1.f);
 Image vstack(const std::vector<Image>& images, float fill = 1.f);
+// Linear-filter resize (stb_image_resize's triangle filter, edges clamped, any channel count):
+// bilinear with pixel centres aligned when enlarging; when shrinking the tent widens to the scale,
+// so every source pixel counts (an area-weighted average, no aliasing). Throws kUsage for a size
+// that is not positive, kInvalidInput for an empty image.
+Image resize_linear(const Image& image, int width, int height);
 
 }  // namespace vecset

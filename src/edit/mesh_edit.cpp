@@ -20,25 +20,6 @@ double since(Clock::time_point t0) {
 }
 constexpr float kDegToRad = 3.14159265358979f / 180.f;
 
-// Bilinear resize of any channel count (pixel centres aligned).
-Image resize_bilinear(const Image& in, int w, int h) {
-  Image out(w, h, in.channels);
-  for (int y = 0; y < h; ++y) {
-    const float fy = std::clamp((y + 0.5f) * in.height / h - 0.5f, 0.f, in.height - 1.f);
-    const int y0 = static_cast<int>(fy), y1 = std::min(y0 + 1, in.height - 1);
-    const float ay = fy - y0;
-    for (int x = 0; x < w; ++x) {
-      const float fx = std::clamp((x + 0.5f) * in.width / w - 0.5f, 0.f, in.width - 1.f);
-      const int x0 = static_cast<int>(fx), x1 = std::min(x0 + 1, in.width - 1);
-      const float ax = fx - x0;
-      for (int c = 0; c < in.channels; ++c)
-        out.at(x, y, c) = (1 - ay) * ((1 - ax) * in.at(x0, y0, c) + ax * in.at(x1, y0, c)) +
-                          ay * ((1 - ax) * in.at(x0, y1, c) + ax * in.at(x1, y1, c));
-    }
-  }
-  return out;
-}
-
 Image shaded_view(const geometry::Mesh& mesh, const render::Camera& cam) {
   render::RenderOptions ro;
   ro.background = geometry::Vec3(1, 1, 1);
@@ -258,7 +239,11 @@ EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_vi
     fail(ErrorCode::kShape, mask_name, " is ", mask.width, "x", mask.height, " (aspect ",
          mask_aspect, ") but the views are ", W, "x", H, " (aspect ", view_aspect,
          "): the mask must have the views' aspect ratio");
-  if (mask.width != W || mask.height != H) mask = resize_bilinear(mask, W, H);
+  // stb_image_resize's linear filter (core/image.h) in place of a bilinear resize of our own: the
+  // same values when the mask is enlarged (128x96 -> 512x384: all equal; 300x200 -> 512x384: max
+  // difference 1.5e-5); when it is shrunk, stb averages every covered pixel where bilinear read 4
+  // (1024x768 -> 512x384 disc mask: 35 of 196,608 pixels change side of the 0.5 threshold).
+  if (mask.width != W || mask.height != H) mask = resize_linear(mask, W, H);
   int64_t on = 0;
   for (auto& v : mask.data) {
     VECSET_CHECK(std::isfinite(v), ErrorCode::kInvalidInput, mask_name, " has non-finite values");

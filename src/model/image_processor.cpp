@@ -25,7 +25,12 @@ Image to_float(const ImageU8& image) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// PIL-compatible convolution resampling (Pillow's Resample.c, re-derived).
+// PIL-compatible convolution resampling (Pillow's Resample.c, re-derived). Kept of our own in
+// place of stb_image_resize: its Catmull-Rom (PIL's bicubic) misses the Pillow values of
+// tests/model/image_processor_test.cpp, which the parity tests require exactly (13x9 -> 5x4: 48 of
+// 60 values off, by up to 10; 4x3 -> 9x7: 43 of 63, up to 5; its triangle filter vs PIL bilinear
+// 13x9 -> 6x5: 24 of 30, up to 10), and 15.7% of the values of a smooth 640x480 -> 341x256 resize
+// differ by 1 (float passes instead of PIL's 22-bit fixed point with an 8-bit intermediate).
 
 namespace {
 

@@ -31,6 +31,9 @@ nlohmann::json PreservationMetrics::to_json() const {
 
 namespace {
 
+// Nearest-neighbour, kept of our own: the masks must stay 0/1 and stb_image_resize 0.97 has no
+// point-sample filter (box, triangle and the cubics all blend neighbours: core/image.h's
+// resize_linear gives fractional values along every mask edge).
 Image resize_nearest(const Image& m, int w, int h) {
   Image out(w, h, m.channels);
   for (int y = 0; y < h; ++y)

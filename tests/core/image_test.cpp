@@ -93,4 +93,30 @@ TEST(UnitImage, ImageDeclaring100000x100000PixelsIsRefusedFromItsHeader) {
   std::filesystem::remove_all(dir);
 }
 
+// resize_linear (stb_image_resize, triangle filter): enlarging is bilinear with pixel centres
+// aligned and edges clamped; shrinking 2x averages each 2x2 block (plus its tent's tails);
+// constants stay constant; bad sizes are refused.
+TEST(UnitImage, ResizeLinear) {
+  Image ramp(2, 1, 1);
+  ramp.at(0, 0, 0) = 0.f;
+  ramp.at(1, 0, 0) = 1.f;
+  const Image up = resize_linear(ramp, 4, 1);
+  // Output centres at -0.25, 0.25, 0.75 and 1.25 input pixels, clamped to the edge pixels.
+  const float want[4] = {0.f, 0.25f, 0.75f, 1.f};
+  for (int x = 0; x < 4; ++x) EXPECT_NEAR(up.at(x, 0, 0), want[x], 1e-6f) << x;
+  const Image grey(37, 23, 3, 0.4f);
+  for (const auto& r : {resize_linear(grey, 11, 7), resize_linear(grey, 80, 50)})
+    for (float v : r.data) EXPECT_NEAR(v, 0.4f, 1e-6f);
+  Image checker(8, 8, 1);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) checker.at(x, y, 0) = float((x + y) % 2);
+  const Image half = resize_linear(checker, 4, 4);  // inside: the mean, not every other texel
+  for (int y = 1; y < 3; ++y)
+    for (int x = 1; x < 3; ++x) EXPECT_NEAR(half.at(x, y, 0), 0.5f, 1e-6f);
+  vecset::testing::expect_error([&] { resize_linear(grey, 0, 3); }, ErrorCode::kUsage,
+                                "must be positive");
+  vecset::testing::expect_error([&] { resize_linear(Image(), 3, 3); }, ErrorCode::kInvalidInput,
+                                "is empty");
+}
+
 }  // namespace

@@ -157,18 +157,6 @@ std::string pair_path(const BenchRunOptions& o, const std::string& name, const s
   return fs::join(fs::join(o.work_dir, name), m + ext);
 }
 
-// Nearest-neighbour resize (thumbnails only).
-Image resize_nearest(const Image& in, int w, int h) {
-  Image out(w, h, in.channels);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const int sx = std::min(in.width - 1, x * in.width / w);
-      const int sy = std::min(in.height - 1, y * in.height / h);
-      for (int ch = 0; ch < in.channels; ++ch) out.at(x, y, ch) = in.at(sx, sy, ch);
-    }
-  return out;
-}
-
 render::Camera thumb_camera(const toy::ToyCase& c, int size) {
   return edit::view_camera(toy_edit_job(c).inputs, size, size);
 }
@@ -551,7 +539,9 @@ void write_bench_report(const json& summary, const BenchRunOptions& o, const std
     const auto c = toy::read_toy_case(fs::join(o.cases_dir, n));
     const auto cam = thumb_camera(c, t);
     std::vector<Image> row = {
-        resize_nearest(c.source_view, t, t), resize_nearest(c.edited_view, t, t),
+        // Thumbnails by stb_image_resize (core/image.h) instead of a nearest-neighbour resize of
+        // our own: the contact sheet's views are now averaged, not point-sampled.
+        resize_linear(c.source_view, t, t), resize_linear(c.edited_view, t, t),
         edit::render_shaded(c.source_mesh, cam), edit::render_shaded(c.target_mesh, cam)};
     for (const auto& m : methods) {
       const auto png = pair_path(o, n, m, ".png");
