@@ -24,12 +24,12 @@
 //      Mesh::base_color is that factor; otherwise every vertex gets colour = factor.rgb x COLOR_0
 //      (COLOR_0 = 1 when absent) and base_color is white.
 //   2. Every part uses the same image with the same factor: that texture, its UVs and the factor.
-//   3. Parts use different images or factors: the images are packed into one atlas (shelf
-//      packing, 2 texels of wrap-around padding per tile, so that bilinear repeat-wrap lookups at
-//      UVs in a tile give the same colour as in the original image), each tile multiplied by its
-//      part's factor; untextured parts get a small tile of their factor colour; UVs are remapped
-//      into the atlas and base_color is white. Exact for every UV inside [k, k+1] of one integer
-//      period per part.
+//   3. Parts use different images or factors: the images are packed into one atlas (skyline
+//      packing by stb_rect_pack, 2 texels of wrap-around padding per tile, so that bilinear
+//      repeat-wrap lookups at UVs in a tile give the same colour as in the original image), each
+//      tile multiplied by its part's factor; untextured parts get a small tile of their factor
+//      colour; UVs are remapped into the atlas and base_color is white. Exact for every UV inside
+//      [k, k+1] of one integer period per part.
 //   4. When an atlas cannot represent a part (UVs spanning several texture repeats, or vertex
 //      colours mixed with textured parts), every part is baked to per-vertex colours instead (the
 //      texture sampled at each vertex, times factor and COLOR_0); a warning says so.
