@@ -70,11 +70,12 @@ Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, cons
   return a + v * ab + w * ac;
 }
 
-// Embree's point query where the build has it: 100k queries, one thread, the same triangle routine
-// and tie rule, identical distances and faces; near-surface queries 2.07x (50k faces) and 1.26x
-// (500k) faster than our BVH, queries spread over the bounding box 1.40x and 0.91-1.08x (noise
-// of a shared 2-core machine); docs/architecture.md, "Libraries". Our BVH stays for builds
-// without Embree and for ray_crossings.
+// Embree's point query where the build has it. 100k queries, one thread, the same triangle
+// routine and tie rule: identical distances and faces; near-surface queries 1.42-2.07x (50k
+// faces) and 1.24-1.26x (500k) faster than our BVH, queries spread over the bounding box
+// 1.21-1.40x and 0.91-1.08x (two runs each on a shared 2-core machine; docs/architecture.md,
+// "Libraries instead of code of our own"). Our BVH stays for builds without Embree and for
+// ray_crossings.
 #ifdef VECSET_HAVE_EMBREE
 struct SurfaceLocator::Embree {
   RTCScene scene = nullptr;
