@@ -2,8 +2,8 @@
 //
 // Reading flattens a whole file into one geometry::Mesh in the file's own frame (glTF: +Y up,
 // metres, no re-centring):
-//   * glTF (parsed by tinygltf when the build has it, else by a reader of our own on
-//     nlohmann::json; both give the same mesh): every node of the default scene (or of all root
+//   * glTF (parsed by tinygltf, which every build has): every node of the default scene (or of all
+//   root
 //     nodes when there is no scene) is visited with its accumulated transform (matrix or T*R*S);
 //     every triangle primitive of every mesh instance is appended (mode TRIANGLES, TRIANGLE_STRIP
 //     and TRIANGLE_FAN; points and lines are skipped with a warning). Indexed and non-indexed
@@ -24,12 +24,12 @@
 //      Mesh::base_color is that factor; otherwise every vertex gets colour = factor.rgb x COLOR_0
 //      (COLOR_0 = 1 when absent) and base_color is white.
 //   2. Every part uses the same image with the same factor: that texture, its UVs and the factor.
-//   3. Parts use different images or factors: the images are packed into one atlas (shelf
-//      packing, 2 texels of wrap-around padding per tile, so that bilinear repeat-wrap lookups at
-//      UVs in a tile give the same colour as in the original image), each tile multiplied by its
-//      part's factor; untextured parts get a small tile of their factor colour; UVs are remapped
-//      into the atlas and base_color is white. Exact for every UV inside [k, k+1] of one integer
-//      period per part.
+//   3. Parts use different images or factors: the images are packed into one atlas (skyline
+//      packing by stb_rect_pack, 2 texels of wrap-around padding per tile, so that bilinear
+//      repeat-wrap lookups at UVs in a tile give the same colour as in the original image), each
+//      tile multiplied by its part's factor; untextured parts get a small tile of their factor
+//      colour; UVs are remapped into the atlas and base_color is white. Exact for every UV inside
+//      [k, k+1] of one integer period per part.
 //   4. When an atlas cannot represent a part (UVs spanning several texture repeats, or vertex
 //      colours mixed with textured parts), every part is baked to per-vertex colours instead (the
 //      texture sampled at each vertex, times factor and COLOR_0); a warning says so.
