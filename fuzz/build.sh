@@ -14,8 +14,8 @@ flags=(-std=c++17 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=unde
        -I"$root/src" -I"$root/include" -isystem /usr/include/eigen3 -isystem /usr/include/stb)
 
 # Sources of src/ linked into every target: errors, files, log, images (stb), the mesh type and
-# the mesh readers (OBJ/PLY of our own, glTF through tinygltf compiled here and our own reader;
-# assimp_read.cpp without assimp only refuses), the safetensors header and the model folder's
+# the mesh readers (OBJ/PLY of our own, glTF through tinygltf compiled here; assimp_read.cpp
+# without assimp only refuses), the safetensors header and the model folder's
 # configs. None of them includes LibTorch.
 sources=(
   core/error.cpp
@@ -26,7 +26,6 @@ sources=(
   io/mesh_io.cpp
   io/obj_ply_read.cpp
   io/gltf_read.cpp
-  io/gltf_native.cpp
   io/gltf_tinygltf.cpp
   io/gltf_write.cpp
   io/assimp_read.cpp
@@ -34,7 +33,7 @@ sources=(
   model/config.cpp
   sampling/scheduler_config.cpp
 )
-all_targets=(ply obj glb glb_native image safetensors config)
+all_targets=(ply obj glb image safetensors config)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
 
@@ -43,7 +42,7 @@ objs=()
 for s in "${sources[@]}"; do
   o="$out/obj/${s//\//_}.o"
   extra=()
-  [ "$s" = io/gltf_tinygltf.cpp ] && extra=(-DVECSET_HAVE_TINYGLTF=1 -DVECSET_TINYGLTF_IMPLEMENTATION=1)
+  [ "$s" = io/gltf_tinygltf.cpp ] && extra=(-DVECSET_TINYGLTF_IMPLEMENTATION=1)
   if [ ! -f "$o" ] || [ "$root/src/$s" -nt "$o" ] || [ "$0" -nt "$o" ]; then
     echo "compile $s"
     nice -n 19 "$CXX" "${flags[@]}" -fsanitize=fuzzer-no-link "${extra[@]}" -c "$root/src/$s" -o "$o"

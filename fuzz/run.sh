@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # Runs one fuzz target (built by fuzz/build.sh) at the lowest priority, growing the working corpus
-# fuzz/corpus-work/<target>/ (seeded from fuzz/seeds/<target>/ and fuzz/regressions/<target>/;
-# glb_native uses those of glb).
+# fuzz/corpus-work/<target>/ (seeded from fuzz/seeds/<target>/ and fuzz/regressions/<target>/).
 #   fuzz/run.sh TARGET [SECONDS] [extra libFuzzer flags]
 # Crash, leak, timeout and out-of-memory inputs go to fuzz/corpus-work/<target>-artifacts/; the log
 # (with libFuzzer's final statistics) to fuzz/corpus-work/<target>.log.
@@ -12,7 +11,7 @@ secs="${2:-660}"
 shift $(($# < 2 ? $# : 2))
 case "$t" in
   ply | obj) max_len=65536 dict="$t" ;;
-  glb | glb_native) max_len=65536 dict=glb ;;
+  glb) max_len=65536 dict=glb ;;
   image) max_len=1048576 dict=image ;;
   safetensors) max_len=65536 dict=safetensors ;;
   config) max_len=16384 dict=config ;;
@@ -21,8 +20,7 @@ esac
 work="$here/corpus-work"
 mkdir -p "$work/$t" "$work/$t-artifacts"
 cp -n "$here/seeds/$t"/* "$work/$t/" 2>/dev/null || true
-[ "$t" = glb_native ] && cp -n "$here/seeds/glb"/* "$work/$t/" 2>/dev/null || true
-cp -n "$here/regressions/${t%_native}"/* "$work/$t/" 2>/dev/null || true
+cp -n "$here/regressions/$t"/* "$work/$t/" 2>/dev/null || true
 export UBSAN_OPTIONS="print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 exec nice -n 19 "$here/out/${t}_fuzz" "$work/$t" -dict="$here/dict/$dict.dict" \
   -max_len="$max_len" -timeout="${FUZZ_TIMEOUT:-5}" -rss_limit_mb=2048 -max_total_time="$secs" \

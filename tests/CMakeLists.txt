@@ -66,8 +66,8 @@ set_tests_properties(UnitLayers.EveryIncludePointsDownTheGraph
 
 # Every fuzz target's seeds and regressions replayed through the target itself, without fuzzing
 # (fuzz/replay_main.cpp; fuzz/README.md): a crash or an escaping exception fails the test.
-foreach(target ply obj glb glb_native image safetensors config)
-  string(REGEX REPLACE "_native$" "" _inputs ${target})
+foreach(target ply obj glb image safetensors config)
+  set(_inputs ${target})
   add_executable(fuzz_replay_${target} ${PROJECT_SOURCE_DIR}/fuzz/${target}_fuzz.cpp
                                         ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
   target_link_libraries(fuzz_replay_${target} PRIVATE vecset_sampling)

@@ -121,6 +121,7 @@ if [ -f "$out/obj/.failed" ]; then
   echo "build_notorch.sh: a compile of the fuzz replays failed" >&2
   exit 1
 fi
+rm -f "$out"/fuzz_replay_*  # a target that was removed must not be replayed from an old build
 for o in "${fuzz_objs[@]}"; do
   name=$(basename "$o" .cpp.o)
   name=${name#fuzz_}

@@ -41,7 +41,7 @@ replayed=0
 for r in "$BUILD_DIR"/fuzz_replay_*; do
   [ -x "$r" ] || continue
   t=${r##*/fuzz_replay_}
-  inputs=${t%_native}
+  inputs=$t
   dirs=()
   for d in fuzz/seeds/$inputs fuzz/regressions/$inputs; do [ -d "$d" ] && dirs+=("$d"); done
   if "$r" "${dirs[@]}" > "$r.log" 2>&1; then

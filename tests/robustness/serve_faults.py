@@ -22,9 +22,10 @@ temporary folder; all are killed and the folder removed at the end.
    before (no asset, no staged `incoming-` file).
 3. A client goes away mid event stream (GET /jobs/{id}/events of the running job, a few bytes
    read, or none, closed), several times and once as a burst of more streams than the server has
-   HTTP threads: /health still answers (its latency is printed). Then 40 streams are held open:
-   at most half the HTTP threads (16) stream and the rest get 503, and /health answers within
-   2 s while they are held. A full stream still ends with `event: done`, and the job ends "done".
+   HTTP threads: /health still answers (its latency is printed). A full stream still ends with
+   `event: done`, and the job ends "done". Then 40 streams are held open on a long job (200
+   steps, cancelled afterwards): at most half the HTTP threads (16) stream and the rest get 503,
+   and /health answers within 2 s while they are held.
 4. A flood of bad requests (malformed and 64 KB JSON bodies, unknown kinds, bad ids, '..' paths,
    wrong content types, bodies over --max-upload-mb, truncated multipart, garbage request lines):
    each gets its expected 4xx (or, for garbage, a 4xx or a closed connection). The server's VmRSS
@@ -382,6 +383,48 @@ def read_event_stream_to_done(port, jid, timeout):
     return names
 
 
+def check_held_streams(s, image):
+    """40 event streams held open on a long job: each holds an HTTP thread, so the server streams
+    to at most half of its 32 threads and answers the rest 503, and /health must not wait for
+    them. The job (200 steps, so that it cannot end while the streams are held) is cancelled
+    afterwards."""
+    jid = s.submit({"kind": "generate", "inputs": {"image": image},
+                    "params": {"seed": 42, "steps": 200}})
+    s.wait_for(jid, running_with_a_step, 120, "running with a step")
+    held, statuses = [], []
+    for i in range(40):
+        c = socket.create_connection((HOST, s.port), timeout=30)
+        c.sendall(("GET /api/v1/jobs/%s/events HTTP/1.1\r\nHost: %s\r\n\r\n" %
+                   (jid, HOST)).encode())
+        held.append(c)
+    for c in held:
+        try:
+            statuses.append(_status(c.recv(4096)))
+        except socket.timeout:
+            statuses.append(None)
+    t = time.monotonic()
+    ok = s.health_ok(timeout=30)
+    health_while_held = time.monotonic() - t
+    still_running = s.job(jid)["state"] == "running"
+    for c in held:
+        c.close()
+    streaming = sum(1 for x in statuses if x == 200)
+    refused = sum(1 for x in statuses if x == 503)
+    check(still_running, "3. the long job %s was not running all through the held streams" % jid)
+    check(ok and health_while_held < 2.0,
+          "3. /health took %.1f s while 40 event streams were held open" % health_while_held)
+    check(streaming <= 16 and streaming + refused == len(held),
+          "3. of 40 event streams held open, %d streamed and %d got 503 (others: %s); at most 16 "
+          "may stream" % (streaming, refused, [x for x in statuses if x not in (200, 503)]))
+    say("3. 40 event streams held open on a running job: %d streamed, %d got 503; /health in "
+        "%.2f s" % (streaming, refused, health_while_held))
+    s.json("DELETE", "/api/v1/jobs/%s" % jid, expect=(200, 202))
+    j = s.wait_ended(jid)
+    check(j["state"] == "cancelled", "3. the long job ended %s after its cancel" % j["state"])
+    return {"held_streaming": streaming, "held_refused": refused,
+            "health_while_held_s": health_while_held}
+
+
 def check_event_disconnects(s, jid):
     say("3. event streams left mid-job, job %s" % jid)
     j = s.wait_for(jid, running_with_a_step, 120, "running with a step")
@@ -410,34 +453,6 @@ def check_event_disconnects(s, jid):
           "3. /health took %.1f s after %d event streams were left (more than the 5 s "
           "heartbeat that frees a left stream's thread, and a margin)" %
           (health_after_burst, burst))
-    # 40 streams held open: each holds an HTTP thread, so the server streams to at most half of
-    # its 32 threads and answers the rest 503; /health must not wait for them.
-    held, statuses = [], []
-    for i in range(40):
-        c = socket.create_connection((HOST, s.port), timeout=30)
-        c.sendall(("GET /api/v1/jobs/%s/events HTTP/1.1\r\nHost: %s\r\n\r\n" %
-                   (jid, HOST)).encode())
-        held.append(c)
-    for c in held:
-        try:
-            statuses.append(_status(c.recv(4096)))
-        except socket.timeout:
-            statuses.append(None)
-    t = time.monotonic()
-    ok = s.health_ok(timeout=30)
-    health_while_held = time.monotonic() - t
-    for c in held:
-        c.close()
-    left += len(held)
-    streaming = sum(1 for x in statuses if x == 200)
-    refused = sum(1 for x in statuses if x == 503)
-    check(ok and health_while_held < 2.0,
-          "3. /health took %.1f s while 40 event streams were held open" % health_while_held)
-    check(streaming <= 16 and streaming + refused == len(held),
-          "3. of 40 event streams held open, %d streamed and %d got 503 (others: %s); at most 16 "
-          "may stream" % (streaming, refused, [x for x in statuses if x not in (200, 503)]))
-    say("3. 40 event streams held open: %d streamed, %d got 503; /health in %.2f s" %
-        (streaming, refused, health_while_held))
     for i in range(6):
         if s.job(jid)["state"] != "running":
             break
@@ -805,6 +820,7 @@ def first_server(a, vecset, model, mesh_bytes, logs, tmp, rng, servers, figures)
     first = s.submit(generate_request(image))
     if "3" in a.checks:
         figures["events"] = check_event_disconnects(s, first)
+        figures["held_streams"] = check_held_streams(s, image)
     else:
         s.wait_ended(first)
     j = s.job(first)
