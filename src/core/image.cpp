@@ -9,6 +9,13 @@
 #define STB_IMAGE_IMPLEMENTATION
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STBI_WINDOWS_UTF8
+// Only the decoders of the formats vecset reads (PNG, JPEG, BMP, TGA, and GIF so that its size
+// check names it). stb 2.27's PNM header parser overflows an int on a 20-digit width (found by
+// the image fuzz target); the PSD, PIC and HDR decoders are left out with it.
+#define STBI_NO_PNM
+#define STBI_NO_PSD
+#define STBI_NO_PIC
+#define STBI_NO_HDR
 #include <stb_image.h>
 #include <stb_image_write.h>
 #define STB_IMAGE_RESIZE_IMPLEMENTATION

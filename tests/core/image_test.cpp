@@ -51,6 +51,9 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
   vecset::testing::expect_error([&] { read_image(d + "png_idat_longer_than_the_file.png", "png"); },
                                 ErrorCode::kCorrupt,
                                 "a PNG chunk declares more bytes than the file holds");
+  // A PGM header whose width overflows stb's int: stb is built without its PNM decoder.
+  vecset::testing::expect_error([&] { read_image(d + "pnm_width_overflows_int.pgm", "pgm"); },
+                                ErrorCode::kCorrupt, "unknown image type");
 }
 
 uint32_t crc32(const uint8_t* p, size_t n) {
