@@ -24,13 +24,7 @@ import subprocess
 import sys
 import tempfile
 
-failures = []
-
-
-def fail(what):
-    failures.append(what)
-    print("FAIL:", what, flush=True)
-
+from checks import fail, failures
 
 def sha(path):
     with open(path, "rb") as f:

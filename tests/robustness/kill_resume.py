@@ -30,15 +30,7 @@ import sys
 import tempfile
 import time
 
-from whole_file import cut_short
-
-failures = []
-
-
-def fail(what):
-    failures.append(what)
-    print("FAIL:", what, flush=True)
-
+from checks import cut_short, fail, failures
 
 def whole(path):
     """None when the file under this final name is complete, else what is wrong with it."""

@@ -53,7 +53,7 @@ import sys
 import tempfile
 import time
 
-from whole_file import cut_short
+from checks import cut_short, fail, failures
 
 SKIP = 77
 HOST = "127.0.0.1"
@@ -62,13 +62,7 @@ RSS_GROWTH_BOUND_MB = 20.0  # MiB; a 64 KB body kept per large-body request (~94
 FD_GROWTH_BOUND = 16
 STOPPED_MESSAGE = "the server stopped while the job ran"
 
-failures = []
 T0 = time.monotonic()
-
-
-def fail(what):
-    failures.append(what)
-    print("FAIL:", what, flush=True)
 
 
 def check(cond, what):

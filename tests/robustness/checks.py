@@ -1,7 +1,18 @@
-"""Whether a file written by vecset is complete, from its bytes alone: for the fault tests, which
-kill vecset while it writes and must never find a file cut short under its final name."""
+"""What the fault tests (kill_resume.py, disk_faults.py, serve_faults.py) share: the list of
+failures each reports at its end, and whether a file written by vecset is complete, from its
+bytes alone (vecset is killed while it writes and must never leave a file cut short under its
+final name)."""
 import json
 import struct
+
+failures = []
+
+
+def fail(what):
+    """Records a failure (the script exits 1 at its end) and prints it at once."""
+    failures.append(what)
+    print("FAIL:", what, flush=True)
+
 
 
 def cut_short(name, data):
