@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Runs one fuzz target (built by fuzz/build.sh) at the lowest priority, growing the working corpus
-# fuzz/corpus-work/<target>/ (seeded from fuzz/seeds/<target>/ and fuzz/regressions/<target>/).
+# Runs one fuzz target (built by fuzz/build.sh), growing the working corpus fuzz/corpus-work/<target>/
+# (seeded from fuzz/seeds/<target>/ and fuzz/regressions/<target>/), at nice FUZZ_NICE (default 19).
 #   fuzz/run.sh TARGET [SECONDS] [extra libFuzzer flags]
 # Crash, leak, timeout and out-of-memory inputs go to fuzz/corpus-work/<target>-artifacts/; the log
 # (with libFuzzer's final statistics) to fuzz/corpus-work/<target>.log.
@@ -22,6 +22,6 @@ mkdir -p "$work/$t" "$work/$t-artifacts"
 cp -n "$here/seeds/$t"/* "$work/$t/" 2>/dev/null || true
 cp -n "$here/regressions/$t"/* "$work/$t/" 2>/dev/null || true
 export UBSAN_OPTIONS="print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
-exec nice -n 19 "$here/out/${t}_fuzz" "$work/$t" -dict="$here/dict/$dict.dict" \
+exec nice -n "${FUZZ_NICE:-19}" "$here/out/${t}_fuzz" "$work/$t" -dict="$here/dict/$dict.dict" \
   -max_len="$max_len" -timeout="${FUZZ_TIMEOUT:-5}" -rss_limit_mb=2048 -max_total_time="$secs" \
   -print_final_stats=1 -artifact_prefix="$work/$t-artifacts/" "$@" 2>&1 | tee "$work/$t.log" | tail -n 40

@@ -4,10 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -297,6 +300,89 @@ TEST(UnitDinov2, RejectsBadPixelShapes) {
   EXPECT_THROW(m->forward(torch::zeros({1, 3, 21, 20})), vecset::Error);
   EXPECT_THROW(m->forward(torch::zeros({1, 4, 20, 20})), vecset::Error);
   EXPECT_THROW(m->forward(torch::zeros({3, 20, 20})), vecset::Error);
+}
+
+// Reference outputs of the authors' implementation (facebookresearch/dinov2, run unmodified by
+// scripts/golden/dinov2_reference.py), with weights under the Hugging Face names: see
+// tests/data/golden/dinov2/README.md. Embeddings, every layer and the final LayerNorm, at the
+// native grid, resampled up, down and to a non-square grid, in both interpolation variants.
+struct Dinov2Case {
+  const char* name;
+  PosInterpolation mode;
+};
+constexpr Dinov2Case kDinov2Cases[] = {
+    {"native", PosInterpolation::kLegacyScaleFactor},
+    {"up_square", PosInterpolation::kLegacyScaleFactor},
+    {"up_wide", PosInterpolation::kLegacyScaleFactor},
+    {"down", PosInterpolation::kLegacyScaleFactor},
+    {"size_wide", PosInterpolation::kSize},
+};
+// fp32 against the same code in fp64 differs by at most 1.7e-6 (reference_error_floor.json).
+constexpr double kDinov2Tol = 1e-5;
+
+std::string dinov2_reference_dir() {
+  return std::string(VECSET_TEST_DATA) + "/golden/dinov2";
+}
+
+double max_abs(const torch::Tensor& a, const torch::Tensor& b) {
+  EXPECT_EQ(a.sizes(), b.sizes());
+  if (a.sizes() != b.sizes()) return INFINITY;
+  return (a.to(torch::kFloat64) - b.to(torch::kFloat64)).abs().max().item<double>();
+}
+
+// The largest difference over one case's embeddings, layers and output, for `m` run in `mode`.
+double worst_difference(Dinov2Model& m, const vecset::io::SafeTensors& cases,
+                        const std::string& name, PosInterpolation mode) {
+  torch::NoGradGuard ng;
+  const auto px = cases.load(name + ".pixel_values");
+  m->pos_interpolation = mode;
+  auto h = m->embeddings->forward(px, mode);
+  double worst = max_abs(h, cases.load(name + ".embeddings"));
+  for (size_t i = 0; i < m->layers.size(); ++i) {
+    h = m->layers[i]->forward(h);
+    worst = std::max(worst, max_abs(h, cases.load(name + ".layer." + std::to_string(i))));
+  }
+  return std::max(worst, max_abs(m->forward(px), cases.load(name + ".last_hidden_state")));
+}
+
+TEST(ParityDinov2, EqualsTheAuthorsImplementationInEveryCase) {
+  auto m = vecset::model::load_dinov2(dinov2_reference_dir());
+  const vecset::io::SafeTensors cases(dinov2_reference_dir() + "/cases.safetensors");
+  ASSERT_EQ(m->layers.size(), 2u);
+  for (const auto& c : kDinov2Cases) {
+    // The generator records which variant dinov2 ran (interpolate_offset 0.1 or 0).
+    const auto meta = nlohmann::json::parse(cases.metadata().at(c.name));
+    EXPECT_EQ(meta.at("interpolate_offset").get<double>() == 0.0, c.mode == PosInterpolation::kSize)
+        << c.name;
+    const double d = worst_difference(m, cases, c.name, c.mode);
+    std::printf("[golden] dinov2 %-10s max abs %.3g\n", c.name, d);
+    EXPECT_LT(d, kDinov2Tol) << c.name;
+  }
+}
+
+// The comparison can fail: the other interpolation variant, or one layer's query and key
+// swapped, put the output far outside the tolerance.
+TEST(ParityDinov2, TheOtherInterpolationOrSwappedWeightsFail) {
+  auto m = vecset::model::load_dinov2(dinov2_reference_dir());
+  const vecset::io::SafeTensors cases(dinov2_reference_dir() + "/cases.safetensors");
+  for (const char* name : {"up_square", "up_wide", "down"}) {
+    const double d = worst_difference(m, cases, name, PosInterpolation::kSize);
+    std::printf("[golden] dinov2 %-10s in the size variant: max abs %.3g\n", name, d);
+    EXPECT_GT(d, 100 * kDinov2Tol) << name;
+  }
+  EXPECT_GT(worst_difference(m, cases, "size_wide", PosInterpolation::kLegacyScaleFactor),
+            100 * kDinov2Tol);
+  // At the native grid neither variant resamples, so both agree with the reference there.
+  EXPECT_LT(worst_difference(m, cases, "native", PosInterpolation::kSize), kDinov2Tol);
+  {
+    torch::NoGradGuard ng;
+    auto q = m->layers[1]->query->weight.clone();
+    m->layers[1]->query->weight.copy_(m->layers[1]->key->weight);
+    m->layers[1]->key->weight.copy_(q);
+  }
+  const double swapped = worst_difference(m, cases, "native", PosInterpolation::kLegacyScaleFactor);
+  std::printf("[golden] dinov2 native     with layer 1's query and key swapped: %.3g\n", swapped);
+  EXPECT_GT(swapped, 100 * kDinov2Tol);
 }
 
 }  // namespace
