@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numeric>
+#include <string>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -22,18 +24,24 @@ struct DitRunner {
   model::TripoSGDiT& dit;
   int forwards = 0;
 
+  // The DiT as the sampler's velocity function under guidance g; the observer that `*observer`
+  // points to when the DiT runs (none when null) sees the conditional row only.
+  sampling::VelocityFn velocity(double g, model::AttentionObserver* const* observer) {
+    return [this, g, observer](const torch::Tensor& x, const torch::Tensor& t,
+                               const torch::Tensor& cond) {
+      ++forwards;
+      model::AttentionObserver* o = observer ? *observer : nullptr;
+      if (o) o->cond_batch_index = g > 1.0 ? 1 : 0;
+      return dit->forward(x, t, cond, o);
+    };
+  }
+
   // Guided velocity v = v_u + g (v_c - v_u) (TripoSG CFG, all-zero unconditional embedding: the
   // sampler's own guided_velocity); `observer` (optional) sees the conditional row only.
   torch::Tensor guided(const torch::Tensor& x, float t, const torch::Tensor& cond, double g,
                        model::AttentionObserver* observer) {
     torch::NoGradGuard ng;
-    ++forwards;
-    if (observer) observer->cond_batch_index = g > 1.0 ? 1 : 0;
-    const sampling::VelocityFn velocity = [&](const torch::Tensor& xx, const torch::Tensor& tt,
-                                              const torch::Tensor& cc) {
-      return dit->forward(xx, tt, cc, observer);
-    };
-    return sampling::guided_velocity(velocity, x, t, cond, g);
+    return sampling::guided_velocity(velocity(g, &observer), x, t, cond, g);
   }
 
   // A conditional-only forward for statistics (the cond row of a CFG batch sees the same maps).
@@ -88,6 +96,54 @@ torch::Tensor index_tensor(const TokenSet& s, const torch::Device& device) {
   return torch::tensor(std::vector<int64_t>(s.begin(), s.end()), torch::kInt64).to(device);
 }
 
+// The RePaint loop's per-token state over the token list [V_P ; V_E x dup].
+struct RepaintTokens {
+  torch::Tensor x0;    // [1, N0, C] clean values
+  torch::Tensor eps;   // [1, N0, C] the loop's fixed noise
+  torch::Tensor flex;  // [1, N0, 1] 1 on editable copies, 0 on V_P
+};
+
+// The observers of the pruning step: cross attention to I_E and self-attention mass on V_P.
+struct PruningMaps {
+  std::unique_ptr<CrossStatsObserver> cross;
+  std::unique_ptr<SelfMassObserver> self_fixed;
+  std::unique_ptr<ObserverFanout> fan;
+  // Fresh observers; returns the one to report to.
+  model::AttentionObserver* arm(const torch::Tensor& mask_E, const TokenSet& fixed_pos,
+                                const ObservePlan& plan) {
+    cross = std::make_unique<CrossStatsObserver>(mask_E, plan);
+    self_fixed =
+        std::make_unique<SelfMassObserver>(fixed_pos.empty() ? TokenSet{0} : fixed_pos, plan);
+    fan = std::make_unique<ObserverFanout>(
+        std::vector<model::AttentionObserver*>{cross.get(), self_fixed.get()});
+    return fan.get();
+  }
+};
+
+// Drift-aware Token Pruning (eq. pruning): V_E <- V_E \ (V_conflict \ V_cond), with
+// V_cond = Gating(Seeding(V_RP, I_E, M_I)) and V_conflict = Gating(self-attention mass on V_P),
+// from the maps recorded at (x_maps, t_maps). Returns the positions to remove of the n_now.
+TokenSet prune_drifted(DitRunner& runner, const PruningMaps& maps, const TokenSet& fixed_pos,
+                       const torch::Tensor& x_maps, float t_maps, const torch::Tensor& cond_E,
+                       const EditParams& p, int64_t n_now, EditResult& r) {
+  const auto seeding_e = token_seeding(maps.cross->stats(), p.pruning_seeding);
+  TokenSet cond_set = seeding_e.tokens;
+  if (p.gate_condition_tokens && !cond_set.empty()) {
+    SelfMassObserver self_cond(cond_set, plan_of(p));
+    runner.observe_only(x_maps, t_maps, cond_E, &self_cond);
+    cond_set = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating).tokens;
+    r.stats_bytes_peak = std::max(r.stats_bytes_peak, self_cond.bytes());
+    r.explicit_maps_bytes += self_cond.explicit_bytes();
+  }
+  auto conflict = token_gating(maps.self_fixed->stats(), fixed_pos, p.pruning_gating).tokens;
+  r.stats_bytes_peak = std::max(r.stats_bytes_peak, maps.cross->bytes() + maps.self_fixed->bytes());
+  r.explicit_maps_bytes += maps.cross->explicit_bytes() + maps.self_fixed->explicit_bytes();
+  auto remove = pruned_tokens(conflict, cond_set, static_cast<int64_t>(fixed_pos.size()), n_now);
+  r.pruning_conflict = conflict;
+  r.pruning_condition = cond_set;
+  r.pruned = static_cast<int64_t>(remove.size());
+  return remove;
+}
 }  // namespace
 
 const char* preset_name(Preset p) {
@@ -460,58 +516,46 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   r.preserved = complement(r.editable, N);
   r.timings.push_back({"selection", seconds_since(t0)});
 
-  // RePaint in token space (eq. repaint). Token list [V_P ; V_E x dup]; fixed = positions of V_P.
+  // RePaint in token space (eq. repaint): the sampler's img2img loop over the token list
+  // [V_P ; V_E x dup] from x_T = (1 - s) x0 + s eps, the preserved rows pasted back after every
+  // step (repaint_paste) and, at one step, drift-aware pruning (prune_drifted).
   t0 = Clock::now();
   const int64_t nP = static_cast<int64_t>(r.preserved.size());
   std::vector<torch::Tensor> parts{V.index_select(1, index_tensor(r.preserved, dev))};
   for (int d = 0; d < p.duplicate_editable; ++d)
     parts.push_back(V.index_select(1, index_tensor(r.editable, dev)));
-  auto x0 = torch::cat(parts, 1);  // [1, N0, C] clean values
-  auto flex = torch::zeros({1, x0.size(1), 1}, V.options());
-  flex.slice(1, nP).fill_(1.0);  // 1 on editable copies
+  RepaintTokens tok;
+  tok.x0 = torch::cat(parts, 1);  // [1, N0, C] clean values
+  tok.flex = torch::zeros({1, tok.x0.size(1), 1}, V.options());
+  tok.flex.slice(1, nP).fill_(1.0);  // 1 on editable copies
 
-  sampling::RectifiedFlowScheduler sched = scheduler;
+  sampling::RectifiedFlowScheduler sched = scheduler;  // the paste's noise levels
   sched.set_timesteps(p.num_steps);
   const int start =
       sampling::RectifiedFlowScheduler::img2img_start(p.num_steps, p.repaint_strength);
   VECSET_CHECK(start < p.num_steps, ErrorCode::kUsage, "repaint strength ", p.repaint_strength,
                " leaves no denoising step");
-  sched.set_begin_index(start);
   // One fixed noise eps for the whole loop (eps_P of Algorithm 1).
-  auto eps = sampling::seeded_noise(x0.sizes(), p.edit_seed, x0.options());
-  auto x = sched.scale_noise(x0, sched.timestep(start), eps);
-  const int steps = p.num_steps - start;
-  log::Progress prog("edit", steps);
+  tok.eps = sampling::seeded_noise(tok.x0.sizes(), p.edit_seed, tok.x0.options());
+  TokenSet fixed_pos(nP);
+  std::iota(fixed_pos.begin(), fixed_pos.end(), 0);
 
-  for (int k = 0; k < steps; ++k) {
-    const int i = start + k;
-    const bool prune_now = p.use_pruning && k == p.pruning_step;
-    const bool maps_now = prune_now && !p.pruning_maps_after_update;
-    const int64_t n_now = x.size(1);
-    TokenSet fixed_pos(nP);
-    std::iota(fixed_pos.begin(), fixed_pos.end(), 0);
-
-    std::unique_ptr<CrossStatsObserver> cross;
-    std::unique_ptr<SelfMassObserver> self_fixed;
-    std::unique_ptr<ObserverFanout> fan;
-    auto attach = [&]() {
-      cross = std::make_unique<CrossStatsObserver>(mask_E, plan_of(p));
-      self_fixed = std::make_unique<SelfMassObserver>(fixed_pos.empty() ? TokenSet{0} : fixed_pos,
-                                                      plan_of(p));
-      fan = std::make_unique<ObserverFanout>(
-          std::vector<model::AttentionObserver*>{cross.get(), self_fixed.get()});
-    };
-    if (maps_now) attach();
-
-    auto x_before = x;
-    auto v = runner.guided(x, sched.timestep(i), cond_E, p.edit_guidance,
-                           maps_now ? fan.get() : nullptr);
-    x = sched.step(v, i, x);  // V_E^(t - dt) = V_E^(t) + (sigma_i - sigma_{i+1}) u  (all tokens)
-
-    auto paste = [&]() { x = repaint_paste(sched, i, p.num_steps, x, x0, eps, flex); };
-
-    if (prune_now && nP > 0) {
-      // Drift-aware Token Pruning (eq. pruning): V_E <- V_E \ (V_conflict \ V_cond).
+  PruningMaps maps;                              // armed for the pruning step's forward
+  model::AttentionObserver* observer = nullptr;  // what the DiT reports to in this step
+  torch::Tensor x_before;
+  auto pruning_at = [&](int step) { return p.use_pruning && step == p.pruning_step; };
+  auto before_step = [&](const sampling::StepState& st) {
+    observer = nullptr;
+    if (pruning_at(st.step) && !p.pruning_maps_after_update)
+      observer = maps.arm(mask_E, fixed_pos, plan_of(p));
+    x_before = st.latents;
+  };
+  auto after_step = [&](sampling::StepState& st) {
+    observer = nullptr;
+    const int i = st.schedule_index;
+    auto x = st.latents;  // V^(t - dt) = V^(t) + (sigma_i - sigma_{i+1}) u  (all tokens)
+    auto paste = [&]() { x = repaint_paste(sched, i, p.num_steps, x, tok.x0, tok.eps, tok.flex); };
+    if (pruning_at(st.step) && nP > 0) {
       auto tp = Clock::now();
       torch::Tensor x_maps = x_before;
       float t_maps = sched.timestep(i);
@@ -519,40 +563,33 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
         paste();  // V_RP^(t - dt)
         x_maps = x;
         t_maps = i + 1 < p.num_steps ? sched.timestep(i + 1) : 0.f;
-        attach();
-        runner.observe_only(x_maps, t_maps, cond_E, fan.get());
+        runner.observe_only(x_maps, t_maps, cond_E, maps.arm(mask_E, fixed_pos, plan_of(p)));
       }
-      auto seeding_e = token_seeding(cross->stats(), p.pruning_seeding);  // Seeding(V_RP, I_E, M_I)
-      TokenSet cond_set = seeding_e.tokens;
-      if (p.gate_condition_tokens && !cond_set.empty()) {
-        SelfMassObserver self_cond(cond_set, plan_of(p));
-        runner.observe_only(x_maps, t_maps, cond_E, &self_cond);
-        cond_set = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating).tokens;
-        r.stats_bytes_peak = std::max(r.stats_bytes_peak, self_cond.bytes());
-        r.explicit_maps_bytes += self_cond.explicit_bytes();
-      }
-      auto conflict = token_gating(self_fixed->stats(), fixed_pos, p.pruning_gating).tokens;
-      r.stats_bytes_peak = std::max(r.stats_bytes_peak, cross->bytes() + self_fixed->bytes());
-      r.explicit_maps_bytes += cross->explicit_bytes() + self_fixed->explicit_bytes();
-      auto remove = pruned_tokens(conflict, cond_set, nP, n_now);
-      r.pruning_conflict = conflict;
-      r.pruning_condition = cond_set;
-      r.pruned = static_cast<int64_t>(remove.size());
+      const auto remove =
+          prune_drifted(runner, maps, fixed_pos, x_maps, t_maps, cond_E, p, x.size(1), r);
       if (!remove.empty()) {
-        auto keep = index_tensor(complement(remove, n_now), dev);
+        auto keep = index_tensor(complement(remove, x.size(1)), dev);
         x = x.index_select(1, keep);
-        x0 = x0.index_select(1, keep);
-        eps = eps.index_select(1, keep);
-        flex = flex.index_select(1, keep);
+        tok.x0 = tok.x0.index_select(1, keep);
+        tok.eps = tok.eps.index_select(1, keep);
+        tok.flex = tok.flex.index_select(1, keep);
       }
       r.timings.push_back({"pruning", seconds_since(tp)});
       if (!p.pruning_maps_after_update) paste();
     } else {
       paste();
     }
-    prog.step(k + 1, "tokens " + std::to_string(x.size(1)));
-    if (progress) progress("edit", k + 1, steps);
-  }
+    st.latents = x;
+    st.progress_note = "tokens " + std::to_string(x.size(1));
+    if (progress) progress("edit", st.step + 1, st.num_steps);
+  };
+  sampling::SamplerOptions so;
+  so.num_steps = p.num_steps;
+  so.guidance_scale = p.edit_guidance;
+  so.progress_stage = "edit";
+  sampling::FlowSampler sampler(runner.velocity(p.edit_guidance, &observer), scheduler);
+  const auto x = sampler.sample_img2img(cond_E, tok.x0, p.repaint_strength, so, tok.eps, after_step,
+                                        before_step);
   r.latents = x;
   r.dit_forwards += runner.forwards;
   r.timings.push_back({"repaint", seconds_since(t0)});

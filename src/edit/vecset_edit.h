@@ -7,7 +7,8 @@
 //
 // Stages, one function each: analysis passes that stream attention statistics (seeding: cross
 // attention on I_S; gating: self attention towards V_I), Editable Token Decomposition (eq. V_I,
-// V_E, V_P), RePaint in token space (eq. repaint) with Drift-aware Token Pruning (eq. pruning).
+// V_E, V_P), RePaint in token space (eq. repaint: the sampler's own img2img loop with a paste
+// after every step) with Drift-aware Token Pruning (eq. pruning) at one step of it.
 // Every random draw is seeded; the same inputs, seed and thread count give the same result.
 #pragma once
 

@@ -48,52 +48,64 @@ FlowSampler::FlowSampler(VelocityFn model, RectifiedFlowScheduler scheduler)
 }
 
 torch::Tensor FlowSampler::run(torch::Tensor x, const torch::Tensor& cond, int begin,
-                               const SamplerOptions& options, const StepCallback& on_step) {
+                               const SamplerOptions& options, const StepCallback& on_step,
+                               const BeforeStepCallback& before_step) {
   scheduler_.set_timesteps(options.num_steps);
   scheduler_.set_begin_index(begin);
   const int n = options.num_steps;
   const int total = n - begin;
-  log::Progress progress("sample", total);
+  log::Progress progress(options.progress_stage, total);
+  auto state_at = [&](int i, const torch::Tensor& latents) {
+    StepState st;
+    st.step = i - begin;
+    st.num_steps = total;
+    st.schedule_index = i;
+    st.t = scheduler_.timestep(i);
+    st.sigma = scheduler_.sigma(i);
+    st.sigma_next = scheduler_.sigma(i + 1);
+    st.latents = latents;
+    return st;
+  };
   for (int i = begin; i < n; ++i) {
     const float t = scheduler_.timestep(i);
+    if (before_step) before_step(state_at(i, x));
     auto v = guided_velocity(model_, x, t, cond, options.guidance_scale, options.uncond);
     x = scheduler_.step(v, i, x).to(torch::kFloat32);
+    std::string note;
     if (on_step) {
-      StepState st;
-      st.step = i - begin;
-      st.num_steps = total;
-      st.schedule_index = i;
-      st.t = t;
-      st.sigma = scheduler_.sigma(i);
-      st.sigma_next = scheduler_.sigma(i + 1);
+      StepState st = state_at(i, x);
       st.noise_pred = v;
-      st.latents = x;
       on_step(st);
-      VECSET_CHECK(st.latents.defined() && st.latents.sizes() == x.sizes(), ErrorCode::kShape,
-                   "sampler: step callback returned latents of shape ",
-                   st.latents.defined() ? st.latents.sizes() : at::IntArrayRef{}, ", expected ",
-                   x.sizes());
+      VECSET_CHECK(st.latents.defined() && st.latents.dim() == 3 &&
+                       st.latents.size(0) == x.size(0) && st.latents.size(1) > 0 &&
+                       st.latents.size(2) == x.size(2),
+                   ErrorCode::kShape, "sampler: step callback returned latents of shape ",
+                   st.latents.defined() ? st.latents.sizes() : at::IntArrayRef{}, ", expected [",
+                   x.size(0), ", tokens, ", x.size(2), "]");
       x = st.latents;
+      note = std::move(st.progress_note);
     }
-    progress.step(i - begin + 1);
+    progress.step(i - begin + 1, note);
   }
   return x;
 }
 
 torch::Tensor FlowSampler::sample(const torch::Tensor& cond, const SamplerOptions& options,
-                                  torch::Tensor noise, const StepCallback& on_step) {
+                                  torch::Tensor noise, const StepCallback& on_step,
+                                  const BeforeStepCallback& before_step) {
   VECSET_CHECK(cond.dim() == 3, ErrorCode::kShape, "sampler: cond must be [B,M,D], got ",
                cond.sizes());
   if (!noise.defined()) {
     noise = seeded_noise({cond.size(0), options.num_tokens, options.channels}, options.seed,
                          torch::TensorOptions().device(cond.device()).dtype(torch::kFloat32));
   }
-  return run(noise.to(torch::kFloat32), cond, 0, options, on_step);
+  return run(noise.to(torch::kFloat32), cond, 0, options, on_step, before_step);
 }
 
 torch::Tensor FlowSampler::sample_img2img(const torch::Tensor& cond, const torch::Tensor& x0,
                                           double strength, const SamplerOptions& options,
-                                          torch::Tensor noise, const StepCallback& on_step) {
+                                          torch::Tensor noise, const StepCallback& on_step,
+                                          const BeforeStepCallback& before_step) {
   VECSET_CHECK(x0.dim() == 3, ErrorCode::kShape, "img2img: x0 must be [B,N,C], got ", x0.sizes());
   const int begin = RectifiedFlowScheduler::img2img_start(options.num_steps, strength);
   if (begin >= options.num_steps) return x0.to(torch::kFloat32);
@@ -104,7 +116,7 @@ torch::Tensor FlowSampler::sample_img2img(const torch::Tensor& cond, const torch
   scheduler_.set_timesteps(options.num_steps);
   auto x = scheduler_.scale_noise(x0.to(torch::kFloat32), scheduler_.timestep(begin),
                                   noise.to(torch::kFloat32));
-  return run(x, cond, begin, options, on_step);
+  return run(x, cond, begin, options, on_step, before_step);
 }
 
 }  // namespace vecset::sampling

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
 #include <vector>
 
 #include "core/error.h"
@@ -165,6 +166,57 @@ TEST(UnitSampler, ShapeErrorsAreReported) {
             }),
             vecset::ErrorCode::kShape);
   EXPECT_THROW(sampler.sample(torch::zeros({1, 1}), small_options(2, 7.0)), vecset::Error);
+}
+
+// The hooks an editing loop needs: before_step sees the state a step starts from (before the
+// velocity is evaluated), after the step the callback may drop tokens, and the next step runs on
+// what it returned; changing the batch or the channels is refused by name.
+TEST(UnitSampler, HooksSeeEachStepBeforeAndAfterAndMayDropTokens) {
+  auto target = torch::randn({1, 6, 3});
+  std::vector<int64_t> model_tokens;
+  FlowSampler sampler(
+      [&](const torch::Tensor& x, const torch::Tensor& t, const torch::Tensor& c) {
+        model_tokens.push_back(x.size(1));
+        return point_mass(target.slice(1, 0, x.size(1)))(x, t, c);
+      },
+      RectifiedFlowScheduler{});
+  const auto cond = torch::zeros({1, 1, 1});
+  std::vector<std::string> order;
+  torch::Tensor after_prev;
+  auto out = sampler.sample(
+      cond, small_options(4, 1.0), {},
+      [&](StepState& s) {
+        order.push_back("after " + std::to_string(s.step));
+        EXPECT_TRUE(s.noise_pred.defined());
+        if (s.step == 1) s.latents = s.latents.slice(1, 0, 4).clone();  // drop two tokens
+        after_prev = s.latents;
+        s.progress_note = "tokens " + std::to_string(s.latents.size(1));
+      },
+      [&](const StepState& s) {
+        order.push_back("before " + std::to_string(s.step));
+        EXPECT_FALSE(s.noise_pred.defined());
+        if (s.step > 0) EXPECT_TRUE(torch::equal(s.latents, after_prev)) << s.step;
+      });
+  EXPECT_EQ(order, (std::vector<std::string>{"before 0", "after 0", "before 1", "after 1",
+                                             "before 2", "after 2", "before 3", "after 3"}));
+  EXPECT_EQ(model_tokens, (std::vector<int64_t>{6, 6, 4, 4}));
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{1, 4, 3}));
+  EXPECT_TRUE(torch::allclose(out, target.slice(1, 0, 4), 1e-5, 1e-5));
+
+  vecset::testing::expect_error(
+      [&] {
+        sampler.sample(cond, small_options(2, 1.0), {}, [](StepState& s) {
+          s.latents = torch::cat({s.latents, s.latents}, 0);
+        });
+      },
+      vecset::ErrorCode::kShape,
+      "step callback returned latents of shape [2, 6, 3], expected [1, tokens, 3]");
+  vecset::testing::expect_error(
+      [&] {
+        sampler.sample(cond, small_options(2, 1.0), {},
+                       [](StepState& s) { s.latents = s.latents.slice(1, 0, 0); });
+      },
+      vecset::ErrorCode::kShape, "step callback returned latents");
 }
 
 }  // namespace
