@@ -1,8 +1,10 @@
-# vecset_library(NAME <layer> DEPS <targets...> [DEFS <definitions...>]): one static library per folder of src/, built from
-# every .cpp in it. Dependencies point one way (src/CMakeLists.txt; scripts/check_layers.py). The
+# vecset_library(NAME <layer> DEPS <targets...> [PRIVATE_DEPS <targets...>] [DEFS <definitions...>]):
+# one static library per folder of src/, built from every .cpp in it. Dependencies point one way
+# (src/CMakeLists.txt; scripts/check_layers.py checks every include). DEPS are the ones the layer's
+# headers include (a dependent gets them too); PRIVATE_DEPS those only its .cpp files use. The
 # research tier's folders (src/research/<layer>) are included as "<layer>/..." too.
 function(vecset_library)
-  cmake_parse_arguments(ARG "" "NAME" "DEPS;DEFS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME" "DEPS;PRIVATE_DEPS;DEFS" ${ARGN})
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
   set(_target vecset_${ARG_NAME})
   if(NOT _srcs)
@@ -19,7 +21,7 @@ function(vecset_library)
     target_include_directories(${_target} PUBLIC ${PROJECT_SOURCE_DIR}/src/research)
   endif()
   target_include_directories(${_target} SYSTEM PUBLIC ${VECSET_THIRD_PARTY_INCLUDE})
-  target_link_libraries(${_target} PUBLIC ${ARG_DEPS})
+  target_link_libraries(${_target} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   target_compile_definitions(${_target} PUBLIC ${ARG_DEFS})
   target_compile_options(${_target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   set_target_properties(${_target} PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,1 +1,1 @@
-vecset_library(NAME edit DEPS vecset_sampling vecset_render vecset_texture)
+vecset_library(NAME edit DEPS vecset_sampling vecset_render vecset_texture PRIVATE_DEPS vecset_io)

@@ -1,1 +1,1 @@
-vecset_library(NAME eval DEPS vecset_edit vecset_texture vecset_toy)
+vecset_library(NAME eval DEPS vecset_edit vecset_texture vecset_toy PRIVATE_DEPS vecset_io)
