@@ -13,10 +13,7 @@
 #include "core/error.h"
 #include "geometry/sample.h"
 
-#if __has_include(<nanoflann.hpp>)
 #include <nanoflann.hpp>
-#define VECSET_HAVE_NANOFLANN 1
-#endif
 
 namespace vecset::geometry {
 
@@ -53,7 +50,6 @@ std::vector<Vec3> voxel_downsample(const std::vector<Vec3>& points, float voxel)
 
 namespace {
 
-#ifdef VECSET_HAVE_NANOFLANN
 struct CloudAdaptor {
   const std::vector<Vec3>& pts;
   size_t kdtree_get_point_count() const { return pts.size(); }
@@ -66,7 +62,6 @@ struct CloudAdaptor {
 using KdTree =
     nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>,
                                         CloudAdaptor, 3, uint32_t>;
-#endif
 
 }  // namespace
 
@@ -76,7 +71,6 @@ std::vector<float> nearest_distances(const std::vector<Vec3>& reference,
                "nearest-neighbour distances: the reference point set is empty");
   std::vector<float> out(queries.size());
   if (indices) indices->assign(queries.size(), -1);
-#ifdef VECSET_HAVE_NANOFLANN
   CloudAdaptor cloud{reference};
   KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   at::parallel_for(0, static_cast<int64_t>(queries.size()), 512, [&](int64_t b, int64_t e) {
@@ -89,23 +83,6 @@ std::vector<float> nearest_distances(const std::vector<Vec3>& reference,
       if (indices) (*indices)[i] = static_cast<int>(idx);
     }
   });
-#else
-  at::parallel_for(0, static_cast<int64_t>(queries.size()), 64, [&](int64_t b, int64_t e) {
-    for (int64_t i = b; i < e; ++i) {
-      float best = std::numeric_limits<float>::infinity();
-      int bi = -1;
-      for (size_t j = 0; j < reference.size(); ++j) {
-        const float d = (reference[j] - queries[i]).squaredNorm();
-        if (d < best) {
-          best = d;
-          bi = int(j);
-        }
-      }
-      out[i] = std::sqrt(best);
-      if (indices) (*indices)[i] = bi;
-    }
-  });
-#endif
   return out;
 }
 
