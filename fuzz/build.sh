@@ -11,12 +11,13 @@ out="$here/out"
 CXX="${CXX:-clang++-14}"
 flags=(-std=c++17 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined
        -fno-omit-frame-pointer
-       -I"$root/src" -I"$root/include" -isystem /usr/include/eigen3 -isystem /usr/include/stb)
+       -I"$root/src" -I"$root/src/research" -I"$root/include" -isystem /usr/include/eigen3 -isystem /usr/include/stb)
 
 # Sources of src/ linked into every target: errors, files, log, images (stb), the mesh type and
 # the mesh readers (OBJ/PLY of our own, glTF through tinygltf compiled here; assimp_read.cpp
-# without assimp only refuses), the safetensors header and the model folder's
-# configs. None of them includes LibTorch.
+# without assimp only refuses), the safetensors header, the model folder's configs, and the toy
+# world with its case files (with the renderer they make views with: our BVH, no Embree). None
+# of them includes LibTorch.
 sources=(
   core/error.cpp
   core/fs.cpp
@@ -32,8 +33,18 @@ sources=(
   io/safetensors_header.cpp
   model/config.cpp
   sampling/scheduler_config.cpp
+  render/camera.cpp
+  render/raycast.cpp
+  render/renderer.cpp
+  research/toy/cases.cpp
+  research/toy/mesher.cpp
+  research/toy/primitives.cpp
+  research/toy/view.cpp
+  research/toy/world.cpp
+  research/toy/world_edits.cpp
+  research/toy/world_json.cpp
 )
-all_targets=(ply obj glb image safetensors config)
+all_targets=(ply obj glb image safetensors config toycase)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all_targets[@]}")
 

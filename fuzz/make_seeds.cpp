@@ -19,6 +19,7 @@
 #include "core/fs.h"
 #include "core/image.h"
 #include "io/mesh_io.h"
+#include "toy/cases.h"
 
 namespace {
 
@@ -160,5 +161,19 @@ int main(int argc, char** argv) {
   put_config(dir + "/config/dinov2_defaults.json", 2, "{}");
   put_config(dir + "/config/scheduler_shift.json", 4,
              R"({"num_train_timesteps": 1000, "shift": 3.0, "use_dynamic_shifting": false})");
+
+  // Toy cases: the files of two real cases (vecset's own case writer, small meshes and views),
+  // each file behind the selector byte of fuzz/toycase_fuzz.cpp.
+  const std::string scratch = dir + "/../out/toycase-seeds";
+  vecset::toy::CaseOptions small;
+  small.mesh_resolution = 24;
+  small.image_size = 24;
+  small.min_mask_pixels = 2;
+  const auto cases = vecset::toy::make_toy_cases(1000003, 2, scratch, small);
+  put_config(dir + "/toycase/cases_index.json", 1,
+             vecset::fs::read_text(scratch + "/cases.json", "seed case index"));
+  for (const auto& name : cases)
+    put_config(dir + "/toycase/" + name + "_case.json", 0,
+               vecset::fs::read_text(scratch + "/" + name + "/case.json", "seed case"));
   return 0;
 }

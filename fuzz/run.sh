@@ -15,6 +15,7 @@ case "$t" in
   image) max_len=1048576 dict=image ;;
   safetensors) max_len=65536 dict=safetensors ;;
   config) max_len=16384 dict=config ;;
+  toycase) max_len=16384 dict=toycase ;;
   *) echo "unknown target $t" >&2; exit 2 ;;
 esac
 work="$here/corpus-work"

@@ -66,11 +66,11 @@ set_tests_properties(UnitLayers.EveryIncludePointsDownTheGraph
 
 # Every fuzz target's seeds and regressions replayed through the target itself, without fuzzing
 # (fuzz/replay_main.cpp; fuzz/README.md): a crash or an escaping exception fails the test.
-foreach(target ply obj glb image safetensors config)
+foreach(target ply obj glb image safetensors config toycase)
   set(_inputs ${target})
   add_executable(fuzz_replay_${target} ${PROJECT_SOURCE_DIR}/fuzz/${target}_fuzz.cpp
                                         ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
-  target_link_libraries(fuzz_replay_${target} PRIVATE vecset_sampling)
+  target_link_libraries(fuzz_replay_${target} PRIVATE vecset_sampling vecset_toy)
   set(_dirs)
   foreach(kind seeds regressions)
     if(EXISTS ${PROJECT_SOURCE_DIR}/fuzz/${kind}/${_inputs})

@@ -102,18 +102,22 @@ done
 
 # The fuzz targets as replay programs (fuzz/replay_main.cpp): run_notorch.sh gives each its seeds
 # and regressions under the sanitizers. The config target also needs the model folder's config
-# readers, which are free of LibTorch (model/config.cpp, sampling/scheduler_config.cpp).
+# readers, which are free of LibTorch (model/config.cpp, sampling/scheduler_config.cpp), and the
+# toycase target the toy world and its case files (src/research/toy, free of LibTorch but for
+# samples.cpp).
 extra_objs=()
-for s in src/model/config.cpp src/sampling/scheduler_config.cpp fuzz/replay_main.cpp; do
+for s in src/model/config.cpp src/sampling/scheduler_config.cpp fuzz/replay_main.cpp \
+         src/research/toy/{cases,mesher,primitives,view,world,world_edits,world_json}.cpp; do
   o="$out/obj/${s//\//_}.o"
-  compile "$s" "$o" &
+  wait_some
+  compile "$s" "$o" -I"$ROOT/src/research" &
   extra_objs+=("$o")
 done
 fuzz_objs=()
 for t in fuzz/*_fuzz.cpp; do
   o="$out/obj/${t//\//_}.o"
   wait_some
-  compile "$t" "$o" -I"$ROOT/fuzz" &
+  compile "$t" "$o" -I"$ROOT/fuzz" -I"$ROOT/src/research" &
   fuzz_objs+=("$o")
 done
 wait

@@ -94,6 +94,11 @@ const char* stb_bug_problem(const uint8_t* data, size_t size) {
 
 // 2^25 pixels (e.g. 8192 x 4096): the float image of a larger one takes over 512 MiB.
 constexpr double kMaxPixels = double(1 << 25);
+// Pixels a file may declare per byte it holds. stb fills the pixels it cannot read (a TGA, BMP or
+// JPEG cut short decodes whole), so 25 bytes could make a 24-Mpx image. No format packs more than
+// about 8,300 pixels into a byte: a 1-bit PNG at deflate's best ratio (1032:1); GIF's LZW stays
+// under 1,400, JPEG, RLE TGA and BMP under 300.
+constexpr double kMaxPixelsPerByte = 16384;
 
 }  // namespace
 
@@ -121,6 +126,14 @@ const char* image_bytes_problem(const uint8_t* data, size_t size) {
     message = "the image declares " + std::to_string(png_ihdr ? be32(16) : uint32_t(w)) + " x " +
               std::to_string(png_ihdr ? be32(20) : uint32_t(h)) +
               " pixels, more than 2^25 pixels (33554432, e.g. 8192 x 4096)";
+    return message.c_str();
+  }
+  if (pixels > kMaxPixelsPerByte * double(size)) {
+    thread_local std::string message;
+    message = "the image declares " + std::to_string(png_ihdr ? be32(16) : uint32_t(w)) + " x " +
+              std::to_string(png_ihdr ? be32(20) : uint32_t(h)) + " pixels in " +
+              std::to_string(size) +
+              " bytes, more than 16384 pixels a byte: the file is cut short or not an image";
     return message.c_str();
   }
   return nullptr;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -13,6 +14,7 @@
 
 #include "bounded_memory.h"
 #include "core/error.h"
+#include "core/fs.h"
 #include "expect_error.h"
 
 namespace {
@@ -54,6 +56,27 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
   // A PGM header whose width overflows stb's int: stb is built without its PNM decoder.
   vecset::testing::expect_error([&] { read_image(d + "pnm_width_overflows_int.pgm", "pgm"); },
                                 ErrorCode::kCorrupt, "unknown image type");
+  // 25 bytes read as a grey TGA of 2869 x 8382 (24 Mpx, under the cap): stb fills what is not
+  // there, so it took 20 s under the sanitizers. More pixels than 16384 a byte are refused.
+  vecset::testing::expect_error(
+      [&] { read_image(d + "tga_2869x8382_in_25_bytes.tga", "tga"); }, ErrorCode::kCorrupt,
+      "declares 2869 x 8382 pixels in 25 bytes, more than 16384 pixels a byte");
+}
+
+// The pixels-per-byte bound leaves real files alone: a flat 2048 x 2048 PNG (the best case of
+// deflate for our writer) is read.
+TEST(UnitImage, LargeFlatImagesInSmallFilesAreStillRead) {
+  Image flat(2048, 2048, 1);
+  std::fill(flat.data.begin(), flat.data.end(), 0.25f);
+  const auto png = encode_png(flat);
+  const double per_byte = 2048.0 * 2048.0 / double(png.size());
+  std::printf("flat 2048 x 2048 PNG: %zu bytes, %.0f pixels a byte\n", png.size(), per_byte);
+  EXPECT_EQ(image_bytes_problem(png.data(), png.size()), nullptr);
+  const std::string path = (std::filesystem::temp_directory_path() / "vecset_flat.png").string();
+  vecset::fs::write_bytes_atomic(path, png.data(), png.size());
+  const Image back = read_image(path, "flat");
+  EXPECT_EQ(back.width, 2048);
+  EXPECT_NEAR(back.data[12345], flat.data[12345], 0.5f / 255.f);
 }
 
 uint32_t crc32(const uint8_t* p, size_t n) {

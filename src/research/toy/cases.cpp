@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json_field.h"
 #include "core/log.h"
 #include "io/mesh_io.h"
 #include "toy/mesher.h"
@@ -253,18 +254,23 @@ void write_toy_case(const ToyCase& c, const std::string& dir) {
 ToyCase read_toy_case(const std::string& dir) {
   const std::string path = fs::join(dir, "case.json");
   const nlohmann::json j = fs::read_json(path, "toy case");
+  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, path, ": expected a JSON object");
   auto need = [&](const char* key) -> const nlohmann::json& {
     VECSET_CHECK(j.contains(key), ErrorCode::kCorrupt, path, ": missing field '", key, "'");
     return j.at(key);
   };
-  const std::string format = need("format").get<std::string>();
-  VECSET_CHECK(format == kToyCaseFormat, ErrorCode::kCorrupt, path, ": format '", format,
-               "' is not supported (expected '", kToyCaseFormat, "')");
+  auto number = [&](const nlohmann::json& v, const char* key, auto type) {
+    return detail::json_number<decltype(type)>(v, key, path);
+  };
   ToyCase c;
+  nlohmann::json files;
   try {
+    const std::string format = need("format").get<std::string>();
+    VECSET_CHECK(format == kToyCaseFormat, ErrorCode::kCorrupt, path, ": format '", format,
+                 "' is not supported (expected '", kToyCaseFormat, "')");
     c.name = need("name").get<std::string>();
-    c.seed = need("seed").get<uint64_t>();
-    const float scale = need("model_scale").get<float>();
+    c.seed = number(need("seed"), "seed", uint64_t{});
+    const float scale = number(need("model_scale"), "model_scale", float{});
     VECSET_CHECK(scale == kModelScale, ErrorCode::kCorrupt, path, ": model_scale ", scale,
                  " (expected ", kModelScale, ")");
     c.view = view_from_json(need("camera"));
@@ -276,24 +282,31 @@ ToyCase read_toy_case(const std::string& dir) {
     c.edit.changed = e.at("changed_parts").get<std::vector<std::string>>();
     c.edit.region = scaled_box(box_from_json(need("edit_region")), kModelScale);
     const auto& m = need("mask");
-    c.mask_threshold = m.at("threshold").get<float>();
-    c.mask_dilate = m.at("dilate_px").get<int>();
+    c.mask_threshold = number(m.at("threshold"), "threshold", float{});
+    c.mask_dilate = number(m.at("dilate_px"), "dilate_px", int{});
+    VECSET_CHECK(need("parts").is_array(), ErrorCode::kCorrupt, path, ": parts must be an array");
     for (const auto& p : need("parts")) {
       CasePart cp;
-      cp.id = p.at("id").get<int>();
+      cp.id = number(p.at("id"), "id", int{});
       cp.name = p.at("name").get<std::string>();
-      const auto col = p.at("color").get<std::vector<float>>();
-      VECSET_CHECK(col.size() == 3, ErrorCode::kCorrupt, path, ": part colour needs 3 values");
-      cp.color = Vec3(col[0], col[1], col[2]);
+      const auto& col = p.at("color");
+      VECSET_CHECK(col.is_array() && col.size() == 3, ErrorCode::kCorrupt, path,
+                   ": part colour needs 3 values");
+      cp.color = Vec3(number(col[0], "color", float{}), number(col[1], "color", float{}),
+                      number(col[2], "color", float{}));
       cp.in_source = p.at("in_source").get<bool>();
       cp.in_target = p.at("in_target").get<bool>();
       cp.changed = p.at("changed").get<bool>();
       c.parts.push_back(cp);
     }
+    files = need("files");
+    VECSET_CHECK(files.is_object(), ErrorCode::kCorrupt, path, ": files must be an object");
+    for (auto it = files.begin(); it != files.end(); ++it)
+      VECSET_CHECK(it->is_string(), ErrorCode::kCorrupt, path, ": files.", it.key(),
+                   " must be a file name");
   } catch (const nlohmann::json::exception& ex) {
     fail(ErrorCode::kCorrupt, path, ": ", ex.what());
   }
-  const auto& files = need("files");
   auto file = [&](const char* role) {
     VECSET_CHECK(files.contains(role), ErrorCode::kCorrupt, path, ": files has no '", role, "'");
     return fs::join(dir, files.at(role).get<std::string>());
@@ -306,12 +319,15 @@ ToyCase read_toy_case(const std::string& dir) {
   c.mask = to_grey(read_image(file("mask"), "toy case mask"));
   c.region_mask = to_grey(read_image(file("region_mask"), "toy case region mask"));
   const nlohmann::json labels = fs::read_json(file("labels"), "toy case labels");
-  try {
-    c.source_labels = labels.at("source").get<std::vector<int>>();
-    c.target_labels = labels.at("target").get<std::vector<int>>();
-  } catch (const nlohmann::json::exception& ex) {
-    fail(ErrorCode::kCorrupt, file("labels"), ": ", ex.what());
-  }
+  auto label_list = [&](const char* key) {
+    VECSET_CHECK(labels.is_object() && labels.contains(key) && labels[key].is_array(),
+                 ErrorCode::kCorrupt, file("labels"), ": '", key, "' must be an array of part ids");
+    std::vector<int> ids;
+    for (const auto& v : labels[key]) ids.push_back(number(v, key, int{}));
+    return ids;
+  };
+  c.source_labels = label_list("source");
+  c.target_labels = label_list("target");
   VECSET_CHECK(c.source_labels.size() == c.source_mesh.vertices.size() &&
                    c.target_labels.size() == c.target_mesh.vertices.size(),
                ErrorCode::kCorrupt, file("labels"), ": label counts (", c.source_labels.size(),
@@ -354,8 +370,8 @@ std::vector<std::string> make_toy_cases(uint64_t seed_base, int count, const std
 std::vector<std::string> list_toy_cases(const std::string& dir) {
   const std::string path = fs::join(dir, "cases.json");
   const nlohmann::json j = fs::read_json(path, "toy case index");
-  VECSET_CHECK(j.value("format", std::string()) == kToyCaseIndexFormat, ErrorCode::kCorrupt, path,
-               ": format is not '", kToyCaseIndexFormat, "'");
+  VECSET_CHECK(j.is_object() && j.contains("format") && j["format"] == kToyCaseIndexFormat,
+               ErrorCode::kCorrupt, path, ": format is not '", kToyCaseIndexFormat, "'");
   try {
     return j.at("cases").get<std::vector<std::string>>();
   } catch (const nlohmann::json::exception& ex) {

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_field.h"
 #include "render/renderer.h"
 
 namespace vecset::toy {
@@ -32,24 +33,31 @@ nlohmann::json to_json(const View& v) {
 }
 
 View view_from_json(const nlohmann::json& j) {
+  constexpr const char* kWhat = "camera";
+  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, "camera: expected a JSON object, got ",
+               j.dump());
+  auto field = [&](const char* key) -> const nlohmann::json& {
+    VECSET_CHECK(j.contains(key), ErrorCode::kCorrupt, "camera: missing field '", key, "'");
+    return j.at(key);
+  };
   View v;
-  try {
-    v.azimuth_deg = j.at("azimuth_deg").get<float>();
-    v.elevation_deg = j.at("elevation_deg").get<float>();
-    const std::string proj = j.at("projection").get<std::string>();
-    VECSET_CHECK(proj == "orthographic" || proj == "perspective", ErrorCode::kCorrupt,
-                 "camera: projection must be 'orthographic' or 'perspective', got '", proj, "'");
-    v.orthographic = proj == "orthographic";
-    v.ortho_half = j.at("ortho_half").get<float>();
-    v.distance = j.at("distance").get<float>();
-    v.fov_deg = j.at("fov_deg").get<float>();
-    v.width = j.at("width").get<int>();
-    v.height = j.at("height").get<int>();
-  } catch (const nlohmann::json::exception& e) {
-    fail(ErrorCode::kCorrupt, "camera: ", e.what());
-  }
-  VECSET_CHECK(v.width > 0 && v.height > 0, ErrorCode::kCorrupt,
-               "camera: width and height must be positive");
+  v.azimuth_deg = detail::json_number<float>(field("azimuth_deg"), "azimuth_deg", kWhat);
+  v.elevation_deg = detail::json_number<float>(field("elevation_deg"), "elevation_deg", kWhat);
+  const auto& projection = field("projection");
+  const std::string proj = projection.is_string() ? projection.get<std::string>() : "";
+  VECSET_CHECK(proj == "orthographic" || proj == "perspective", ErrorCode::kCorrupt,
+               "camera: projection must be 'orthographic' or 'perspective', got ",
+               projection.dump());
+  v.orthographic = proj == "orthographic";
+  v.ortho_half = detail::json_number<float>(field("ortho_half"), "ortho_half", kWhat);
+  v.distance = detail::json_number<float>(field("distance"), "distance", kWhat);
+  v.fov_deg = detail::json_number<float>(field("fov_deg"), "fov_deg", kWhat);
+  v.width = detail::json_number<int>(field("width"), "width", kWhat);
+  v.height = detail::json_number<int>(field("height"), "height", kWhat);
+  // Views are rendered at this size: a bound, like the model folder's image sizes.
+  VECSET_CHECK(v.width > 0 && v.height > 0 && v.width <= kMaxViewSide && v.height <= kMaxViewSide,
+               ErrorCode::kCorrupt, "camera: width and height are ", v.width, " x ", v.height,
+               "; expected 1 to ", kMaxViewSide, " each");
   return v;
 }
 

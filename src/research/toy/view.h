@@ -33,6 +33,10 @@ struct View {
 };
 
 nlohmann::json to_json(const View& view);
+// The largest view side a case file may ask for (views are rendered at their size).
+constexpr int kMaxViewSide = 8192;
+// Reads a view written by to_json; kCorrupt names the field that is missing, of another type or
+// out of range.
 View view_from_json(const nlohmann::json& j);
 
 struct ViewOptions {

@@ -1,8 +1,12 @@
 // The toy world's JSON form (toy/world.h): primitives, shapes, boxes and edits, read back with
-// the field named on error.
+// the field named on error (kCorrupt): a value of another type, or a number that does not fit
+// its field, is refused before it is converted.
 #include <nlohmann/json.hpp>
 
+#include <string>
+
 #include "core/error.h"
+#include "core/json_field.h"
 #include "toy/world.h"
 
 namespace vecset::toy {
@@ -13,10 +17,19 @@ namespace {
 nlohmann::json vec_json(const Vec3& v) {
   return {v.x(), v.y(), v.z()};
 }
+constexpr const char* kWhat = "toy json";
+float num(const nlohmann::json& v, const char* field) {
+  return detail::json_number<float>(v, field, kWhat);
+}
+std::string text(const nlohmann::json& v, const char* field) {
+  VECSET_CHECK(v.is_string(), ErrorCode::kCorrupt, kWhat, ": field '", field,
+               "' must be a string, got ", v.dump());
+  return v.get<std::string>();
+}
 Vec3 json_vec(const nlohmann::json& j, const char* field) {
   VECSET_CHECK(j.is_array() && j.size() == 3, ErrorCode::kCorrupt, "toy json: field '", field,
                "' must be an array of 3 numbers");
-  return Vec3(j[0].get<float>(), j[1].get<float>(), j[2].get<float>());
+  return Vec3(num(j[0], field), num(j[1], field), num(j[2], field));
 }
 const nlohmann::json& req(const nlohmann::json& j, const char* field) {
   VECSET_CHECK(j.is_object() && j.contains(field), ErrorCode::kCorrupt, "toy json: missing field '",
@@ -34,7 +47,7 @@ Mat3 json_mat(const nlohmann::json& j, const char* field) {
                "' must be 9 numbers (row-major 3x3)");
   Mat3 R;
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) R(r, c) = j[r * 3 + c].get<float>();
+    for (int c = 0; c < 3; ++c) R(r, c) = num(j[r * 3 + c], field);
   return R;
 }
 }  // namespace
@@ -51,13 +64,13 @@ nlohmann::json to_json(const Primitive& p) {
 
 Primitive primitive_from_json(const nlohmann::json& j) {
   Primitive p;
-  p.type = primitive_type_from_name(req(j, "type").get<std::string>());
+  p.type = primitive_type_from_name(text(req(j, "type"), "type"));
   p.center = json_vec(req(j, "center"), "center");
   p.rotation = json_mat(req(j, "rotation"), "rotation");
   p.half = json_vec(req(j, "half"), "half");
-  p.radius = req(j, "radius").get<float>();
-  p.radius2 = req(j, "radius2").get<float>();
-  p.half_height = req(j, "half_height").get<float>();
+  p.radius = num(req(j, "radius"), "radius");
+  p.radius2 = num(req(j, "radius2"), "radius2");
+  p.half_height = num(req(j, "half_height"), "half_height");
   return p;
 }
 
@@ -71,11 +84,12 @@ nlohmann::json to_json(const Shape& s) {
 
 Shape shape_from_json(const nlohmann::json& j) {
   Shape s;
-  s.family = req(j, "family").get<std::string>();
-  s.seed = req(j, "seed").get<uint64_t>();
-  for (const auto& p : req(j, "parts"))
-    s.parts.push_back(Part{req(p, "name").get<std::string>(),
-                           primitive_from_json(req(p, "primitive")),
+  s.family = text(req(j, "family"), "family");
+  s.seed = detail::json_number<uint64_t>(req(j, "seed"), "seed", kWhat);
+  const auto& parts = req(j, "parts");
+  VECSET_CHECK(parts.is_array(), ErrorCode::kCorrupt, kWhat, ": field 'parts' must be an array");
+  for (const auto& p : parts)
+    s.parts.push_back(Part{text(req(p, "name"), "name"), primitive_from_json(req(p, "primitive")),
                            json_vec(req(p, "color"), "color")});
   return s;
 }
@@ -105,8 +119,8 @@ nlohmann::json to_json(const Edit& e) {
 
 Edit edit_from_json(const nlohmann::json& j) {
   Edit e;
-  e.kind = edit_kind_from_name(req(j, "kind").get<std::string>());
-  e.part = req(j, "part").get<std::string>();
+  e.kind = edit_kind_from_name(text(req(j, "kind"), "kind"));
+  e.part = text(req(j, "part"), "part");
   if (e.kind == EditKind::kSwap || e.kind == EditKind::kAdd)
     e.new_prim = primitive_from_json(req(j, "primitive"));
   if (e.kind == EditKind::kAdd) e.new_color = json_vec(req(j, "color"), "color");

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "cli_run.h"
 #include "core/error.h"
@@ -148,6 +149,55 @@ TEST(UnitToyCases, ReaderRejectsOtherFormatsAndMissingFiles) {
   vecset::fs::write_json_atomic(path, j);
   stdfs::remove(vecset::fs::join(dir, "mask.png"));
   EXPECT_EQ(vecset::testing::code_of([&] { read_toy_case(dir); }), vecset::ErrorCode::kNotFound);
+}
+
+// Hand-edited case files (the kinds the toycase fuzz target found or could reach): each is
+// refused as corrupt with the field named, never with another exception or an unchecked cast.
+TEST(UnitToyCases, HostileCaseFilesAreRefusedNamingTheField) {
+  const std::string dir = tmp_dir("hostile");
+  write_toy_case(shared_case(), dir);
+  const std::string path = vecset::fs::join(dir, "case.json");
+  const nlohmann::json good = vecset::fs::read_json(path, "case");
+  auto refused = [&](const std::function<void(nlohmann::json&)>& change, const std::string& text) {
+    nlohmann::json j = good;
+    change(j);
+    vecset::fs::write_json_atomic(path, j);
+    vecset::testing::expect_error([&] { read_toy_case(dir); }, vecset::ErrorCode::kCorrupt, text);
+  };
+  refused([](nlohmann::json& j) { j["format"] = 5; }, "type must be string");
+  refused([](nlohmann::json& j) { j["seed"] = 1e30; }, "field 'seed' is 1e+30");
+  refused([](nlohmann::json& j) { j["seed"] = -1; }, "field 'seed' is -1");
+  refused([](nlohmann::json& j) { j["model_scale"] = 1e300; }, "field 'model_scale' is 1e+300");
+  refused([](nlohmann::json& j) { j["camera"]["width"] = 1e12; },
+          "field 'width' is 1000000000000.0");
+  refused([](nlohmann::json& j) { j["camera"]["height"] = 100000; },
+          "width and height are 64 x 100000; expected 1 to 8192");
+  refused([](nlohmann::json& j) { j["camera"]["projection"] = 3; }, "projection must be");
+  refused([](nlohmann::json& j) { j["mask"]["dilate_px"] = 2.5; }, "field 'dilate_px' is 2.5");
+  refused([](nlohmann::json& j) { j["parts"] = 7; }, "parts must be an array");
+  refused([](nlohmann::json& j) { j["parts"][0]["color"][1] = "red"; }, "field 'color'");
+  refused([](nlohmann::json& j) { j["source_shape"]["parts"][0]["primitive"]["radius"] = 1e39; },
+          "field 'radius' is 1e+39");
+  refused([](nlohmann::json& j) { j["source_shape"]["seed"] = "x"; }, "field 'seed'");
+  refused([](nlohmann::json& j) { j["edit"]["kind"] = nullptr; }, "field 'kind' must be a string");
+  refused([](nlohmann::json& j) { j["files"]["mask"] = 5; }, "files.mask must be a file name");
+  refused([](nlohmann::json& j) { j["files"] = "all"; }, "files must be an object");
+  // The labels file: ids must be integers that fit.
+  vecset::fs::write_json_atomic(path, good);
+  const std::string labels = vecset::fs::join(dir, good["files"]["labels"].get<std::string>());
+  nlohmann::json l = vecset::fs::read_json(labels, "labels");
+  l["source"][0] = 3e9;
+  vecset::fs::write_json_atomic(labels, l);
+  vecset::testing::expect_error([&] { read_toy_case(dir); }, vecset::ErrorCode::kCorrupt,
+                                "field 'source' is 3000000000.0");
+  // The index: not an object, or another format.
+  const std::string index_dir = tmp_dir("hostile_index");
+  for (const char* text : {"[1]", "5", R"({"format": 5})", R"({"format": "vecset-toy-cases/1"})"}) {
+    std::ofstream(vecset::fs::join(index_dir, "cases.json")) << text;
+    EXPECT_EQ(vecset::testing::code_of([&] { list_toy_cases(index_dir); }),
+              vecset::ErrorCode::kCorrupt)
+        << text;
+  }
 }
 
 TEST(UnitToyCases, DifferenceMaskDilates) {
