@@ -16,6 +16,7 @@ case "$t" in
   safetensors) max_len=65536 dict=safetensors ;;
   config) max_len=16384 dict=config ;;
   toycase) max_len=16384 dict=toycase ;;
+  serve) max_len=16384 dict=serve ;;  # built by fuzz/build_serve.sh
   *) echo "unknown target $t" >&2; exit 2 ;;
 esac
 work="$here/corpus-work"

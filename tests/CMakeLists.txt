@@ -81,6 +81,17 @@ foreach(target ply obj glb image safetensors config toycase)
   set_tests_properties(UnitFuzzReplay.${target} PROPERTIES LABELS unit TIMEOUT 300)
 endforeach()
 
+# The server's request checks (fuzz/serve_fuzz.cpp) replayed the same way; its libFuzzer build
+# is fuzz/build_serve.sh, over this build's libraries.
+if(TARGET vecset_serve)
+  add_executable(fuzz_replay_serve ${PROJECT_SOURCE_DIR}/fuzz/serve_fuzz.cpp
+                                   ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+  target_include_directories(fuzz_replay_serve PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(fuzz_replay_serve PRIVATE vecset_serve vecset_core)
+  add_test(NAME UnitFuzzReplay.serve COMMAND fuzz_replay_serve ${PROJECT_SOURCE_DIR}/fuzz/seeds/serve)
+  set_tests_properties(UnitFuzzReplay.serve PROPERTIES LABELS unit TIMEOUT 300)
+endif()
+
 # Bad and hostile inputs against the program on the bundled model (tests/robustness/bad_inputs.py;
 # the table of docs/robustness.md): each case's exit code and message, and no file written.
 add_test(NAME E2EBadInputs.EveryCaseIsRefusedWithItsCodeAndWritesNothing
