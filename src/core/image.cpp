@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <string>
+#include <vector>
 
 #define STB_IMAGE_IMPLEMENTATION
 #define STB_IMAGE_WRITE_IMPLEMENTATION
@@ -60,6 +62,10 @@ const char* stb_bug_problem(const uint8_t* data, size_t size) {
   while (i < size && data[i] == 0xFF) ++i;
   if (i >= size || data[i] != 0xD8) return nullptr;  // not PNG, not JPEG
   ++i;
+  // Quantization tables defined so far (DQT), and the tables the frame's components use (SOF0-2):
+  // stb dequantizes with whatever its allocated decoder holds for a table never defined.
+  bool defined[4] = {false, false, false, false};
+  std::vector<int> frame_tables;
   while (i + 1 < size) {
     const uint8_t m = data[i + 1];
     if (data[i] != 0xFF || m == 0xFF) {
@@ -72,6 +78,27 @@ const char* stb_bug_problem(const uint8_t* data, size_t size) {
     }
     if (m == 0xD9 || i + 3 >= size) break;  // EOI, or no room for a length
     const long length = (long(data[i + 2]) << 8) | data[i + 3];
+    if (m == 0xDB) {  // DQT: tables of 1 precision/id byte and 64 values of 1 or 2 bytes
+      size_t p = i + 4;
+      for (long left = length - 2; left > 0 && p < size;) {
+        const size_t n = 1 + 64 * ((data[p] >> 4) != 0 ? 2 : 1);
+        if ((data[p] & 15) < 4) defined[data[p] & 15] = true;
+        p += n;
+        left -= long(n);
+      }
+    } else if (m >= 0xC0 && m <= 0xC2 && i + 9 < size) {  // SOF: P, Y, X, Nf, then C, H/V, Tq
+      frame_tables.clear();
+      for (size_t k = 0, p = i + 10; k < data[i + 9] && p + 2 < size; ++k, p += 3)
+        frame_tables.push_back(data[p + 2]);
+    } else if (m == 0xDA) {  // SOS: the frame's tables must be there before its first scan
+      for (int t : frame_tables)
+        if (t < 4 && !defined[t]) {
+          thread_local std::string message;
+          message = "the JPEG frame uses quantization table " + std::to_string(t) +
+                    ", which no DQT before its scan defines";
+          return message.c_str();
+        }
+    }
     if (m != 0xC4) {
       i += 2 + size_t(length);
       continue;

@@ -56,11 +56,38 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
   // A PGM header whose width overflows stb's int: stb is built without its PNM decoder.
   vecset::testing::expect_error([&] { read_image(d + "pnm_width_overflows_int.pgm", "pgm"); },
                                 ErrorCode::kCorrupt, "unknown image type");
+  // SOF0 and scans but no DQT: stb multiplied by whatever its decoder struct held (UB, bug 19).
+  vecset::testing::expect_error(
+      [&] { read_image(d + "jpeg_quantization_table_never_defined.jpg", "jpeg"); },
+      ErrorCode::kCorrupt, "uses quantization table 0, which no DQT before its scan defines");
   // 25 bytes read as a grey TGA of 2869 x 8382 (24 Mpx, under the cap): stb fills what is not
   // there, so it took 20 s under the sanitizers. More pixels than 16384 a byte are refused.
   vecset::testing::expect_error(
       [&] { read_image(d + "tga_2869x8382_in_25_bytes.tga", "tga"); }, ErrorCode::kCorrupt,
       "declares 2869 x 8382 pixels in 25 bytes, more than 16384 pixels a byte");
+}
+
+// The same JPEG with and without its quantization tables: read, then refused by name.
+TEST(UnitImage, AJpegWithoutItsQuantizationTablesIsRefused) {
+  const std::string seed = std::string(VECSET_SOURCE_DIR) + "/fuzz/seeds/image/rgb_8x8.jpg";
+  const auto bytes = vecset::fs::read_bytes(seed, "seed");
+  EXPECT_EQ(image_bytes_problem(bytes.data(), bytes.size()), nullptr);
+  EXPECT_EQ(read_image(seed, "seed").width, 8);
+  // Drop every DQT segment (FF DB, 2-byte length).
+  std::vector<uint8_t> cut;
+  int dropped = 0;
+  for (size_t i = 0; i < bytes.size();) {
+    if (i + 3 < bytes.size() && bytes[i] == 0xFF && bytes[i + 1] == 0xDB) {
+      i += 2 + ((size_t(bytes[i + 2]) << 8) | bytes[i + 3]);
+      ++dropped;
+      continue;
+    }
+    cut.push_back(bytes[i++]);
+  }
+  ASSERT_GE(dropped, 1);
+  const char* problem = image_bytes_problem(cut.data(), cut.size());
+  ASSERT_NE(problem, nullptr);
+  EXPECT_NE(std::string(problem).find("quantization table"), std::string::npos) << problem;
 }
 
 // The pixels-per-byte bound leaves real files alone: a flat 2048 x 2048 PNG (the best case of
