@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/image.h"
 #include "fuzz_common.h"
 #include "serve/assets.h"
 #include "serve/jobs.h"
@@ -29,46 +30,14 @@
 
 namespace {
 
-// A 64 x 64 PNG of one grey level, written by hand (stored deflate blocks, CRCs and Adler-32
-// computed here), so that the target needs no image writer.
+// A 64 x 64 PNG of one level, rows alternating by one step (the library's own writer).
 std::string flat_png(int channels, uint8_t level) {
-  const int w = 64, h = 64;
-  std::string raw;
-  for (int y = 0; y < h; ++y) {
-    raw.push_back('\0');  // filter: none
-    raw.append(size_t(w * channels), char(level + y % 2));
-  }
-  auto be32 = [](uint32_t v) {
-    return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)};
-  };
-  auto crc = [](const std::string& s) {
-    uint32_t c = 0xffffffffu;
-    for (unsigned char b : s) {
-      c ^= b;
-      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
-    }
-    return c ^ 0xffffffffu;
-  };
-  auto chunk = [&](const std::string& type, const std::string& data) {
-    return be32(uint32_t(data.size())) + type + data + be32(crc(type + data));
-  };
-  std::string z = "\x78\x01";
-  for (size_t at = 0; at < raw.size(); at += 65535) {
-    const size_t n = std::min<size_t>(65535, raw.size() - at);
-    z.push_back(at + n == raw.size() ? '\x01' : '\x00');
-    z += std::string{char(n & 0xff), char(n >> 8), char(~n & 0xff), char((~n >> 8) & 0xff)};
-    z += raw.substr(at, n);
-  }
-  uint32_t a = 1, b = 0;
-  for (unsigned char c : raw) {
-    a = (a + c) % 65521;
-    b = (b + a) % 65521;
-  }
-  z += be32((b << 16) | a);
-  const char color_type = channels == 1 ? '\0' : '\2';
-  return std::string("\x89PNG\r\n\x1a\n", 8) +
-         chunk("IHDR", be32(w) + be32(h) + std::string{'\x08', color_type, 0, 0, 0}) +
-         chunk("IDAT", z) + chunk("IEND", "");
+  vecset::Image im(64, 64, channels);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      for (int c = 0; c < channels; ++c) im.at(x, y, c) = float(level + y % 2) / 255.f;
+  const auto bytes = vecset::encode_png(im);
+  return std::string(bytes.begin(), bytes.end());
 }
 
 struct World {
