@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #define STB_IMAGE_IMPLEMENTATION
@@ -29,6 +30,13 @@
 namespace vecset {
 
 namespace {
+
+// A problem's text, kept per thread so that the pointer stays valid until this thread's next call.
+const char* kept_message(std::string text) {
+  thread_local std::string message;
+  message = std::move(text);
+  return message.c_str();
+}
 
 // Inputs that stb_image 2.27 itself mishandles.
 const char* stb_bug_problem(const uint8_t* data, size_t size) {
@@ -92,12 +100,9 @@ const char* stb_bug_problem(const uint8_t* data, size_t size) {
         frame_tables.push_back(data[p + 2]);
     } else if (m == 0xDA) {  // SOS: the frame's tables must be there before its first scan
       for (int t : frame_tables)
-        if (t < 4 && !defined[t]) {
-          thread_local std::string message;
-          message = "the JPEG frame uses quantization table " + std::to_string(t) +
-                    ", which no DQT before its scan defines";
-          return message.c_str();
-        }
+        if (t < 4 && !defined[t])
+          return kept_message("the JPEG frame uses quantization table " + std::to_string(t) +
+                              ", which no DQT before its scan defines");
     }
     if (m != 0xC4) {
       i += 2 + size_t(length);
@@ -140,29 +145,24 @@ const char* image_bytes_problem(const uint8_t* data, size_t size) {
     return uint32_t(data[at]) << 24 | uint32_t(data[at + 1]) << 16 | uint32_t(data[at + 2]) << 8 |
            uint32_t(data[at + 3]);
   };
-  double pixels = 0;
+  uint32_t dw = 0, dh = 0;  // the declared size
   if (png_ihdr) {
-    pixels = double(be32(16)) * be32(20);
+    dw = be32(16);
+    dh = be32(20);
   } else if (size <= size_t(std::numeric_limits<int>::max()) &&
              stbi_info_from_memory(data, int(size), &w, &h, &c)) {
-    pixels = double(w) * h;
+    dw = uint32_t(w);
+    dh = uint32_t(h);
   }
-  if (pixels > kMaxPixels) {
-    // Per thread, so that the pointer stays valid until this thread's next call.
-    thread_local std::string message;
-    message = "the image declares " + std::to_string(png_ihdr ? be32(16) : uint32_t(w)) + " x " +
-              std::to_string(png_ihdr ? be32(20) : uint32_t(h)) +
-              " pixels, more than 2^25 pixels (33554432, e.g. 8192 x 4096)";
-    return message.c_str();
-  }
-  if (pixels > kMaxPixelsPerByte * double(size)) {
-    thread_local std::string message;
-    message = "the image declares " + std::to_string(png_ihdr ? be32(16) : uint32_t(w)) + " x " +
-              std::to_string(png_ihdr ? be32(20) : uint32_t(h)) + " pixels in " +
-              std::to_string(size) +
-              " bytes, more than 16384 pixels a byte: the file is cut short or not an image";
-    return message.c_str();
-  }
+  const double pixels = double(dw) * dh;
+  const std::string declared =
+      "the image declares " + std::to_string(dw) + " x " + std::to_string(dh) + " pixels";
+  if (pixels > kMaxPixels)
+    return kept_message(declared + ", more than 2^25 pixels (33554432, e.g. 8192 x 4096)");
+  if (pixels > kMaxPixelsPerByte * double(size))
+    return kept_message(declared + " in " + std::to_string(size) +
+                        " bytes, more than 16384 pixels a byte: the file is cut short or not an "
+                        "image");
   return nullptr;
 }
 
