@@ -23,6 +23,14 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 # tinygltf: the shared library when Debian's package provides it, else its header (src/io).
 find_package(TinyGLTF QUIET)
 
+# libjpeg-turbo decodes JPEG (stb_image's JPEG decoder has undefined behaviour on corrupt data);
+# a runtime-only build without it falls back to stb_image.
+if(NOT VECSET_RUNTIME_ONLY)
+  find_package(JPEG REQUIRED)
+else()
+  find_package(JPEG QUIET)
+endif()
+
 if(NOT VECSET_RUNTIME_ONLY)
   find_package(embree 3 REQUIRED)
   set(VECSET_HAVE_ASSIMP 1)

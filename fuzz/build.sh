@@ -10,10 +10,11 @@ root="$(dirname "$here")"
 out="$here/out"
 CXX="${CXX:-clang++-14}"
 flags=(-std=c++17 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined
-       -fno-omit-frame-pointer
+       -fno-omit-frame-pointer -DVECSET_HAVE_LIBJPEG=1
        -I"$root/src" -I"$root/src/research" -I"$root/include" -isystem /usr/include/eigen3 -isystem /usr/include/stb)
 
-# Sources of src/ linked into every target: errors, files, log, images (stb), the mesh type and
+# Sources of src/ linked into every target: errors, files, log, images (stb; JPEG through Debian's
+# libjpeg-turbo, which is not instrumented), the mesh type and
 # the mesh readers (OBJ/PLY of our own, glTF through tinygltf compiled here; assimp_read.cpp
 # without assimp only refuses), the safetensors header, the model folder's configs, and the toy
 # world with its case files (with the renderer they make views with: our BVH, no Embree). None
@@ -63,11 +64,11 @@ done
 for t in "${targets[@]}"; do
   if [ "$t" = seeds ]; then
     # The generated seeds (fuzz/seeds/*/ *_written.*, *.glb, *.png, *.jpg) from vecset's writers.
-    nice -n 19 "$CXX" "${flags[@]}" -fno-sanitize=shift "$here/make_seeds.cpp" "${objs[@]}" -lpthread -o "$out/make_seeds"
+    nice -n 19 "$CXX" "${flags[@]}" -fno-sanitize=shift "$here/make_seeds.cpp" "${objs[@]}" -ljpeg -lpthread -o "$out/make_seeds"
     "$out/make_seeds" "$here/seeds"
     continue
   fi
   echo "link $t"
-  nice -n 19 "$CXX" "${flags[@]}" -fsanitize=fuzzer "$here/${t}_fuzz.cpp" "${objs[@]}" -lpthread \
+  nice -n 19 "$CXX" "${flags[@]}" -fsanitize=fuzzer "$here/${t}_fuzz.cpp" "${objs[@]}" -ljpeg -lpthread \
     -o "$out/${t}_fuzz"
 done

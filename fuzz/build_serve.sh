@@ -30,5 +30,5 @@ echo "link serve"
 nice -n 19 "$CXX" "${flags[@]}" -fsanitize=fuzzer "$here/serve_fuzz.cpp" "${objs[@]}" \
   -Wl,--start-group "${libs[@]}" -Wl,--end-group \
   -Wl,--no-as-needed "$t/libtorch_cpu.so.1.13" "$t/libtorch.so.1.13" "$t/libc10.so.1.13" -Wl,--as-needed \
-  "$t/libtinygltf.so.2.7.0" "$t/libassimp.so.5" "$t/libembree3.so.3" -lpthread -ldl \
+  "$t/libtinygltf.so.2.7.0" "$t/libassimp.so.5" "$t/libembree3.so.3" -ljpeg -lpthread -ldl \
   -o "$here/out/serve_fuzz"

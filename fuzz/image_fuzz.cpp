@@ -1,7 +1,7 @@
-// Image input: core::read_image from a file (PNG/JPEG/BMP/TGA via stb), the in-memory decoder the
-// glTF reader uses for textures (io::detail::decode_image), and the channel conversions a mask
-// or reference image goes through (to_grey, to_rgb, composite_over). Only vecset::Error is a
-// clean refusal.
+// Image input: core::read_image from a file (PNG/BMP/TGA via stb, JPEG via libjpeg-turbo), the
+// in-memory decoder the glTF reader uses for textures (io::detail::decode_image), and the channel
+// conversions a mask or reference image goes through (to_grey, to_rgb, composite_over). Only
+// vecset::Error is a clean refusal.
 #include <vecset/error.h>
 
 #include "core/image.h"

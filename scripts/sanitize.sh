@@ -35,7 +35,7 @@ JOBS=${JOBS:-$(nproc)}
 
 # The packages of scripts/setup.sh (without the web editor's) and clang with its sanitizer runtimes.
 PKGS=(cmake ninja-build g++ pkg-config python3 clang libclang-rt-14-dev
-      nlohmann-json3-dev libstb-dev libcli11-dev libtinygltf-dev libassimp-dev
+      nlohmann-json3-dev libstb-dev libjpeg-dev libcli11-dev libtinygltf-dev libassimp-dev
       libembree-dev libnanoflann-dev libeigen3-dev libspdlog-dev libfmt-dev
       libgtest-dev libgmock-dev)
 [ "$NO_TORCH" -eq 0 ] && PKGS+=(libtorch-dev libopenblas0-pthread libcpp-httplib-dev)

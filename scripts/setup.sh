@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build}
 PKGS=(cmake ninja-build g++ pkg-config python3
       libtorch-dev libopenblas0-pthread
-      nlohmann-json3-dev libstb-dev libcli11-dev libtinygltf-dev libassimp-dev
+      nlohmann-json3-dev libstb-dev libjpeg-dev libcli11-dev libtinygltf-dev libassimp-dev
       libembree-dev libnanoflann-dev libeigen3-dev libspdlog-dev libfmt-dev
       libgtest-dev libgmock-dev libbenchmark-dev libcpp-httplib-dev)
 source scripts/lib/apt.sh

@@ -42,7 +42,7 @@ out="$ROOT/$BUILD_DIR"
 mkdir -p "$out/obj"
 common=(-std=c++17 $FLAGS -Wall -Wextra -Wno-unused-parameter -I"$ROOT/src" -I"$ROOT/include"
         -I"$ROOT/tests" -isystem /usr/include/eigen3 -isystem /usr/include/stb
-        -DVECSET_HAVE_EMBREE=1 -DVECSET_HAVE_ASSIMP=1 -DVECSET_HAVE_TINYGLTF=1
+        -DVECSET_HAVE_EMBREE=1 -DVECSET_HAVE_ASSIMP=1 -DVECSET_HAVE_TINYGLTF=1 -DVECSET_HAVE_LIBJPEG=1
         -DVECSET_TEST_DATA="\"$ROOT/tests/data\"" -DVECSET_SOURCE_DIR="\"$ROOT\""
         -DVECSET_SHARED_DIR="\"$ROOT/../shared\"" -DVECSET_BINARY="\"$out/vecset\"")
 
@@ -91,7 +91,7 @@ if [ -f "$out/obj/.failed" ]; then
 fi
 touch "$out/obj/.stamp"
 
-libs=(-lgmock -lgtest -lembree3 -lassimp -ltinygltf -ltorch_cpu -lc10 -lpthread -ldl)
+libs=(-lgmock -lgtest -lembree3 -lassimp -ltinygltf -ljpeg -ltorch_cpu -lc10 -lpthread -ldl)
 for layer in "${LAYERS[@]}"; do
   [ -n "${test_srcs[$layer]}" ] || continue
   echo "link test_$layer"

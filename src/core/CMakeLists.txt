@@ -1,2 +1,6 @@
 vecset_library(NAME core DEPS ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS})
 target_precompile_headers(vecset_core PRIVATE <torch/torch.h> <nlohmann/json.hpp> <string> <vector>)
+if(JPEG_FOUND)
+  target_link_libraries(vecset_core PRIVATE JPEG::JPEG)
+  set_source_files_properties(image.cpp PROPERTIES COMPILE_DEFINITIONS VECSET_HAVE_LIBJPEG=1)
+endif()

@@ -2,19 +2,31 @@
 
 #include <algorithm>
 #include <cmath>
+#include <csetjmp>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
+#if VECSET_HAVE_LIBJPEG
+#include <jpeglib.h>
+#endif
+
 #define STB_IMAGE_IMPLEMENTATION
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STBI_WINDOWS_UTF8
-// Only the decoders of the formats vecset reads (PNG, JPEG, BMP, TGA, and GIF so that its size
-// check names it). stb 2.27's PNM header parser overflows an int on a 20-digit width (found by
-// the image fuzz target); the PSD, PIC and HDR decoders are left out with it.
+// Only the decoders of the formats vecset reads (PNG, BMP, TGA, GIF so that its size check names
+// it, and JPEG where libjpeg-turbo is missing). stb 2.27's PNM header parser overflows an int on a
+// 20-digit width (found by the image fuzz target); the PSD, PIC and HDR decoders are left out
+// with it. Its JPEG decoder shifts by 32 and more on corrupt entropy-coded data (UB that no check
+// of the file's bytes can foresee), so JPEG goes to libjpeg-turbo wherever the build has it.
+#if VECSET_HAVE_LIBJPEG
+#define STBI_NO_JPEG
+#endif
 #define STBI_NO_PNM
 #define STBI_NO_PSD
 #define STBI_NO_PIC
@@ -61,6 +73,9 @@ const char* stb_bug_problem(const uint8_t* data, size_t size) {
     }
     return nullptr;
   }
+#if VECSET_HAVE_LIBJPEG
+  return nullptr;  // JPEG goes to libjpeg-turbo
+#else
   // JPEG: SOI (FF D8, stb takes any number of FF fill bytes before it), then the markers the way
   // stb_image meets them: FF xx with a 2-byte length, except fill bytes (FF FF), stuffed bytes
   // (FF 00), TEM, RSTn and SOI; bytes between segments (entropy-coded data) are passed over one
@@ -122,6 +137,7 @@ const char* stb_bug_problem(const uint8_t* data, size_t size) {
     i = p;
   }
   return nullptr;
+#endif
 }
 
 // 2^25 pixels (e.g. 8192 x 4096): the float image of a larger one takes over 512 MiB.
@@ -131,6 +147,122 @@ constexpr double kMaxPixels = double(1 << 25);
 // about 8,300 pixels into a byte: a 1-bit PNG at deflate's best ratio (1032:1); GIF's LZW stays
 // under 1,400, JPEG, RLE TGA and BMP under 300.
 constexpr double kMaxPixelsPerByte = 16384;
+
+#if VECSET_HAVE_LIBJPEG
+// What stb would take for a JPEG: SOI after any number of FF fill bytes. libjpeg refuses the fill.
+bool looks_like_jpeg(const uint8_t* data, size_t size) {
+  return size >= 2 && data[0] == 0xFF && (data[1] == 0xD8 || data[1] == 0xFF);
+}
+
+// A progressive JPEG may hold any number of scans, each a pass over the whole image: thousands of
+// them make a small file take minutes. libjpeg-turbo's own TurboJPEG API stops at 500.
+constexpr int kMaxJpegScans = 500;
+
+struct JpegPixels {
+  int width = 0, height = 0, channels = 0;  // 1 (grey) or 3 (RGB)
+  std::vector<uint8_t> bytes;
+};
+
+// libjpeg reports errors through a callback that must not return: it jumps back to the reader's
+// setjmp with the message kept. Its warnings (corrupt entropy-coded data, a file that ends before
+// the image does, bytes between markers) are errors too, since it would fill what it could not
+// read with grey. Allocated on the heap: the jump may not carry changes to locals.
+struct JpegReader {
+  jpeg_decompress_struct cinfo{};
+  jpeg_error_mgr errors{};
+  jpeg_progress_mgr progress{};
+  std::jmp_buf jump{};
+  char message[JMSG_LENGTH_MAX + 64] = {};
+  ~JpegReader() { jpeg_destroy_decompress(&cinfo); }
+};
+
+[[noreturn]] void jpeg_fail(j_common_ptr cinfo) {
+  auto* reader = static_cast<JpegReader*>(cinfo->client_data);
+  (*cinfo->err->format_message)(cinfo, reader->message);
+  std::longjmp(reader->jump, 1);
+}
+
+void jpeg_emit(j_common_ptr cinfo, int level) {
+  if (level < 0) jpeg_fail(cinfo);  // a warning; levels 0 and up are trace messages
+}
+
+void jpeg_scans(j_common_ptr cinfo) {
+  auto* d = reinterpret_cast<j_decompress_ptr>(cinfo);
+  if (d->input_scan_number <= kMaxJpegScans) return;
+  auto* reader = static_cast<JpegReader*>(cinfo->client_data);
+  std::snprintf(reader->message, sizeof reader->message,
+                "the progressive JPEG has more than %d scans", kMaxJpegScans);
+  std::longjmp(reader->jump, 1);
+}
+
+// Reads the header (`pixels` null) or the whole image. nullptr, or why the JPEG cannot be read.
+const char* read_jpeg(const uint8_t* data, size_t size, JpegPixels& out, bool pixels) {
+  const auto reader = std::make_unique<JpegReader>();
+  jpeg_decompress_struct& cinfo = reader->cinfo;
+  cinfo.err = jpeg_std_error(&reader->errors);
+  reader->errors.error_exit = jpeg_fail;
+  reader->errors.emit_message = jpeg_emit;
+  cinfo.client_data = reader.get();  // kept by jpeg_create_decompress
+  if (setjmp(reader->jump)) return kept_message(reader->message);
+  jpeg_create_decompress(&cinfo);
+  reader->progress.progress_monitor = jpeg_scans;
+  cinfo.progress = &reader->progress;
+  jpeg_mem_src(&cinfo, data, static_cast<unsigned long>(size));
+  jpeg_read_header(&cinfo, TRUE);
+  if (cinfo.jpeg_color_space == JCS_CMYK || cinfo.jpeg_color_space == JCS_YCCK)
+    return "the JPEG is CMYK; vecset reads grey and RGB JPEGs (save it as RGB)";
+  out.width = int(cinfo.image_width);
+  out.height = int(cinfo.image_height);
+  out.channels = cinfo.num_components == 1 ? 1 : 3;
+  if (!pixels) return nullptr;
+  cinfo.out_color_space = out.channels == 1 ? JCS_GRAYSCALE : JCS_RGB;
+  jpeg_start_decompress(&cinfo);
+  const size_t row = size_t(cinfo.output_width) * cinfo.output_components;
+  out.bytes.assign(row * cinfo.output_height, 0);
+  while (cinfo.output_scanline < cinfo.output_height) {
+    JSAMPROW rows[1] = {out.bytes.data() + row * cinfo.output_scanline};
+    jpeg_read_scanlines(&cinfo, rows, 1);
+  }
+  jpeg_finish_decompress(&cinfo);
+  return nullptr;
+}
+#endif
+
+// 8-bit pixels (1 to 4 channels) to an Image: grey + alpha becomes RGBA.
+Image from_bytes(const uint8_t* px, int w, int h, int c) {
+  Image img(w, h, c == 2 ? 4 : c);
+  for (size_t i = 0; i < size_t(w) * h; ++i) {
+    if (c == 2) {
+      for (int k = 0; k < 3; ++k) img.data[i * 4 + k] = px[i * 2] / 255.f;
+      img.data[i * 4 + 3] = px[i * 2 + 1] / 255.f;
+    } else {
+      for (int k = 0; k < c; ++k) img.data[i * c + k] = px[i * c + k] / 255.f;
+    }
+  }
+  return img;
+}
+
+// Decodes checked bytes; `where` is " <path>" or empty.
+Image decode_checked(const uint8_t* data, size_t size, const std::string& what,
+                     const std::string& where) {
+  if (const char* problem = image_bytes_problem(data, size))
+    fail(ErrorCode::kCorrupt, what, ": cannot decode image", where, " (", problem, ")");
+#if VECSET_HAVE_LIBJPEG
+  if (looks_like_jpeg(data, size)) {
+    JpegPixels jpeg;
+    if (const char* problem = read_jpeg(data, size, jpeg, true))
+      fail(ErrorCode::kCorrupt, what, ": cannot decode image", where, " (", problem, ")");
+    return from_bytes(jpeg.bytes.data(), jpeg.width, jpeg.height, jpeg.channels);
+  }
+#endif
+  int w = 0, h = 0, c = 0;
+  std::unique_ptr<unsigned char, void (*)(void*)> px(
+      stbi_load_from_memory(data, static_cast<int>(size), &w, &h, &c, 0), stbi_image_free);
+  if (!px)
+    fail(ErrorCode::kCorrupt, what, ": cannot decode image", where, " (", stbi_failure_reason(),
+         ")");
+  return from_bytes(px.get(), w, h, c);
+}
 
 }  // namespace
 
@@ -149,6 +281,13 @@ const char* image_bytes_problem(const uint8_t* data, size_t size) {
   if (png_ihdr) {
     dw = be32(16);
     dh = be32(20);
+#if VECSET_HAVE_LIBJPEG
+  } else if (looks_like_jpeg(data, size)) {
+    JpegPixels header;
+    if (const char* problem = read_jpeg(data, size, header, false)) return problem;
+    dw = uint32_t(header.width);
+    dh = uint32_t(header.height);
+#endif
   } else if (size <= size_t(std::numeric_limits<int>::max()) &&
              stbi_info_from_memory(data, int(size), &w, &h, &c)) {
     dw = uint32_t(w);
@@ -167,26 +306,13 @@ const char* image_bytes_problem(const uint8_t* data, size_t size) {
 }
 
 Image read_image(const std::string& path, const std::string& what) {
-  auto bytes = fs::read_bytes(path, what);
-  if (const char* problem = image_bytes_problem(bytes.data(), bytes.size()))
-    fail(ErrorCode::kCorrupt, what, ": cannot decode image ", path, " (", problem, ")");
-  int w = 0, h = 0, c = 0;
-  unsigned char* px =
-      stbi_load_from_memory(bytes.data(), static_cast<int>(bytes.size()), &w, &h, &c, 0);
-  if (!px)
-    fail(ErrorCode::kCorrupt, what, ": cannot decode image ", path, " (", stbi_failure_reason(),
-         ")");
-  Image img(w, h, c == 2 ? 4 : c);
-  for (size_t i = 0; i < size_t(w) * h; ++i) {
-    if (c == 2) {  // grey + alpha -> RGBA
-      for (int k = 0; k < 3; ++k) img.data[i * 4 + k] = px[i * 2] / 255.f;
-      img.data[i * 4 + 3] = px[i * 2 + 1] / 255.f;
-    } else {
-      for (int k = 0; k < c; ++k) img.data[i * c + k] = px[i * c + k] / 255.f;
-    }
-  }
-  stbi_image_free(px);
-  return img;
+  const auto bytes = fs::read_bytes(path, what);
+  return decode_checked(bytes.data(), bytes.size(), what, " " + path);
+}
+
+Image decode_image(const uint8_t* data, size_t size, const std::string& what) {
+  VECSET_CHECK(data && size > 0, ErrorCode::kCorrupt, what, ": the image data is empty");
+  return decode_checked(data, size, what, "");
 }
 
 static std::vector<uint8_t> to_bytes(const Image& image) {

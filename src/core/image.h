@@ -22,13 +22,16 @@ struct Image {
   float at(int x, int y, int ch) const { return data[(size_t(y) * width + x) * channels + ch]; }
 };
 
-// Reads PNG/JPEG/BMP/TGA (stb_image). Throws kNotFound / kCorrupt naming `what` and the path.
+// Reads PNG/BMP/TGA (stb_image) and JPEG (libjpeg-turbo; stb_image in a build without it).
+// Throws kNotFound / kCorrupt naming `what` and the path.
 Image read_image(const std::string& path, const std::string& what = "image");
-// Why encoded image bytes must not be handed to stb_image, or nullptr: a JPEG Huffman table with
-// more than 256 codes (stb_image 2.27 writes past its tables for those), a PNG whose first IDAT
-// chunk is empty (stb copies it to a null buffer) or whose chunk runs past the end of the data
-// (stb allocates its declared length first), or an image of more than 2^25 pixels. Every stb
-// decode checks this first.
+// The same from encoded bytes in memory (an embedded texture). Throws kCorrupt naming `what`.
+Image decode_image(const uint8_t* data, size_t size, const std::string& what);
+// Why encoded image bytes must not be decoded, or nullptr: a PNG whose first IDAT chunk is empty
+// (stb_image 2.27 copies it to a null buffer) or whose chunk runs past the end of the data (stb
+// allocates its declared length first), a JPEG whose header libjpeg refuses, an image of more
+// than 2^25 pixels or of more than 16384 pixels a byte of the file. Every decode checks this
+// first. Without libjpeg-turbo, also the JPEG tables that stb mishandles.
 const char* image_bytes_problem(const uint8_t* data, size_t size);
 // Writes an 8-bit PNG atomically (values clamped to [0, 1] and rounded).
 void write_png(const std::string& path, const Image& image);

@@ -9,7 +9,6 @@
 #include <sstream>
 #include <tuple>
 
-#include <stb_image.h>
 #define STB_RECT_PACK_IMPLEMENTATION
 #include <stb_rect_pack.h>
 
@@ -28,23 +27,7 @@ using geometry::Vec3;
 namespace detail {
 
 std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std::string& what) {
-  int w = 0, h = 0, c = 0;
-  VECSET_CHECK(data && size > 0, ErrorCode::kCorrupt, what, ": the image data is empty");
-  if (const char* problem = image_bytes_problem(data, size))
-    fail(ErrorCode::kCorrupt, what, ": cannot decode image (", problem, ")");
-  unsigned char* px = stbi_load_from_memory(data, static_cast<int>(size), &w, &h, &c, 0);
-  if (!px) fail(ErrorCode::kCorrupt, what, ": cannot decode image (", stbi_failure_reason(), ")");
-  auto img = std::make_shared<Image>(w, h, c == 2 ? 4 : c);
-  for (size_t i = 0; i < size_t(w) * h; ++i) {
-    if (c == 2) {
-      for (int k = 0; k < 3; ++k) img->data[i * 4 + k] = px[i * 2] / 255.f;
-      img->data[i * 4 + 3] = px[i * 2 + 1] / 255.f;
-    } else {
-      for (int k = 0; k < c; ++k) img->data[i * c + k] = px[i * c + k] / 255.f;
-    }
-  }
-  stbi_image_free(px);
-  return img;
+  return std::make_shared<Image>(vecset::decode_image(data, size, what));
 }
 
 namespace {

@@ -22,7 +22,7 @@ struct MeshPart {
 
 geometry::Mesh merge_parts(std::vector<MeshPart> parts, const std::string& what);
 
-// Decodes PNG/JPEG/... bytes (stb). Throws kCorrupt naming `what`.
+// Decodes PNG/JPEG/... bytes (core's decode_image), shared between the parts that use them.
 std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std::string& what);
 
 geometry::Mesh read_gltf_file(const std::string& path, const std::string& what);

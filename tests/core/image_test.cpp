@@ -5,12 +5,18 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include <jpeglib.h>
+
+#include <nlohmann/json.hpp>
 
 #include "bounded_memory.h"
 #include "core/error.h"
@@ -40,11 +46,16 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
     }
   }
   const std::string d = dir.string() + "/";
+  // The JPEG inputs once broke stb_image; libjpeg-turbo decodes JPEG now and refuses them.
   vecset::testing::expect_error(
       [&] { read_image(d + "jpeg_huffman_table_over_256_codes.jpg", "jpeg"); }, ErrorCode::kCorrupt,
-      "more than 256 codes");
+      "(Premature end of JPEG file)");
   vecset::testing::expect_error([&] { read_image(d + "jpeg_fill_bytes_before_soi.jpg", "jpeg"); },
-                                ErrorCode::kCorrupt, "more than 256 codes");
+                                ErrorCode::kCorrupt, "Not a JPEG file: starts with 0xff 0xff");
+  // Corrupt entropy-coded data: stb's bit count went negative and it shifted by 32 (UB, bug 20).
+  vecset::testing::expect_error(
+      [&] { read_image(d + "jpeg_code_bits_underflow_shift.jpg", "jpeg"); }, ErrorCode::kCorrupt,
+      "(Corrupt JPEG data: premature end of data segment)");
   vecset::testing::expect_error([&] { read_image(d + "gif_12288x43263.gif", "gif"); },
                                 ErrorCode::kCorrupt, "more than 2^25 pixels");
   vecset::testing::expect_error([&] { read_image(d + "png_empty_first_idat.png", "png"); },
@@ -57,9 +68,10 @@ TEST(UnitImage, FuzzRegressionsAreReadOrRefused) {
   vecset::testing::expect_error([&] { read_image(d + "pnm_width_overflows_int.pgm", "pgm"); },
                                 ErrorCode::kCorrupt, "unknown image type");
   // SOF0 and scans but no DQT: stb multiplied by whatever its decoder struct held (UB, bug 19).
+  // libjpeg stops earlier, at the bytes before the frame.
   vecset::testing::expect_error(
       [&] { read_image(d + "jpeg_quantization_table_never_defined.jpg", "jpeg"); },
-      ErrorCode::kCorrupt, "uses quantization table 0, which no DQT before its scan defines");
+      ErrorCode::kCorrupt, "(Corrupt JPEG data: 75 extraneous bytes before marker 0xc0)");
   // 25 bytes read as a grey TGA of 2869 x 8382 (24 Mpx, under the cap): stb fills what is not
   // there, so it took 20 s under the sanitizers. More pixels than 16384 a byte are refused.
   vecset::testing::expect_error(
@@ -85,9 +97,128 @@ TEST(UnitImage, AJpegWithoutItsQuantizationTablesIsRefused) {
     cut.push_back(bytes[i++]);
   }
   ASSERT_GE(dropped, 1);
-  const char* problem = image_bytes_problem(cut.data(), cut.size());
-  ASSERT_NE(problem, nullptr);
-  EXPECT_NE(std::string(problem).find("quantization table"), std::string::npos) << problem;
+  vecset::testing::expect_error(
+      [&] { decode_image(cut.data(), cut.size(), "cut"); }, ErrorCode::kCorrupt,
+      "cut: cannot decode image (Quantization table 0x00 was not defined)");
+}
+
+// A JPEG written by libjpeg itself: quality 95, baseline or progressive (libjpeg's standard
+// progression, or `scans` scans of a script that refines every AC coefficient bit by bit).
+std::vector<uint8_t> encode_jpeg(const Image& im, bool progressive, int scans = 0) {
+  jpeg_compress_struct c{};
+  jpeg_error_mgr err{};
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  unsigned char* out = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&c, &out, &size);
+  c.image_width = JDIMENSION(im.width);
+  c.image_height = JDIMENSION(im.height);
+  c.input_components = im.channels;
+  c.in_color_space = im.channels == 1 ? JCS_GRAYSCALE : JCS_RGB;
+  jpeg_set_defaults(&c);
+  jpeg_set_quality(&c, 95, TRUE);
+  std::vector<jpeg_scan_info> script;
+  if (progressive && scans == 0) jpeg_simple_progression(&c);
+  if (scans > 0) {  // grey only: DC, then per AC coefficient one scan at bit 7 and 7 refinements
+    script.push_back({1, {0}, 0, 0, 0, 0});
+    for (int k = 1; k < 64 && int(script.size()) < scans; ++k)
+      for (int al = 7; al >= 0 && int(script.size()) < scans; --al)
+        script.push_back({1, {0}, k, k, al == 7 ? 0 : al + 1, al});
+    c.scan_info = script.data();
+    c.num_scans = int(script.size());
+  }
+  jpeg_start_compress(&c, TRUE);
+  std::vector<uint8_t> row(size_t(im.width) * im.channels);
+  while (c.next_scanline < c.image_height) {
+    for (size_t i = 0; i < row.size(); ++i)
+      row[i] = uint8_t(std::lround(im.data[c.next_scanline * row.size() + i] * 255.f));
+    JSAMPROW rows[1] = {row.data()};
+    jpeg_write_scanlines(&c, rows, 1);
+  }
+  jpeg_finish_compress(&c);
+  jpeg_destroy_compress(&c);
+  std::vector<uint8_t> bytes(out, out + size);
+  std::free(out);
+  return bytes;
+}
+
+Image gradient(int w, int h, int channels) {
+  Image im(w, h, channels);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int k = 0; k < channels; ++k)
+        im.at(x, y, k) = float(x * 2 + y * 3 + k * 30) / 255.f * 0.5f + 0.25f;  // no edges
+  return im;
+}
+
+double mean_abs_difference(const Image& a, const Image& b) {
+  double sum = 0;
+  for (size_t i = 0; i < a.data.size(); ++i) sum += std::abs(a.data[i] - b.data[i]);
+  return sum / double(a.data.size());
+}
+
+// JPEG goes through libjpeg-turbo: RGB and grey files of libjpeg's own writer come back with their
+// channels and close to their pixels, baseline and progressive; a file cut short, a corrupt scan
+// and a progressive file of more than 500 scans are refused, naming why.
+TEST(UnitImage, JpegsAreDecodedByLibjpegTurboAndDamageIsRefused) {
+  const Image rgb = gradient(48, 32, 3), grey = gradient(40, 24, 1);
+  for (bool progressive : {false, true}) {
+    const auto bytes = encode_jpeg(rgb, progressive);
+    const Image back = decode_image(bytes.data(), bytes.size(), "rgb jpeg");
+    ASSERT_EQ(back.width, 48);
+    ASSERT_EQ(back.height, 32);
+    ASSERT_EQ(back.channels, 3);
+    EXPECT_LT(mean_abs_difference(back, rgb), 2.0 / 255) << progressive;
+  }
+  const auto grey_bytes = encode_jpeg(grey, false);
+  const Image grey_back = decode_image(grey_bytes.data(), grey_bytes.size(), "grey jpeg");
+  ASSERT_EQ(grey_back.channels, 1);
+  EXPECT_LT(mean_abs_difference(grey_back, grey), 2.0 / 255);
+
+  // Cut short: stb filled the missing rows; now the file is refused.
+  const auto whole = encode_jpeg(rgb, false);
+  const std::vector<uint8_t> half(whole.begin(), whole.begin() + long(whole.size() / 2));
+  vecset::testing::expect_error([&] { decode_image(half.data(), half.size(), "half"); },
+                                ErrorCode::kCorrupt, "half: cannot decode image (Premature end");
+  // A marker in the middle of the entropy-coded data of the scan.
+  std::vector<uint8_t> marked = whole;
+  marked[whole.size() - 40] = 0xFF;
+  marked[whole.size() - 39] = 0xD3;
+  vecset::testing::expect_error([&] { decode_image(marked.data(), marked.size(), "marked"); },
+                                ErrorCode::kCorrupt, "marked: cannot decode image (Corrupt JPEG");
+
+  // 500 scans are read, 505 are not.
+  const auto many = encode_jpeg(grey, true, 500);
+  EXPECT_EQ(decode_image(many.data(), many.size(), "500 scans").channels, 1);
+  const auto too_many = encode_jpeg(grey, true, 505);
+  vecset::testing::expect_error(
+      [&] { decode_image(too_many.data(), too_many.size(), "505 scans"); }, ErrorCode::kCorrupt,
+      "505 scans: cannot decode image (the progressive JPEG has more than 500 scans)");
+}
+
+// JPEGs decode to exactly the pixels Pillow gives (TripoSG's reference opens its images with
+// Pillow): tests/data/golden/jpeg/, written by scripts/golden/jpeg_reference.py. stb_image, the
+// decoder before libjpeg-turbo, differs in about 6% of the values of such files (by up to 3).
+TEST(ParityImage, JpegsDecodeToPillowsPixels) {
+  const std::string dir = std::string(VECSET_TEST_DATA) + "/golden/jpeg/";
+  const auto manifest =
+      nlohmann::json::parse(vecset::fs::read_text(dir + "manifest.json", "manifest"));
+  ASSERT_EQ(manifest.at("cases").size(), 3u);
+  for (const auto& item : manifest.at("cases").items()) {
+    const std::string name = item.key();
+    const nlohmann::json& c = item.value();
+    const Image im = read_image(dir + name + ".jpg", name);
+    const auto pillow = vecset::fs::read_bytes(dir + name + ".pillow.u8", name);
+    ASSERT_EQ(im.width, c.at("width").get<int>()) << name;
+    ASSERT_EQ(im.height, c.at("height").get<int>()) << name;
+    ASSERT_EQ(im.channels, c.at("channels").get<int>()) << name;
+    ASSERT_EQ(im.data.size(), pillow.size()) << name;
+    size_t differing = 0;
+    for (size_t i = 0; i < pillow.size(); ++i)
+      differing += std::lround(im.data[i] * 255.f) != long(pillow[i]);
+    EXPECT_EQ(differing, 0u) << name << ": " << differing << " of " << pillow.size();
+  }
 }
 
 // The pixels-per-byte bound leaves real files alone: a flat 2048 x 2048 PNG (the best case of

@@ -719,7 +719,8 @@ TEST(UnitMeshIo, FuzzRegressionsAreReadOrRefused) {
   const std::vector<uint8_t> jpeg =
       vecset::fs::read_bytes(dir + "image/jpeg_huffman_table_over_256_codes.jpg", "jpeg");
   vecset::testing::expect_error([&] { d::decode_image(jpeg.data(), jpeg.size(), "fuzz jpeg"); },
-                                ErrorCode::kCorrupt, "more than 256 codes");
+                                ErrorCode::kCorrupt,
+                                "fuzz jpeg: cannot decode image (Premature end of JPEG file)");
 }
 
 }  // namespace
