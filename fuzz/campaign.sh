@@ -8,7 +8,7 @@ secs="${1:-3600}"
 runs="${RUNS:-10000000}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(ply obj glb image safetensors config toycase serve)
+[ ${#targets[@]} -eq 0 ] && targets=(ply obj glb image safetensors config toycase serve bench)
 for t in "${targets[@]}"; do
   start=$(date +%s)
   "$here/run.sh" "$t" "$secs" -runs="$runs" > /dev/null 2>&1

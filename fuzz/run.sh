@@ -16,7 +16,8 @@ case "$t" in
   safetensors) max_len=65536 dict=safetensors ;;
   config) max_len=16384 dict=config ;;
   toycase) max_len=16384 dict=toycase ;;
-  serve) max_len=16384 dict=serve ;;  # built by fuzz/build_serve.sh
+  serve) max_len=16384 dict=serve ;;  # built by fuzz/build_over_library.sh
+  bench) max_len=16384 dict=bench ;;  # built by fuzz/build_over_library.sh
   *) echo "unknown target $t" >&2; exit 2 ;;
 esac
 work="$here/corpus-work"

@@ -7,7 +7,7 @@
 //   2: an upload (POST /api/v1/assets): AssetStore::add on the bytes, which sniffs the format and
 //      reads the file back through the library before storing it; a new asset is removed again.
 // vecset::Error (HttpError included) is a clean refusal, as the server answers it with a 4xx.
-// Built by fuzz/build_serve.sh over a normal build (the store reads uploads through the public
+// Built by fuzz/build_over_library.sh over a normal build (the store reads uploads through the public
 // library, which links LibTorch).
 #include <vecset/error.h>
 

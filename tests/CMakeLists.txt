@@ -82,7 +82,7 @@ foreach(target ply obj glb image safetensors config toycase)
 endforeach()
 
 # The server's request checks (fuzz/serve_fuzz.cpp) replayed the same way; its libFuzzer build
-# is fuzz/build_serve.sh, over this build's libraries.
+# is fuzz/build_over_library.sh, over this build's libraries.
 if(TARGET vecset_serve)
   add_executable(fuzz_replay_serve ${PROJECT_SOURCE_DIR}/fuzz/serve_fuzz.cpp
                                    ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
@@ -91,6 +91,15 @@ if(TARGET vecset_serve)
   add_test(NAME UnitFuzzReplay.serve COMMAND fuzz_replay_serve ${PROJECT_SOURCE_DIR}/fuzz/seeds/serve)
   set_tests_properties(UnitFuzzReplay.serve PROPERTIES LABELS unit TIMEOUT 300)
 endif()
+
+# The benchmark files (fuzz/bench_fuzz.cpp) replayed the same way; its libFuzzer build is
+# fuzz/build_over_library.sh too.
+add_executable(fuzz_replay_bench ${PROJECT_SOURCE_DIR}/fuzz/bench_fuzz.cpp
+                                 ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+target_link_libraries(fuzz_replay_bench PRIVATE vecset_eval)
+add_test(NAME UnitFuzzReplay.bench COMMAND fuzz_replay_bench ${PROJECT_SOURCE_DIR}/fuzz/seeds/bench
+                                           ${PROJECT_SOURCE_DIR}/fuzz/regressions/bench)
+set_tests_properties(UnitFuzzReplay.bench PROPERTIES LABELS unit TIMEOUT 300)
 
 # Bad and hostile inputs against the program on the bundled model (tests/robustness/bad_inputs.py;
 # the table of docs/robustness.md): each case's exit code and message, and no file written.

@@ -115,8 +115,9 @@ for s in src/model/config.cpp src/sampling/scheduler_config.cpp fuzz/replay_main
 done
 fuzz_objs=()
 for t in fuzz/*_fuzz.cpp; do
-  # The server's target runs over the public library, which needs LibTorch (fuzz/build_serve.sh).
-  [ "$t" = fuzz/serve_fuzz.cpp ] && continue
+  # The server's and the benchmark files' targets run over layers that need LibTorch
+  # (fuzz/build_over_library.sh).
+  case "$t" in fuzz/serve_fuzz.cpp | fuzz/bench_fuzz.cpp) continue ;; esac
   o="$out/obj/${t//\//_}.o"
   wait_some
   compile "$t" "$o" -I"$ROOT/fuzz" -I"$ROOT/src/research" &

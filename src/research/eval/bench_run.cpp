@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
+#include "core/json_field.h"
 #include "core/log.h"
 #include "core/plot.h"
 #include "edit/bake_edit.h"
@@ -185,22 +186,32 @@ void score_texture(const toy::ToyCase& c, MethodResult& r, const BenchRunOptions
   j["bake"] = stats.to_json();
 }
 
+// A work folder's run.json: {"format": kRunFormat, "options": {...}}, else kCorrupt naming it.
+json read_run_json(const std::string& path) {
+  const json have = fs::read_json(path, "bench work folder run.json");
+  const bool ours = have.is_object() && have.contains("format") && have["format"] == kRunFormat;
+  VECSET_CHECK(ours, ErrorCode::kCorrupt, path, ": not a bench work folder (format ",
+               have.is_object() && have.contains("format") ? have["format"].dump() : "missing",
+               "; expected \"", kRunFormat, "\")");
+  VECSET_CHECK(have.contains("options") && have["options"].is_object(), ErrorCode::kCorrupt, path,
+               ": field 'options' is missing or not an object");
+  return have["options"];
+}
+
 void check_run_folder(const BenchRunOptions& o) {
   fs::make_dirs(o.work_dir);
   const std::string path = fs::join(o.work_dir, "run.json");
-  json want = {{"format", kRunFormat}, {"options", o.to_json()}};
+  const json want = o.to_json();
   if (fs::exists(path)) {
-    json have = fs::read_json(path, "bench work folder run.json");
-    VECSET_CHECK(have.value("format", "") == kRunFormat, ErrorCode::kCorrupt, path,
-                 ": not a bench work folder (format ", have.value("format", "?"), ")");
-    for (const auto& [k, v] : want["options"].items())
-      VECSET_CHECK(have["options"].contains(k) && have["options"][k] == v, ErrorCode::kUsage,
-                   "the work folder ", o.work_dir, " holds results made with another ", k, " (",
-                   have["options"].value(k, json()).dump(), ", now ", v.dump(),
+    const json have = read_run_json(path);
+    for (const auto& [k, v] : want.items())
+      VECSET_CHECK(have.contains(k) && have[k] == v, ErrorCode::kUsage, "the work folder ",
+                   o.work_dir, " holds results made with another ", k, " (",
+                   have.contains(k) ? have[k].dump() : "none", ", now ", v.dump(),
                    "): use another --work folder or remove it");
     return;
   }
-  fs::write_json_atomic(path, want);
+  fs::write_json_atomic(path, json{{"format", kRunFormat}, {"options", want}});
 }
 
 }  // namespace
@@ -251,28 +262,32 @@ json BenchRunOptions::to_json() const {
 BenchRunOptions read_run_folder(const std::string& work_dir) {
   const std::string path = fs::join(work_dir, "run.json");
   fs::require_file(path, "--work (a folder that `vecset bench run` or its shards wrote)");
-  const json have = fs::read_json(path, "bench work folder run.json");
-  VECSET_CHECK(have.value("format", "") == kRunFormat && have.contains("options"),
-               ErrorCode::kCorrupt, path, ": not a bench work folder (format ",
-               have.value("format", "?"), ")");
-  const json& j = have["options"];
+  const json j = read_run_json(path);
+  const std::string what = path + " options";
   BenchRunOptions o;
-  try {
-    o.cases_dir = j.at("cases_dir");
-    o.model_dir = j.at("model_dir");
-    o.seed = j.at("seed");
-    o.resolution = j.at("resolution");
-    o.mask_threshold = j.at("mask_threshold");
-    o.surface_points = j.at("surface_points");
-    o.chamfer.samples = j.at("chamfer_samples");
-    o.chamfer.voxel = j.at("chamfer_voxel");
-    o.chamfer.seed = j.at("chamfer_seed");
-    o.texture = j.at("texture");
-    o.texture_view_size = j.at("texture_view_size");
-    if (j.contains("edit_params"))
-      o.edit_params = j["edit_params"].get<std::map<std::string, double>>();
-  } catch (const json::exception& e) {
-    fail(ErrorCode::kCorrupt, path, ": its options are incomplete (", e.what(), ")");
+  // Every field but edit_params must be there; each is read only when it fits its member.
+  auto field = [&](const char* key, auto& out) {
+    VECSET_CHECK(j.contains(key) && !j[key].is_null(), ErrorCode::kCorrupt, what, ": field '", key,
+                 "' is missing");
+    read_field(j, key, out, what);
+  };
+  field("cases_dir", o.cases_dir);
+  field("model_dir", o.model_dir);
+  field("seed", o.seed);
+  field("resolution", o.resolution);
+  field("mask_threshold", o.mask_threshold);
+  field("surface_points", o.surface_points);
+  field("chamfer_samples", o.chamfer.samples);
+  field("chamfer_voxel", o.chamfer.voxel);
+  field("chamfer_seed", o.chamfer.seed);
+  field("texture", o.texture);
+  field("texture_view_size", o.texture_view_size);
+  if (j.contains("edit_params")) {
+    VECSET_CHECK(j["edit_params"].is_object(), ErrorCode::kCorrupt, what,
+                 ": field 'edit_params' has the wrong type (", j["edit_params"].dump(),
+                 "; expected an object of numbers)");
+    for (const auto& [name, value] : j["edit_params"].items())
+      o.edit_params[name] = detail::json_number<double>(value, "edit_params." + name, what);
   }
   o.work_dir = work_dir;
   // What a run of these options would record: a folder written by another version is refused.

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 
 #include "cli_run.h"
 #include "core/error.h"
@@ -159,6 +160,74 @@ TEST(UnitBenchRun, RescoreScoresTheStoredMeshAgain) {
   EXPECT_FALSE(e.contains("unedited_chamfer"));
   const auto k = fs::read_json(fs::join(fs::join(o.work_dir, names[1]), "full.json"), "r");
   EXPECT_EQ(k["unedited_chamfer"].get<double>(), 0.04);
+}
+
+// A work folder's run.json as a run writes it, then edited in hostile ways: read_run_folder
+// (bench merge, report) and the check before a run or rescore (run_bench, rescore_bench) refuse
+// each with vecset::Error naming the field; before, a missing "options" let nlohmann's type_error
+// escape from the check (found by the bench fuzz target), and a seed of 1e30 was cast.
+TEST(UnitBenchRun, HostileRunFilesAreRefusedNamingTheField) {
+  eval::BenchRunOptions o;
+  o.cases_dir = cases_dir();
+  o.model_dir = "/nonexistent/model";
+  o.work_dir = tmp_dir("hostile_run");
+  o.methods = {"full"};
+  o.edit_params = {{"steps", 4}};
+  const std::string path = fs::join(o.work_dir, "run.json");
+  EXPECT_EQ(eval::rescore_bench(o), 0);  // writes run.json
+  const nlohmann::json good = fs::read_json(path, "run.json");
+  EXPECT_EQ(eval::read_run_folder(o.work_dir).to_json(), o.to_json());
+
+  struct Case {
+    std::string name;
+    std::function<void(nlohmann::json&)> edit;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"not an object",
+       [](nlohmann::json& j) {
+         j = nlohmann::json::array({1, 2});
+       },
+       "not a bench work folder (format missing"},
+      {"format a number", [](nlohmann::json& j) { j["format"] = 7; },
+       "not a bench work folder (format 7"},
+      {"no options", [](nlohmann::json& j) { j.erase("options"); },
+       "field 'options' is missing or not an object"},
+      {"options a list", [](nlohmann::json& j) { j["options"] = nlohmann::json::array(); },
+       "field 'options' is missing or not an object"},
+      {"seed 1e30", [](nlohmann::json& j) { j["options"]["seed"] = 1e30; },
+       "field 'seed' is 1e+30; expected an integer from 0 to 18446744073709551615"},
+      {"seed -1", [](nlohmann::json& j) { j["options"]["seed"] = -1; },
+       "field 'seed' is -1; expected an integer"},
+      {"resolution missing", [](nlohmann::json& j) { j["options"].erase("resolution"); },
+       "field 'resolution' is missing"},
+      {"texture a string", [](nlohmann::json& j) { j["options"]["texture"] = "yes"; },
+       "field 'texture' has the wrong type"},
+      {"edit_params a list",
+       [](nlohmann::json& j) {
+         j["options"]["edit_params"] = {1, 2};
+       },
+       "field 'edit_params' has the wrong type"},
+      {"edit_params a string",
+       [](nlohmann::json& j) { j["options"]["edit_params"]["steps"] = "4"; },
+       "field 'edit_params.steps' has the wrong type"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    nlohmann::json j = good;
+    c.edit(j);
+    fs::write_json_atomic(path, j);
+    vecset::testing::expect_error([&] { eval::read_run_folder(o.work_dir); }, ErrorCode::kCorrupt,
+                                  c.message);
+    // The check before a run reads the same file: the folder's own problems are corrupt files,
+    // options that differ from this run's a usage error.
+    try {
+      eval::rescore_bench(o);
+      ADD_FAILURE() << "rescore_bench accepted it";
+    } catch (const Error& e) {
+      EXPECT_TRUE(e.code() == ErrorCode::kCorrupt || e.code() == ErrorCode::kUsage) << e.what();
+    }
+  }
 }
 
 // bench merge reads the options back from the work folder's run.json and gives the summary a run
