@@ -3,6 +3,13 @@
 
 const pageParams = new URLSearchParams(window.location.search);
 export const token = pageParams.get('token') || '';
+// Out of the address bar (and so of the history, bookmarks and shared links) once read: the
+// requests carry `token`, and the server keeps it in a cookie for the page's own files.
+if (pageParams.has('token')) {
+  const url = new URL(window.location.href);
+  url.searchParams.delete('token');
+  history.replaceState(history.state, '', url);
+}
 
 export class ApiError extends Error {
   constructor(status, code, message, where) {
@@ -51,7 +58,7 @@ async function errorFrom(res, where) {
 }
 
 // One request. `json` is sent as a JSON body, `body` as is (FormData). `as`: json, blob,
-// arrayBuffer, text.
+// arrayBuffer, text, or response (the Response itself, for its headers).
 export async function request(method, path, { json, body, as = 'json' } = {}) {
   const where = `${method} ${path}`;
   const h = headers(json !== undefined ? { 'Content-Type': 'application/json' } : {});
@@ -68,6 +75,8 @@ export async function request(method, path, { json, body, as = 'json' } = {}) {
   }
   if (!res.ok) throw await errorFrom(res, where);
   switch (as) {
+    case 'response':
+      return res;
     case 'blob':
       return res.blob();
     case 'arrayBuffer':
@@ -77,6 +86,41 @@ export async function request(method, path, { json, body, as = 'json' } = {}) {
     default:
       return res.json();
   }
+}
+
+// The X-Vecset-Camera header of a render (docs/api.md): where the camera that made the picture
+// sat, in the mesh's own frame (glTF, +Y up). Null when the header is missing or unreadable.
+export function parseCamera(text) {
+  if (!text) return null;
+  let c;
+  try {
+    c = JSON.parse(text);
+  } catch {
+    return null;
+  }
+  const vec = (v) => Array.isArray(v) && v.length === 3 && v.every((x) => Number.isFinite(x));
+  if (!c || !vec(c.eye) || !vec(c.target) || !vec(c.up)) return null;
+  const projection = c.projection === 'orthographic' ? 'orthographic' : 'perspective';
+  return {
+    eye: c.eye,
+    target: c.target,
+    up: c.up,
+    projection,
+    fov_deg: Number(c.fov_deg),
+    ortho_half: Number(c.ortho_half),
+  };
+}
+
+// POST /render: { blob, camera } (camera: parseCamera of the header). `projection` ("model" by
+// default on the server) and `ortho_half` are sent only when given.
+async function renderWithCamera(args) {
+  const { mesh, azimuth, elevation, size = 512, pass = 'color', projection, ortho_half } = args;
+  const json = { mesh, azimuth, elevation, size, pass };
+  if (projection !== undefined) json.projection = projection;
+  if (ortho_half !== undefined) json.ortho_half = ortho_half;
+  const res = await request('POST', '/api/v1/render', { json, as: 'response' });
+  const blob = await res.blob();
+  return { blob, camera: parseCamera(res.headers.get('X-Vecset-Camera')) };
 }
 
 export const api = {
@@ -93,13 +137,21 @@ export const api = {
   assetBytes: (id) => request('GET', `/api/v1/assets/${id}`, { as: 'arrayBuffer' }),
   assetBlob: (id) => request('GET', `/api/v1/assets/${id}`, { as: 'blob' }),
 
-  render: ({ mesh, azimuth, elevation, size = 512, pass = 'color' }) =>
-    request('POST', '/api/v1/render', { json: { mesh, azimuth, elevation, size, pass }, as: 'blob' }),
+  // The picture as a Blob, which also carries the placed camera as `blob.camera`.
+  async render(args) {
+    const { blob, camera } = await renderWithCamera(args);
+    blob.camera = camera;
+    return blob;
+  },
+  renderWithCamera,
+  // Only the camera of a view (the smallest render the server makes).
+  viewCamera: async ({ mesh, azimuth, elevation }) =>
+    (await renderWithCamera({ mesh, azimuth, elevation, size: 16, pass: 'mask' })).camera,
 
   jobs: () => request('GET', '/api/v1/jobs'),
   job: (id) => request('GET', `/api/v1/jobs/${id}`),
   submit: (body) => request('POST', '/api/v1/jobs', { json: body }),
-  cancel: (id) => request('DELETE', `/api/v1/jobs/${id}`),
+  cancel: (id) => request('POST', `/api/v1/jobs/${id}/cancel`),
   jobFile: (id, name, as = 'json') => request('GET', `/api/v1/jobs/${id}/files/${name}`, { as }),
   jobFileUrl: (id, name) => withToken(`/api/v1/jobs/${id}/files/${encodeURIComponent(name)}`),
 };
@@ -107,8 +159,9 @@ export const api = {
 export const ENDED = new Set(['done', 'failed', 'cancelled']);
 
 // Follows a job: server-sent events, and polling when the stream fails. Calls onProgress(job)
-// on every update, onLog({level, message}) and, once, onDone(job). Returns { close() }.
-export function watchJob(id, { onProgress, onLog, onDone, onError }) {
+// on every update, onLog({level, message}) and, once, onDone(job), or onStopped(job) when the
+// server stops before the job ends (its `stopped` event). Returns { close() }.
+export function watchJob(id, { onProgress, onLog, onDone, onError, onStopped }) {
   let closed = false;
   let source = null;
   let timer = null;
@@ -155,6 +208,13 @@ export function watchJob(id, { onProgress, onLog, onDone, onError }) {
     source.addEventListener('done', (e) => {
       const job = parse(e);
       if (job) finish(job);
+    });
+    source.addEventListener('stopped', (e) => {
+      // The server is stopping: the job has not ended, and nothing more will come.
+      if (closed) return;
+      close();
+      if (onStopped) onStopped(parse(e));
+      else if (onError) onError(new Error('the server stopped before the job ended'));
     });
     source.onerror = () => {
       // The stream broke (or the server closed it without a done event): follow by polling.

@@ -15,11 +15,14 @@ const state = {
   pictureBlob: null,
   pictureUrl: null,
   view: null, // { azimuth, elevation } the picture was rendered at
+  camera: null, // where the server's camera sat for the picture (X-Vecset-Camera), or null
   job: null, // the job shown in step 5
   watcher: null,
   resultFor: null, // id of the job whose result is in the 3-D view
   distance: null,
   schemaParams: {},
+  modelCamera: null, // GET /schema camera: the model's own camera (model frame)
+  domain: null, // GET /schema domain: { domain, notice }
 };
 
 // ---------------------------------------------------------------- messages and formatting
@@ -101,6 +104,49 @@ function snappedAngle(input, value = Number(input.value)) {
 
 const viewer = new Viewer($('viewport'));
 viewer.onCameraChange = () => updateOverlay();
+// For the browser test and the developer console.
+window.vecsetEditor = { viewer, state };
+
+function sameCamera(a, b) {
+  if (!a || !b || a.projection !== b.projection) return false;
+  const near = (u, v) => u.every((x, k) => Math.abs(x - v[k]) < 1e-6);
+  return near(a.eye, b.eye) && near(a.target, b.target) && near(a.up, b.up);
+}
+
+// The 3-D view at the picture's camera (the overlay lines up only there).
+function atPicture() {
+  return viewer.atView && sameCamera(viewer.shown, state.camera);
+}
+
+let cameraTicket = 0;
+
+// The 3-D view at (azimuth, elevation): at once with the last placed camera turned there, then
+// exactly where the server places the model's camera for this view of the object (a render's
+// camera, or a later view, takes precedence over an answer that comes late).
+function showView(azimuth, elevation) {
+  viewer.setView(azimuth, elevation);
+  if (!state.mesh) return;
+  const ticket = ++cameraTicket;
+  const mesh = state.mesh.id;
+  api
+    .viewCamera({ mesh, azimuth, elevation })
+    .then((camera) => {
+      if (ticket !== cameraTicket || !camera || !viewer.atView) return;
+      if (!state.mesh || state.mesh.id !== mesh) return;
+      viewer.setCamera(camera);
+    })
+    .catch(() => {
+      // The turned camera stays; a render shows the exact one.
+    });
+}
+
+// The picture's camera, or the view's when there is none (a server without X-Vecset-Camera).
+function showPictureView() {
+  if (!state.view) return;
+  cameraTicket += 1;
+  if (state.camera) viewer.setCamera(state.camera);
+  else viewer.setView(state.view.azimuth, state.view.elevation);
+}
 
 function setMode(mode) {
   viewer.setMode(mode);
@@ -121,7 +167,8 @@ function updateLegend() {
 
 function updateOverlay() {
   const img = $('view-overlay');
-  const on = $('overlay-toggle').checked && state.pictureUrl && viewer.mode !== 'split' && viewer.atView;
+  const atView = state.camera ? atPicture() : viewer.atView;
+  const on = $('overlay-toggle').checked && state.pictureUrl && viewer.mode !== 'split' && atView;
   img.hidden = !on;
   img.style.opacity = $('overlay-opacity').value;
 }
@@ -159,6 +206,7 @@ function clearPicture() {
   if (state.pictureUrl) URL.revokeObjectURL(state.pictureUrl);
   state.pictureUrl = null;
   state.view = null;
+  state.camera = null;
   $('view-overlay').removeAttribute('src');
   mask.unsetPicture();
   edited.unsetPicture();
@@ -216,7 +264,7 @@ async function loadDemo() {
   if (!demo) throw new Error('no demo object to load');
   await loadMeshAsset(demo.mesh, demo.name);
   setViewInputs(demo.azimuth ?? 0, demo.elevation ?? 0);
-  viewer.setView(...viewInputs());
+  showView(...viewInputs());
   $('demo-prompt').textContent = demo.prompt ? `Demo edit: ${demo.prompt}` : '';
   $('demo-prompt').hidden = !demo.prompt;
   $('use-demo-inputs').hidden = !(demo.mask || demo.edited_view);
@@ -240,7 +288,7 @@ async function openFile(file) {
   state.demo = null;
   $('demo-prompt').hidden = true;
   $('use-demo-inputs').hidden = true;
-  viewer.setView(...viewInputs());
+  showView(...viewInputs());
 }
 
 // ---------------------------------------------------------------- step 2: the view
@@ -257,7 +305,7 @@ function useCurrentView() {
   const az = snappedAngle($('azimuth'), ((snap(v.azimuth) % 360) + 360) % 360);
   const el = snappedAngle($('elevation'), v.elevation);
   setViewInputs(az, el);
-  viewer.setView(az, el);
+  showView(az, el);
   noteViewChange();
 }
 
@@ -271,12 +319,23 @@ function noteViewChange() {
 function viewLabel() {
   if (!state.view) return 'No view rendered.';
   const { azimuth, elevation } = state.view;
-  return `Picture at azimuth ${azimuth}°, elevation ${elevation}° (${state.picture.width}×${state.picture.height} px)`;
+  const projection = state.camera ? `, ${state.camera.projection}` : '';
+  return (
+    `Picture at azimuth ${azimuth}°, elevation ${elevation}° ` +
+    `(${state.picture.width}×${state.picture.height} px${projection})`
+  );
+}
+
+// One line on the model's camera (GET /schema camera), e.g. "orthographic, 64 px".
+function describeModelCamera(c) {
+  const ortho = c.projection === 'orthographic';
+  return `${ortho ? 'orthographic' : `perspective ${formatNumber(c.fov_deg)}°`}, ${c.image_size} px`;
 }
 
 async function renderView() {
   if (!state.mesh) throw new Error('load an object first (step 1)');
   const [azimuth, elevation] = viewInputs();
+  cameraTicket += 1; // a view's camera still on its way is older than this picture
   const blob = await api.render({ mesh: state.mesh.id, azimuth, elevation, size: 512, pass: 'color' });
   const picture = await createImageBitmap(blob);
   if (state.pictureUrl) URL.revokeObjectURL(state.pictureUrl);
@@ -284,12 +343,13 @@ async function renderView() {
   state.pictureBlob = blob;
   state.pictureUrl = URL.createObjectURL(blob);
   state.view = { azimuth, elevation };
+  state.camera = blob.camera;
   $('view-overlay').src = state.pictureUrl;
   mask.setPicture(picture);
   edited.setPicture(picture);
   $('view-label').textContent = viewLabel();
   $('view-label').classList.remove('muted');
-  viewer.setView(azimuth, elevation);
+  showPictureView();
   updateOverlay();
 }
 
@@ -357,6 +417,10 @@ function followJob(job) {
       if (state.job && state.job.id === j.id) jobEnded(j);
     },
     onError: (e) => reportError('following the job', e),
+    onStopped: () => {
+      state.watcher = null;
+      showMessage(`the server stopped before job ${job.id} ended; start it again and reload the page`);
+    },
   });
 }
 
@@ -420,7 +484,24 @@ async function cancelJob() {
 
 // ---------------------------------------------------------------- results
 
+// The report's warnings (sentences: a toy model given a mesh, a camera that is not the model's).
+function showWarnings(report) {
+  const list = $('job-warnings');
+  const warnings = (Array.isArray(report && report.warnings) ? report.warnings : []).filter(
+    (w) => typeof w === 'string' && w,
+  );
+  list.replaceChildren(
+    ...warnings.map((w) => {
+      const li = document.createElement('li');
+      li.textContent = w;
+      return li;
+    }),
+  );
+  $('job-warnings-box').hidden = !warnings.length;
+}
+
 function fillReport(report) {
+  showWarnings(report);
   const table = $('report-table');
   table.replaceChildren();
   const section = (title, obj, unit = '') => {
@@ -495,6 +576,7 @@ async function showResult(job) {
   $('command').textContent = job.command || '';
   $('copy-status').textContent = '';
   $('report-table').replaceChildren();
+  showWarnings(null);
   showDiagnostics(job);
 
   const tasks = [];
@@ -678,15 +760,45 @@ async function loadSchema() {
   ]) {
     const p = params[name];
     if (!p) continue;
-    if (Number.isFinite(p.min)) input.min = p.min;
-    if (Number.isFinite(p.max)) input.max = p.max;
-    if (p.help) input.title = p.help;
+    // The angles snap to 15 degrees: their range is the multiples of 15 that the server takes
+    // (elevation +-75 of its +-89.9), which also keeps the input's steps on multiples of 15.
+    const step = name === 'seed' ? 0 : 15;
+    if (Number.isFinite(p.min)) input.min = step ? Math.ceil(p.min / step) * step : p.min;
+    if (Number.isFinite(p.max)) input.max = step ? Math.floor(p.max / step) * step : p.max;
+    if (p.help) input.title = step ? `${p.help}; the server takes ${p.min} to ${p.max}` : p.help;
   }
   for (const [name, el] of [
     ['preset', select],
     ['texture', $('texture')],
   ]) {
     if (params[name] && params[name].help) el.title = params[name].help;
+  }
+  showModelInfo(schema.camera, schema.domain);
+}
+
+// The model's camera in the view step and, for a toy model, its notice before the run.
+function showModelInfo(camera, domain) {
+  state.modelCamera = camera && camera.projection ? camera : null;
+  state.domain = domain && domain.domain ? domain : null;
+  const line = $('model-camera');
+  if (state.modelCamera) {
+    const c = state.modelCamera;
+    line.textContent = `Model camera: ${describeModelCamera(c)}`;
+    line.title =
+      `The camera of the model's condition images, placed about the object as the edit frames it ` +
+      `(the object fitted into ±1): ${c.projection}, distance ${formatNumber(c.distance)}` +
+      (c.projection === 'orthographic'
+        ? `, half height ${formatNumber(c.ortho_half)}`
+        : `, field of view ${formatNumber(c.fov_deg)}°`) +
+      `, ${c.image_size} px. Renders and edits use it.`;
+    line.hidden = false;
+  } else {
+    line.hidden = true;
+  }
+  const toy = state.domain && state.domain.domain !== 'general' && state.domain.notice;
+  for (const id of ['domain-notice', 'run-notice']) {
+    $(id).textContent = toy ? `Note: ${state.domain.notice}` : '';
+    $(id).hidden = !toy;
   }
 }
 
@@ -724,7 +836,7 @@ function bind() {
   for (const id of ['azimuth', 'elevation']) {
     $(id).addEventListener('change', () => {
       const [az, el] = viewInputs();
-      viewer.setView(az, el);
+      showView(az, el);
       noteViewChange();
     });
   }
@@ -735,7 +847,7 @@ function bind() {
   $('overlay-toggle').addEventListener('change', () => {
     if ($('overlay-toggle').checked && state.view) {
       if (viewer.mode === 'split') setMode('source');
-      viewer.setView(state.view.azimuth, state.view.elevation);
+      showPictureView();
     }
     updateOverlay();
   });
@@ -803,8 +915,8 @@ function bind() {
     updateLegend();
   });
   $('reset-camera').addEventListener('click', () => {
-    if (state.view) viewer.setView(state.view.azimuth, state.view.elevation);
-    else viewer.setView(...viewInputs());
+    if (state.view) showPictureView();
+    else showView(...viewInputs());
   });
 
   document.addEventListener('keydown', (e) => {
@@ -828,7 +940,8 @@ async function init() {
   try {
     const h = await api.health();
     const version = String(h.version || '').split(' (')[0];
-    $('server-info').textContent = [version, h.device].filter(Boolean).join(' · ');
+    const toy = h.domain && h.domain !== 'general' ? 'toy model' : '';
+    $('server-info').textContent = [version, h.device, toy].filter(Boolean).join(' · ');
     $('server-info').title = `${h.version || ''}\nmodel ${h.model || '?'}`;
   } catch (e) {
     $('server-info').textContent = 'server unreachable';

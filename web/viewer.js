@@ -1,18 +1,22 @@
 // The 3-D view: the source and the result in their own frame (the edit's), one orbit camera
-// shared by both, shown alone or side by side.
+// shared by both, shown alone or side by side. The camera is the one the server placed for the
+// last render (its X-Vecset-Camera header: perspective or orthographic), so that the picture
+// laid over the view lines up with it.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { OBJLoader } from 'three/addons/loaders/OBJLoader.js';
 import { PLYLoader } from 'three/addons/loaders/PLYLoader.js';
 
-// The edit's camera (docs/api.md): perspective, vertical field of view 49.13 degrees, distance
-// 1.8, looking at the origin; azimuth 0 from +Z, 90 from +X, positive elevation from above.
+// The camera shown before the server has placed one (docs/api.md, the explicit perspective
+// camera): vertical field of view 49.13 degrees, distance 1.8, looking at the origin; azimuth 0
+// from +Z, 90 from +X, positive elevation from above.
 export const EDIT_FOV = 49.13;
 export const EDIT_DISTANCE = 1.8;
 export const BACKGROUND = 0xf4f5f7;
 
 const DEG = Math.PI / 180;
+const WORLD_UP = new THREE.Vector3(0, 1, 0);
 
 export function viewPosition(azimuth, elevation, distance = EDIT_DISTANCE) {
   // The pole itself leaves "up" undefined: stay a hair away from it.
@@ -136,15 +140,17 @@ export class Viewer {
     this.renderer.setClearColor(BACKGROUND);
     container.prepend(this.renderer.domElement);
 
-    this.camera = new THREE.PerspectiveCamera(EDIT_FOV, 1, 0.01, 100);
-    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
-    this.controls.target.set(0, 0, 0);
-    this.controls.addEventListener('change', () => this.requestRender());
-    // A person moving the camera leaves the edit's view (and the overlay no longer lines up).
-    this.controls.addEventListener('start', () => {
-      this.atView = false;
-      if (this.onCameraChange) this.onCameraChange();
-    });
+    // One camera of each projection; `camera` is the one in use, `orthoHalf` the orthographic
+    // camera's half height (its width follows the canvas).
+    this.cameras = {
+      perspective: new THREE.PerspectiveCamera(EDIT_FOV, 1, 0.01, 100),
+      orthographic: new THREE.OrthographicCamera(-1, 1, 1, -1, 0.01, 100),
+    };
+    this.camera = this.cameras.perspective;
+    this.orthoHalf = 1;
+    this.placed = null; // the last camera the server placed (setCamera)
+    this.shown = null; // that camera while the view is at it (not turned by setView)
+    this.controls = null;
     this.atView = true;
 
     this.scenes = { source: makeScene(), result: makeScene() };
@@ -166,18 +172,109 @@ export class Viewer {
     this.requestRender();
   }
 
-  // The camera at exactly the edit's view.
-  setView(azimuth, elevation) {
-    this.camera.fov = EDIT_FOV;
-    this.camera.up.set(0, 1, 0);
-    this.camera.position.copy(viewPosition(azimuth, elevation));
-    this.controls.target.set(0, 0, 0);
-    this.camera.lookAt(0, 0, 0);
-    this.camera.updateProjectionMatrix();
+  // Orbit controls for the camera in use. They keep the camera's `up` as their axis, which they
+  // read when made: a new camera or a new up makes new controls.
+  makeControls() {
+    const c = this.controls;
+    if (c && c.object === this.camera && this.controlsUp.equals(this.camera.up)) return;
+    const target = c ? c.target.clone() : new THREE.Vector3();
+    if (c) c.dispose();
+    const controls = new OrbitControls(this.camera, this.renderer.domElement);
+    controls.target.copy(target);
+    controls.addEventListener('change', () => this.requestRender());
+    // A person moving the camera leaves the edit's view (and the overlay no longer lines up).
+    controls.addEventListener('start', () => {
+      this.atView = false;
+      if (this.onCameraChange) this.onCameraChange();
+    });
+    this.controls = controls;
+    this.controlsUp = this.camera.up.clone();
+  }
+
+  // Puts the camera at { eye, target, up, projection, fov_deg, ortho_half } (the mesh's frame).
+  applyCamera(c) {
+    const eye = new THREE.Vector3(...c.eye);
+    const target = new THREE.Vector3(...c.target);
+    const up = new THREE.Vector3(...c.up).normalize();
+    const ortho = c.projection === 'orthographic';
+    this.camera = ortho ? this.cameras.orthographic : this.cameras.perspective;
+    const cam = this.camera;
+    // An up without roll (in the plane of +Y and the view direction) gives the same picture as
+    // +Y itself, and +Y keeps the orbit level.
+    const dir = target.clone().sub(eye).normalize();
+    const level = WORLD_UP.clone().addScaledVector(dir, -WORLD_UP.dot(dir));
+    cam.up.copy(level.length() > 1e-6 && level.normalize().dot(up) > 1 - 1e-6 ? WORLD_UP : up);
+    cam.position.copy(eye);
+    cam.zoom = 1;
+    if (ortho) this.orthoHalf = c.ortho_half > 0 ? c.ortho_half : 1;
+    else cam.fov = c.fov_deg > 0 ? c.fov_deg : EDIT_FOV;
+    const distance = Math.max(1e-6, eye.distanceTo(target));
+    cam.near = distance * 0.01;
+    cam.far = distance * 100;
+    cam.lookAt(target);
+    this.makeControls();
+    this.controls.target.copy(target);
+    this.updateProjection(this.renderer.getSize(new THREE.Vector2()));
     this.controls.update();
     this.atView = true;
     if (this.onCameraChange) this.onCameraChange();
     this.requestRender();
+  }
+
+  // The camera exactly where the server placed it for a render (api.js parseCamera).
+  setCamera(placed) {
+    this.placed = placed;
+    this.shown = placed;
+    this.applyCamera(placed);
+  }
+
+  // The view (azimuth, elevation) with the last placed camera's target, distance and projection
+  // (the server's placement for a new view is known once it answers; before any, the default
+  // perspective camera about the origin).
+  setView(azimuth, elevation) {
+    const p = this.placed;
+    const target = p ? new THREE.Vector3(...p.target) : new THREE.Vector3();
+    const distance = p ? new THREE.Vector3(...p.eye).distanceTo(target) : EDIT_DISTANCE;
+    const eye = viewPosition(azimuth, elevation, distance).add(target);
+    this.shown = null;
+    this.applyCamera({
+      eye: eye.toArray(),
+      target: target.toArray(),
+      up: [0, 1, 0],
+      projection: p ? p.projection : 'perspective',
+      fov_deg: p ? p.fov_deg : EDIT_FOV,
+      ortho_half: p ? p.ortho_half : 1,
+    });
+  }
+
+  // The camera in use, in the terms of the X-Vecset-Camera header (up: the camera's own up).
+  cameraState() {
+    const cam = this.camera;
+    cam.updateMatrixWorld();
+    const up = new THREE.Vector3().setFromMatrixColumn(cam.matrixWorld, 1).normalize();
+    return {
+      projection: cam.isOrthographicCamera ? 'orthographic' : 'perspective',
+      eye: cam.position.toArray(),
+      target: this.controls.target.toArray(),
+      up: up.toArray(),
+      fov_deg: cam.isPerspectiveCamera ? cam.fov : null,
+      ortho_half: cam.isOrthographicCamera ? this.orthoHalf / cam.zoom : null,
+      zoom: cam.zoom,
+    };
+  }
+
+  updateProjection(size) {
+    const aspect = Math.max(1, size.x) / Math.max(1, size.y);
+    const cam = this.camera;
+    if (cam.isOrthographicCamera) {
+      cam.top = this.orthoHalf;
+      cam.bottom = -this.orthoHalf;
+      cam.left = -this.orthoHalf * aspect;
+      cam.right = this.orthoHalf * aspect;
+    } else {
+      cam.aspect = aspect;
+    }
+    cam.updateProjectionMatrix();
   }
 
   // The camera's direction from the orbit target as azimuth/elevation in degrees.
@@ -234,8 +331,7 @@ export class Viewer {
     const head = scene.userData.headLight;
     head.position.copy(this.camera.position);
     head.target.position.copy(this.controls.target);
-    this.camera.aspect = width / height;
-    this.camera.updateProjectionMatrix();
+    this.updateProjection({ x: width, y: height });
     this.renderer.setViewport(x, 0, width, height);
     this.renderer.setScissor(x, 0, width, height);
     this.renderer.render(scene, this.camera);

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "http_error.h"
 #include "sha256.h"
@@ -14,6 +15,8 @@ namespace vecset::serve {
 namespace sfs = std::filesystem;
 
 namespace {
+
+constexpr size_t kMaxIgnoredListed = 64;  // names of ignored references in an asset's info
 
 bool starts_with(const std::string& s, std::string_view prefix) {
   return s.size() >= prefix.size() && std::equal(prefix.begin(), prefix.end(), s.begin());
@@ -41,7 +44,32 @@ std::string sniff_format(const std::string& b) {
 
 }  // namespace
 
-AssetStore::AssetStore(std::string folder) : folder_(std::move(folder)) {
+bool Slots::acquire(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!freed_.wait_for(lock, timeout, [&] { return free_ > 0; })) return false;
+  --free_;
+  return true;
+}
+
+void Slots::release() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++free_;
+  }
+  freed_.notify_one();
+}
+
+int Slots::available() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return free_;
+}
+
+AssetStore::AssetStore(std::string folder, int mesh_slots, std::chrono::milliseconds slot_wait)
+    : folder_(std::move(folder)),
+      mesh_slots_(mesh_slots > 0
+                      ? mesh_slots
+                      : std::max(2, static_cast<int>(std::thread::hardware_concurrency()))),
+      slot_wait_(slot_wait) {
   sfs::create_directories(folder_);
 }
 
@@ -68,10 +96,19 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
     if (sfs::exists(info_path)) return {nlohmann::json::parse(read_file(info_path)), false};
   }
   // Written under a name of its own first (one per upload: two uploads of the same bytes may run
-  // at once), so that a refused file never becomes an asset.
+  // at once), so that a refused file never becomes an asset; removed on every way out but the
+  // rename.
   static std::atomic<uint64_t> uploads{0};
   const std::string staged =
       folder_ + "/incoming-" + id + "-" + std::to_string(uploads++) + "." + format;
+  struct Staged {
+    const std::string& path;
+    bool kept = false;
+    ~Staged() {
+      std::error_code ec;
+      if (!kept) sfs::remove(path, ec);
+    }
+  } guard{staged};
   save_text(staged, bytes);  // bytes, not only text: written whole or not at all
   nlohmann::json info = {{"id", id},
                          {"format", format},
@@ -85,22 +122,35 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
       info["height"] = img.height;
       info["channels"] = img.channels;
     } else {
-      const MeshBuffer m = load_mesh(staged, what);
+      // Read alone: the files an upload names (an OBJ's mtllib, a GLB's external buffers and
+      // images) are never read; the info lists them.
+      std::vector<std::string> ignored;
+      MeshReadOptions read;
+      read.external_references = false;
+      read.ignored_references = &ignored;
+      const MeshBuffer m = load_mesh(staged, what, read);
       if (m.empty()) throw Error(ErrorCode::kInvalidInput, "the " + what + " has no triangles");
       info["kind"] = "mesh";
       info["vertices"] = m.vertex_count();
       info["triangles"] = m.triangle_count();
       info["colors"] = !m.colors.empty();
       info["textured"] = !m.texture.empty();
+      nlohmann::json names = nlohmann::json::array();
+      for (size_t i = 0; i < ignored.size() && i < kMaxIgnoredListed; ++i)
+        names.push_back(ignored[i].substr(0, 200));
+      info["external_references_ignored"] = names;
     }
+  } catch (const HttpError&) {
+    throw;
   } catch (const Error& e) {
-    std::error_code ec;
-    sfs::remove(staged, ec);
     throw HttpError(422, e.code() == ErrorCode::kRuntime ? ErrorCode::kCorrupt : e.code(),
                     e.what());
   }
   std::lock_guard<std::mutex> lock(mutex_);
-  sfs::rename(staged, folder_ + "/" + id + "." + format);
+  std::error_code ec;
+  sfs::rename(staged, folder_ + "/" + id + "." + format, ec);
+  if (ec) throw Error(ErrorCode::kRuntime, "cannot store the " + what + ": " + ec.message());
+  guard.kept = true;
   save_text(info_path, info.dump(2) + "\n");
   return {info, true};
 }
@@ -136,19 +186,77 @@ std::string AssetStore::path(const std::string& id, const std::string& field) co
 std::shared_ptr<const MeshBuffer> AssetStore::mesh(const std::string& id,
                                                    const std::string& field) {
   require(id, "mesh", field);
+  // Loaded outside the lock, so every HTTP thread could hold a large mesh at once: a slot is
+  // taken first and given back when the request lets go of the mesh.
+  if (!mesh_slots_.acquire(slot_wait_))
+    throw HttpError(
+        503, ErrorCode::kRuntime,
+        field + ": the server is busy reading other meshes; try again in a few seconds");
+  struct Lease {
+    explicit Lease(Slots* s) : slots(s) {}
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    ~Lease() { slots->release(); }
+    Slots* slots;
+    std::shared_ptr<const MeshBuffer> mesh;
+  };
+  auto lease = std::make_shared<Lease>(&mesh_slots_);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = cache_.find(id);
-    if (it != cache_.end()) return it->second;
+    if (it != cache_.end()) lease->mesh = it->second;
   }
-  auto m = std::make_shared<const MeshBuffer>(load_mesh(path(id, field), field));
+  if (!lease->mesh) {
+    // As the upload was read: without the files it names.
+    MeshReadOptions read;
+    read.external_references = false;
+    lease->mesh = std::make_shared<const MeshBuffer>(load_mesh(path(id, field), field, read));
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (cache_.emplace(id, lease->mesh).second) cache_order_.push_back(id);
+    if (cache_order_.size() > 4) {
+      cache_.erase(cache_order_.front());
+      cache_order_.erase(cache_order_.begin());
+    }
+  }
+  return std::shared_ptr<const MeshBuffer>(lease, lease->mesh.get());
+}
+
+std::vector<std::string> AssetStore::oldest_first() const {
+  std::vector<std::pair<sfs::file_time_type, std::string>> found;
   std::lock_guard<std::mutex> lock(mutex_);
-  if (cache_.emplace(id, m).second) cache_order_.push_back(id);
-  if (cache_order_.size() > 4) {
-    cache_.erase(cache_order_.front());
-    cache_order_.erase(cache_order_.begin());
+  std::error_code ec;
+  for (const auto& e : sfs::directory_iterator(folder_, ec)) {
+    const std::string id = e.path().stem().string();
+    if (e.path().extension() != ".json" || !valid_id(id)) continue;
+    std::error_code tec;
+    const auto t = sfs::last_write_time(e.path(), tec);
+    if (!tec) found.emplace_back(t, id);
   }
-  return m;
+  std::sort(found.begin(), found.end());
+  std::vector<std::string> out;
+  for (const auto& f : found) out.push_back(f.second);
+  return out;
+}
+
+int64_t AssetStore::remove(const std::string& id) {
+  if (!valid_id(id)) return 0;
+  std::lock_guard<std::mutex> lock(mutex_);
+  int64_t freed = 0;
+  std::error_code ec;
+  std::vector<sfs::path> files;  // <id>.<format>; the record <id>.json last
+  for (const auto& e : sfs::directory_iterator(folder_, ec))
+    if (e.path().stem() == id && e.path().extension() != ".json") files.push_back(e.path());
+  for (const auto& f : files) {
+    std::error_code fec;
+    const auto bytes = sfs::file_size(f, fec);
+    if (!fec && sfs::remove(f, fec)) freed += static_cast<int64_t>(bytes);
+  }
+  const std::string info_path = folder_ + "/" + id + ".json";
+  const auto bytes = sfs::file_size(info_path, ec);
+  if (!ec && sfs::remove(info_path, ec)) freed += static_cast<int64_t>(bytes);
+  cache_.erase(id);
+  cache_order_.erase(std::remove(cache_order_.begin(), cache_order_.end(), id), cache_order_.end());
+  return freed;
 }
 
 }  // namespace vecset::serve

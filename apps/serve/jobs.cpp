@@ -76,6 +76,7 @@ struct JobQueue::Job {
   uint64_t version = 1;
   std::vector<nlohmann::json> logs;
   std::string folder;
+  std::string write_error;  // a state write that failed while the job ran (it then fails)
 };
 
 bool JobQueue::valid_id(const std::string& id) {
@@ -97,9 +98,14 @@ JobQueue::JobQueue(std::string folder, int max_queue, JobRunner runner)
   std::vector<std::string> requeue;
   for (const auto& e : sfs::directory_iterator(folder_)) {
     const std::string id = e.path().filename().string();
+    if (e.is_directory() && id.rfind(".removed-", 0) == 0) {
+      std::error_code ec;  // a removal that the server did not finish
+      sfs::remove_all(e.path(), ec);
+      continue;
+    }
     if (!e.is_directory() || !valid_id(id)) continue;
     next_id_ = std::max<uint64_t>(next_id_, std::stoull(id) + 1);
-    auto job = std::make_unique<Job>();
+    auto job = std::make_shared<Job>();
     job->id = id;
     job->folder = e.path().string();
     try {
@@ -128,7 +134,10 @@ JobQueue::JobQueue(std::string folder, int max_queue, JobRunner runner)
     }
     job->files = output_files(job->folder);
     if (job->state == "queued") requeue.push_back(id);
-    persist(*job);
+    // A full disk does not keep the server from starting; the state is rewritten at the next
+    // change.
+    const std::string failed = try_persist(*job);
+    if (!failed.empty()) write_log(LogLevel::kWarn, "serve: job " + id + ": " + failed);
     jobs_[id] = std::move(job);
   }
   std::sort(requeue.begin(), requeue.end());
@@ -201,6 +210,15 @@ void JobQueue::persist(const Job& j) const {
   save_text(j.folder + "/state.json", st.dump(2) + "\n");
 }
 
+std::string JobQueue::try_persist(const Job& j) const {
+  try {
+    persist(j);
+    return "";
+  } catch (const std::exception& e) {
+    return std::string("cannot record the job's state: ") + e.what();
+  }
+}
+
 nlohmann::json JobQueue::submit(const nlohmann::json& request,
                                 const std::function<std::string(const std::string&)>& command) {
   std::unique_lock<std::mutex> lock(mutex_);
@@ -209,7 +227,7 @@ nlohmann::json JobQueue::submit(const nlohmann::json& request,
     throw HttpError(503, ErrorCode::kRuntime,
                     "the queue is full (" + std::to_string(max_queue_) +
                         " jobs waiting); try again when one has finished");
-  auto job = std::make_unique<Job>();
+  auto job = std::make_shared<Job>();
   job->id = format_id(next_id_++);
   job->request = request;
   job->created = now_utc();
@@ -232,10 +250,14 @@ nlohmann::json JobQueue::get(const std::string& id) const {
   return to_json(find(id));
 }
 
-nlohmann::json JobQueue::list() const {
+nlohmann::json JobQueue::list(size_t limit, const std::string& after, std::string* next) const {
   std::lock_guard<std::mutex> lock(mutex_);
   nlohmann::json out = nlohmann::json::array();
-  for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) out.push_back(to_json(*it->second));
+  next->clear();
+  // Ids sort as numbers (12 digits): the page starts at the newest job older than `after`.
+  auto it = after.empty() ? jobs_.rbegin() : std::make_reverse_iterator(jobs_.lower_bound(after));
+  for (; it != jobs_.rend() && out.size() < limit; ++it) out.push_back(to_json(*it->second));
+  if (it != jobs_.rend() && !out.empty()) *next = out.back()["id"].get<std::string>();
   return out;
 }
 
@@ -250,7 +272,8 @@ nlohmann::json JobQueue::cancel(const std::string& id) {
     j.finished = now_utc();
     j.error = {{"code", static_cast<int>(ErrorCode::kCancelled)},
                {"message", "cancelled before it started"}};
-    persist(j);
+    // Cancelled in memory even when the disk is full (a restart would queue it again).
+    try_persist(j);
   } else {
     j.cancel = true;
     j.cancel_requested = true;
@@ -259,6 +282,50 @@ nlohmann::json JobQueue::cancel(const std::string& id) {
   auto out = to_json(j);
   lock.unlock();
   changed_.notify_all();
+  return out;
+}
+
+nlohmann::json JobQueue::remove(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Job& j = find(id);
+  if (!ended(j.state))
+    throw HttpError(409, ErrorCode::kUsage,
+                    "job " + id + " is " + j.state +
+                        ": only a job that has ended (done, failed, cancelled) can be removed; "
+                        "cancel it first (POST /api/v1/jobs/" +
+                        id + "/cancel)");
+  auto out = to_json(j);
+  // Renamed first, so that a removal cut short never leaves half a job; a restart removes what
+  // is left of it.
+  const std::string gone = folder_ + "/.removed-" + id;
+  std::error_code ec;
+  sfs::remove_all(gone, ec);
+  sfs::rename(j.folder, gone, ec);
+  if (ec && sfs::exists(j.folder))
+    throw Error(ErrorCode::kRuntime, "cannot remove job " + id + "'s folder: " + ec.message());
+  sfs::remove_all(gone, ec);
+  jobs_.erase(id);
+  return out;
+}
+
+std::vector<std::string> JobQueue::ended_oldest_first() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::string> out;
+  for (const auto& [id, j] : jobs_)
+    if (ended(j->state)) out.push_back(id);
+  return out;
+}
+
+std::set<std::string> JobQueue::referenced_assets() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::set<std::string> out;
+  for (const auto& [id, j] : jobs_) {
+    if (!j->request.is_object() || !j->request.contains("inputs") ||
+        !j->request["inputs"].is_object())
+      continue;
+    for (const auto& v : j->request["inputs"])
+      if (v.is_string()) out.insert(v.get<std::string>());
+  }
   return out;
 }
 
@@ -276,7 +343,9 @@ std::string JobQueue::file(const std::string& id, const std::string& name) const
 Events JobQueue::wait(const std::string& id, EventCursor& cursor,
                       std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
-  Job* j = &find(id);
+  find(id);
+  const std::shared_ptr<Job> keep = jobs_.at(id);  // alive even when it is removed meanwhile
+  Job* j = keep.get();
   changed_.wait_for(lock, timeout, [&] {
     return stopping_ || j->version != cursor.version || j->logs.size() != cursor.logs ||
            ended(j->state);
@@ -285,7 +354,8 @@ Events JobQueue::wait(const std::string& id, EventCursor& cursor,
   ev.changed = j->version != cursor.version;
   ev.logs.assign(j->logs.begin() + static_cast<long>(std::min(cursor.logs, j->logs.size())),
                  j->logs.end());
-  ev.ended = ended(j->state) || stopping_;
+  ev.ended = ended(j->state);
+  ev.stopped = stopping_ && !ev.ended;
   ev.job = to_json(*j);
   cursor.version = j->version;
   cursor.logs = j->logs.size();
@@ -316,19 +386,20 @@ std::string JobQueue::running() const {
 void JobQueue::worker() {
   worker_id_ = std::this_thread::get_id();
   for (;;) {
-    Job* job = nullptr;
+    std::shared_ptr<Job> job;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       changed_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
       if (stopping_) return;
-      job = jobs_.at(queue_.front()).get();
+      job = jobs_.at(queue_.front());
       queue_.pop_front();
       running_ = job->id;
       job->state = "running";
       job->started = now_utc();
       job->t_start = job->t_stage = std::chrono::steady_clock::now();
       ++job->version;
-      persist(*job);
+      // A job whose state cannot be written is not run: it fails, and the worker goes on.
+      job->write_error = try_persist(*job);
     }
     changed_.notify_all();
     run(*job);
@@ -338,6 +409,7 @@ void JobQueue::worker() {
       ++job->version;
     }
     changed_.notify_all();
+    if (on_ended_) on_ended_();
   }
 }
 
@@ -363,31 +435,52 @@ void JobQueue::run(Job& job) {
       job.step = p.step;
       job.steps = p.steps;
       ++job.version;
-      if (new_stage) persist(job);
+      // A failed state write stops the job at its next step (it is reported failed below).
+      if (new_stage && job.write_error.empty()) {
+        job.write_error = try_persist(job);
+        if (!job.write_error.empty()) job.cancel = true;
+      }
     }
     changed_.notify_all();
   };
   std::string state = "done";
   nlohmann::json error = nullptr;
   try {
-    runner_(job.request, job.folder, control);
+    if (job.write_error.empty()) runner_(job.request, job.folder, control);
   } catch (const Error& e) {
     state = e.code() == ErrorCode::kCancelled ? "cancelled" : "failed";
     error = {{"code", e.exit_code()}, {"message", e.what()}};
   } catch (const std::exception& e) {
     state = "failed";
     error = {{"code", static_cast<int>(ErrorCode::kRuntime)}, {"message", e.what()}};
+  } catch (...) {
+    state = "failed";
+    error = {{"code", static_cast<int>(ErrorCode::kRuntime)}, {"message", "unknown error"}};
   }
   release_freed_memory();  // the job's freed blocks back to the system before it is reported done
-  std::lock_guard<std::mutex> lock(mutex_);
-  job.state = state;
-  job.error = error;
-  job.finished = now_utc();
-  job.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - job.t_start).count();
-  job.eta = -1;
-  job.files = output_files(job.folder);
-  persist(job);
+  std::string write_error;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    job.finished = now_utc();
+    job.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - job.t_start).count();
+    job.eta = -1;
+    job.files = output_files(job.folder);
+    job.state = state;
+    job.error = error;
+    // A state write that failed, before or now: the job is failed with its reason (state.json
+    // may still say "running", which a restart reports as failed too).
+    if (job.write_error.empty()) job.write_error = try_persist(job);
+    if (!job.write_error.empty()) {
+      write_error = job.write_error;
+      job.state = "failed";
+      job.error = {{"code", static_cast<int>(ErrorCode::kRuntime)}, {"message", write_error}};
+      try_persist(job);
+    }
+  }
+  // Outside the lock: the log sink attaches the worker's messages to the job under it.
+  if (!write_error.empty())
+    write_log(LogLevel::kError, "serve: job " + job.id + " failed: " + write_error);
 }
 
 }  // namespace vecset::serve

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -34,6 +35,7 @@ struct Events {
   std::vector<nlohmann::json> logs;  // log messages since the cursor
   bool changed = false;              // progress or state since the cursor
   bool ended = false;                // done, failed or cancelled
+  bool stopped = false;              // the server is stopping and the job has not ended
 };
 
 class JobQueue {
@@ -50,8 +52,19 @@ class JobQueue {
   nlohmann::json submit(const nlohmann::json& request,
                         const std::function<std::string(const std::string&)>& command);
   nlohmann::json get(const std::string& id) const;
-  nlohmann::json list() const;  // newest first
+  // At most `limit` jobs, newest first, from the one after `after` (empty: from the newest; an id
+  // that was removed meanwhile still marks the place). `next` becomes the last one's id when
+  // older jobs remain, else empty.
+  nlohmann::json list(size_t limit, const std::string& after, std::string* next) const;
   nlohmann::json cancel(const std::string& id);
+  // Removes an ended job's folder and record (409 for a queued or running job). Returns the job's
+  // object as it was.
+  nlohmann::json remove(const std::string& id);
+  // The ended jobs, oldest first, and the assets that the jobs (any state) name as inputs.
+  std::vector<std::string> ended_oldest_first() const;
+  std::set<std::string> referenced_assets() const;
+  // Called on the worker thread, outside the queue's lock, each time a job has ended.
+  void on_ended(std::function<void()> f) { on_ended_ = std::move(f); }
   // The path of file `name` of job `id` (validated: one of its files).
   std::string file(const std::string& id, const std::string& name) const;
   // Waits up to `timeout` for something new after `cursor`, and moves the cursor.
@@ -72,6 +85,9 @@ class JobQueue {
   Job& find(const std::string& id) const;  // kNotFound
   nlohmann::json to_json(const Job& job) const;
   void persist(const Job& job) const;
+  // persist() for the worker and cancel: a write that fails (a full disk) becomes the returned
+  // message instead of an exception.
+  std::string try_persist(const Job& job) const;
   void worker();
   void run(Job& job);
 
@@ -80,13 +96,15 @@ class JobQueue {
   JobRunner runner_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;
-  std::map<std::string, std::unique_ptr<Job>> jobs_;
+  // Shared: an event stream and the worker keep a job alive while it is removed.
+  std::map<std::string, std::shared_ptr<Job>> jobs_;
   std::deque<std::string> queue_;
   std::string running_;
   uint64_t next_id_ = 1;
   bool stopping_ = false;
   std::thread worker_;
   std::atomic<std::thread::id> worker_id_{};
+  std::function<void()> on_ended_;
 };
 
 }  // namespace vecset::serve

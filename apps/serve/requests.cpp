@@ -32,8 +32,20 @@ constexpr double kMaxSeed = 9007199254740991.0;  // 2^53 - 1: exact in JSON numb
 std::vector<ParamDef> camera_params() {
   return {{"azimuth", "number", -360, 360, 0, "camera azimuth in degrees (0: front, +Z; 90: +X)"},
           {"elevation", "number", -89.9, 89.9, 0, "camera elevation in degrees (above: positive)"},
-          {"distance", "number", 0.01, 1000, 1.8, "camera distance from the origin"},
-          {"fov", "number", 1, 179, 49.13, "vertical field of view in degrees"}};
+          {"projection",
+           "string",
+           0,
+           0,
+           "model",
+           "model: the model's own camera (GET /api/v1/schema camera), placed about the object as "
+           "the edit frames it; perspective / orthographic: the explicit camera below, in the "
+           "mesh's frame, looking at the origin",
+           {"model", "perspective", "orthographic"}},
+          {"distance", "number", 0.01, 1000, 1.8,
+           "explicit camera: distance from the origin (Edit3D-Bench: 1.8)"},
+          {"fov", "number", 1, 179, 49.13, "explicit perspective camera: vertical field of view"},
+          {"ortho_half", "number", 0.001, 1000, 0.5,
+           "explicit orthographic camera: half the view height"}};
 }
 
 const std::vector<KindDef>& kinds() {
@@ -150,8 +162,10 @@ ViewCamera camera_of(const nlohmann::json& p) {
   ViewCamera c;
   c.azimuth_deg = p.at("azimuth").get<float>();
   c.elevation_deg = p.at("elevation").get<float>();
+  c.projection = parse_projection(p.at("projection").get<std::string>());
   c.distance = p.at("distance").get<float>();
   c.fov_deg = p.at("fov").get<float>();
+  c.ortho_half = p.at("ortho_half").get<float>();
   return c;
 }
 
@@ -340,9 +354,17 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
     if (in.contains("source_view")) c += " --source-view " + asset("source_view");
     c += " --edited-view " + asset("edited_view") + " --mask " + asset("mask");
   }
-  if (kind == "edit" || kind == "bake")
-    c += " --azimuth " + number_text(p["azimuth"]) + " --elevation " + number_text(p["elevation"]) +
-         " --distance " + number_text(p["distance"]) + " --fov " + number_text(p["fov"]);
+  if (kind == "edit" || kind == "bake") {
+    c += " --azimuth " + number_text(p["azimuth"]) + " --elevation " + number_text(p["elevation"]);
+    const std::string projection = p["projection"];
+    if (projection == "perspective")
+      c += " --projection perspective --distance " + number_text(p["distance"]) + " --fov " +
+           number_text(p["fov"]);
+    else if (projection == "orthographic")
+      c += " --projection orthographic --distance " + number_text(p["distance"]) +
+           " --ortho-half " + number_text(p["ortho_half"]);
+    if (kind == "bake") c += " --model " + quote(model_dir_);
+  }
   if (kind == "edit") {
     c += " --preset " + p["preset"].get<std::string>();
     if (p["texture"].get<bool>()) c += " --texture";
@@ -407,6 +429,7 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
     f.output = output;
     f.report = report;
     f.settings.camera = camera_of(p);
+    f.settings.model = engine.camera();
     bake(f);
   }
 }

@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include "assets.h"
@@ -46,7 +48,18 @@ void send_error(httplib::Response& res, int status, ErrorCode code, const std::s
   send_json(res, status, {{"error", {{"code", static_cast<int>(code)}, {"message", message}}}});
 }
 
+// A JSON endpoint's body must say so: a page of another site can send a text/plain or form body
+// without asking first, never an application/json one.
 nlohmann::json parse_body(const httplib::Request& req) {
+  std::string type = req.get_header_value("Content-Type");
+  type = type.substr(0, type.find(';'));
+  while (!type.empty() && type.back() == ' ') type.pop_back();
+  std::transform(type.begin(), type.end(), type.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (type != "application/json")
+    throw HttpError(415, ErrorCode::kUsage,
+                    "Content-Type: expected application/json for the JSON body of " + req.method +
+                        " " + req.path.substr(0, 100) + ", got '" + type.substr(0, 60) + "'");
   try {
     return nlohmann::json::parse(req.body);
   } catch (const nlohmann::json::exception& e) {
@@ -76,6 +89,64 @@ long rss_bytes() {
   return resident * 4096;
 }
 
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+// A Host value (or an Origin's host and port) split into its name, lower-case, with the brackets
+// of an IPv6 address, and its port (empty when absent). False when it is malformed.
+bool split_host(const std::string& value, std::string* name, std::string* port) {
+  const std::string v = lower(value);
+  size_t end = 0;
+  if (!v.empty() && v[0] == '[') {
+    end = v.find(']');
+    if (end == std::string::npos) return false;
+    ++end;
+  } else {
+    end = std::min(v.find(':'), v.size());
+  }
+  *name = v.substr(0, end);
+  *port = end < v.size() ? v.substr(end + 1) : "";
+  if (name->empty() || (end < v.size() && v[end] != ':')) return false;
+  if (end < v.size() && (port->empty() || port->size() > 5)) return false;
+  return std::all_of(port->begin(), port->end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// A name as Host writes it: an IPv6 address in brackets.
+std::string host_form(const std::string& host) {
+  const std::string h = lower(host);
+  return std::count(h.begin(), h.end(), ':') > 1 && h[0] != '[' ? "[" + h + "]" : h;
+}
+
+// The bytes of the regular files below `folder` (links and the rest are not counted).
+int64_t folder_bytes(const std::string& folder) {
+  int64_t total = 0;
+  std::error_code ec;
+  for (sfs::recursive_directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    std::error_code fec;
+    if (it->symlink_status(fec).type() != sfs::file_type::regular) continue;
+    const auto n = it->file_size(fec);
+    if (!fec) total += static_cast<int64_t>(n);
+  }
+  return total;
+}
+
+// A query parameter that must be a whole number in [lo, hi] (400 naming it otherwise).
+size_t count_param(const httplib::Request& req, const std::string& name, size_t def, size_t lo,
+                   size_t hi) {
+  if (!req.has_param(name)) return def;
+  const std::string v = req.get_param_value(name);
+  if (v.empty() || v.size() > 9 ||
+      !std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
+      std::stoul(v) < lo || std::stoul(v) > hi)
+    throw Error(ErrorCode::kUsage, name + ": '" + v.substr(0, 40) +
+                                       "' is not a whole number from " + std::to_string(lo) +
+                                       " to " + std::to_string(hi));
+  return std::stoul(v);
+}
+
 bool same_secret(const std::string& a, const std::string& b) {
   if (a.size() != b.size()) return false;
   unsigned char diff = 0;
@@ -85,9 +156,33 @@ bool same_secret(const std::string& a, const std::string& b) {
 
 }  // namespace
 
+bool is_loopback(const std::string& host) {
+  const std::string h = lower(host);
+  const bool v4 = h.rfind("127.", 0) == 0 && std::all_of(h.begin(), h.end(), [](char c) {
+                    return (c >= '0' && c <= '9') || c == '.';
+                  });
+  return v4 || h == "localhost" || h == "::1" || h == "[::1]";
+}
+
+namespace {
+
+// Refuses to serve a network without a token unless asked to (before anything is loaded).
+const ServeOptions& checked(const ServeOptions& o) {
+  if (!is_loopback(o.host) && o.token.empty() && !o.no_token)
+    throw Error(ErrorCode::kUsage,
+                "--host " + o.host +
+                    " serves other machines, and without --token anyone who reaches this port "
+                    "can upload files, run jobs and read every result: give --token T (or "
+                    "$VECSET_TOKEN), or --no-token to serve without one anyway");
+  return o;
+}
+
+}  // namespace
+
 struct Server::Impl {
   ServeOptions options;
   Engine engine;
+  nlohmann::json camera_info;  // the model's camera (model_camera_json)
   AssetStore assets;
   std::unique_ptr<JobKinds> job_kinds;
   std::unique_ptr<JobQueue> jobs;
@@ -97,26 +192,82 @@ struct Server::Impl {
   nlohmann::json model_info;
   nlohmann::json demos = nlohmann::json::array();
   std::atomic<int> open_streams{0};  // event streams being served
+  // Held while the quota is enforced and while a job is accepted and queued, so that an asset
+  // a new job names is not removed in between.
+  std::mutex quota_mutex;
   std::mutex stop_mutex;
   std::condition_variable stopped_cv;
   bool stopped = false;
 
+  std::vector<std::string> host_names;  // the names Host may give (host_form)
+
   explicit Impl(const ServeOptions& o)
-      : options(o),
+      : options(checked(o)),
         engine(EngineOptions{o.model_dir, o.device, o.dtype}),
-        assets(o.data_dir + "/assets") {
+        assets(o.data_dir + "/assets", o.mesh_slots) {
     if (o.max_upload_bytes <= 0) throw Error(ErrorCode::kUsage, "--max-upload-mb must be positive");
+    if (o.max_data_bytes < 0) throw Error(ErrorCode::kUsage, "--max-data-gb must be positive");
     if (o.max_queue < 1) throw Error(ErrorCode::kUsage, "--max-queue must be at least 1");
+    host_names = {"127.0.0.1", "localhost", "[::1]"};
+    if (!known_host(host_form(o.host))) host_names.push_back(host_form(o.host));
+    for (const auto& h : o.allow_hosts) {
+      std::string name, port;
+      if (!split_host(host_form(h), &name, &port) || !port.empty())
+        throw Error(ErrorCode::kUsage,
+                    "--allow-host '" + h + "': expected a host name or address, without a port");
+      host_names.push_back(name);
+    }
     engine.load();
     model_info = nlohmann::json::parse(engine.describe_json());
+    camera_info = nlohmann::json::parse(model_camera_json(engine.camera()));
     job_kinds = std::make_unique<JobKinds>(assets, engine.transformer_blocks(), o.model_dir);
     jobs = std::make_unique<JobQueue>(
         o.data_dir + "/jobs", o.max_queue,
         [this](const nlohmann::json& request, const std::string& folder, const JobControl& c) {
           job_kinds->run(engine, request, folder, c);
         });
+    jobs->on_ended([this] {
+      try {
+        std::lock_guard<std::mutex> lock(quota_mutex);
+        enforce_quota("");
+      } catch (const std::exception& e) {
+        write_log(LogLevel::kWarn, std::string("serve: the data folder's quota: ") + e.what());
+      }
+    });
     import_demos();
     routes();
+  }
+
+  // Under --max-data-gb: when assets/ and jobs/ together pass the quota, removes the oldest
+  // ended jobs, then the assets that no job (of any state) names and no demo is, oldest first,
+  // until under it. Never a queued or running job's folder or inputs, nor `keep` (the upload
+  // being answered). The caller holds quota_mutex.
+  void enforce_quota(const std::string& keep) {
+    const int64_t quota = options.max_data_bytes;
+    if (quota <= 0) return;
+    const std::string jobs_dir = options.data_dir + "/jobs";
+    int64_t size = folder_bytes(options.data_dir + "/assets") + folder_bytes(jobs_dir);
+    if (size <= quota) return;
+    for (const auto& id : jobs->ended_oldest_first()) {
+      if (size <= quota) return;
+      const int64_t bytes = folder_bytes(jobs_dir + "/" + id);
+      try {
+        jobs->remove(id);
+        size -= bytes;
+        write_log(LogLevel::kInfo, "serve: removed job " + id + " (over --max-data-gb)");
+      } catch (const Error&) {
+        // Running again or already removed: left as it is.
+      }
+    }
+    std::set<std::string> used = jobs->referenced_assets();
+    for (const auto& d : demos) used.insert(d.value("mesh", ""));
+    used.insert(keep);
+    for (const auto& id : assets.oldest_first()) {
+      if (size <= quota) return;
+      if (used.count(id)) continue;
+      size -= assets.remove(id);
+      write_log(LogLevel::kInfo, "serve: removed asset " + id + " (over --max-data-gb)");
+    }
   }
 
   // The editor's demo objects (web/demos/demos.json) become assets.
@@ -139,6 +290,35 @@ struct Server::Impl {
       write_log(LogLevel::kWarn,
                 std::string("serve: the demo objects are not usable: ") + e.what());
     }
+  }
+
+  bool known_host(const std::string& name) const {
+    return std::find(host_names.begin(), host_names.end(), name) != host_names.end();
+  }
+
+  // Host must name this server, so that a page of another site that got its name pointed at
+  // this machine (DNS rebinding) is refused; Origin, when a browser sends it, must be the page's
+  // own. Empty when the request may go on, else the message of its 403.
+  std::string foreign(const httplib::Request& req) const {
+    auto names = [&] {
+      std::string out;
+      for (const auto& n : host_names) out += (out.empty() ? "" : ", ") + n;
+      return out + " or a name given by --allow-host";
+    };
+    std::string name, named_port;
+    const std::string host = req.get_header_value("Host");
+    if (!split_host(host, &name, &named_port) || !known_host(name))
+      return "Host: '" + host.substr(0, 100) + "' is not a name of this server (expected " +
+             names() + ", with or without the port)";
+    if (!req.has_header("Origin")) return "";
+    const std::string origin = lower(req.get_header_value("Origin"));
+    const std::string own_port = std::to_string(port);
+    if (origin.rfind("http://", 0) == 0 && split_host(origin.substr(7), &name, &named_port) &&
+        known_host(name) && (named_port == own_port || (named_port.empty() && own_port == "80")))
+      return "";
+    return "Origin: '" + origin.substr(0, 100) +
+           "' is not this server's page (expected no Origin or http://<host>:" + own_port +
+           ", the host one of " + names() + ")";
   }
 
   bool authorised(const httplib::Request& req, httplib::Response& res) {
@@ -179,6 +359,12 @@ struct Server::Impl {
     };
     h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       res.set_header("X-Content-Type-Options", "nosniff");
+      const std::string refused = foreign(req);
+      if (!refused.empty()) {
+        res.set_header("Connection", "close");  // its body, if any, is not read
+        send_error(res, 403, ErrorCode::kUsage, refused);
+        return httplib::Server::HandlerResponse::Handled;
+      }
       if (!authorised(req, res)) {
         send_error(res, 401, ErrorCode::kUsage,
                    "this server needs its token: 'Authorization: Bearer <token>' or '?token='");
@@ -210,6 +396,9 @@ struct Server::Impl {
           try {
             std::rethrow_exception(ep);
           } catch (const HttpError& e) {
+            // Busy (a full queue, no mesh slot): worth asking again in a few seconds.
+            if (e.status() == 503 && !res.has_header("Retry-After"))
+              res.set_header("Retry-After", "5");
             send_error(res, e.status(), e.code(), e.what());
           } catch (const Error& e) {
             send_error(res, status_of(e.code()), e.code(), e.what());
@@ -264,12 +453,16 @@ struct Server::Impl {
                  {"device", options.device},
                  {"dtype", options.dtype},
                  {"model_info", model_info},
+                 {"camera", camera_info},
+                 {"domain", engine.domain().domain},
                  {"queue", {{"length", jobs->queue_length()}, {"capacity", jobs->capacity()}}},
                  {"running", running.empty() ? nlohmann::json(nullptr) : nlohmann::json(running)},
                  {"memory", {{"rss_bytes", rss_bytes()}}}});
     });
     h.Get("/api/v1/schema", [this](const httplib::Request&, httplib::Response& res) {
       auto s = job_kinds->schema();
+      s["camera"] = camera_info;
+      s["domain"] = {{"domain", engine.domain().domain}, {"notice", engine.domain().notice}};
       s["limits"] = {{"max_upload_bytes", options.max_upload_bytes},
                      {"max_render_size", 2048},
                      {"max_queue", options.max_queue}};
@@ -287,7 +480,18 @@ struct Server::Impl {
       if (!req.has_file("file"))
         throw Error(ErrorCode::kUsage, "the multipart field 'file' is missing");
       const auto f = req.get_file_value("file");
+      const int64_t quota = options.max_data_bytes;
+      if (quota > 0 && static_cast<int64_t>(f.content.size()) > quota)
+        throw HttpError(507, ErrorCode::kUsage,
+                        "the file (" + std::to_string(f.content.size()) +
+                            " bytes) cannot fit in the data folder's quota (--max-data-gb: " +
+                            std::to_string(quota) + " bytes)");
+      // Stored and the quota enforced at once: the new asset is kept, and no job can be
+      // accepted between the two with an input about to be removed.
+      std::unique_lock<std::mutex> lock(quota_mutex, std::defer_lock);
+      if (quota > 0) lock.lock();
       auto [info, fresh] = assets.add(f.content, f.filename);
+      if (quota > 0) enforce_quota(info.value("id", ""));
       send_json(res, fresh ? 201 : 200, info);
     });
     h.Get(R"(/api/v1/assets/([^/]+)/info)",
@@ -299,25 +503,43 @@ struct Server::Impl {
     });
 
     h.Post("/api/v1/render", [this](const httplib::Request& req, httplib::Response& res) {
-      res.set_content(render(parse_body(req)), "image/png");
+      std::string camera;
+      res.set_content(render(parse_body(req), &camera), "image/png");
+      res.set_header("X-Vecset-Camera", camera);
     });
 
     h.Post("/api/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
-      const auto accepted = job_kinds->accept(parse_body(req));
+      const auto body = parse_body(req);
+      std::lock_guard<std::mutex> lock(quota_mutex);  // its inputs stay until it is queued
+      const auto accepted = job_kinds->accept(body);
       auto job = jobs->submit(accepted, [&](const std::string& folder) {
         return job_kinds->command(accepted, folder);
       });
       send_json(res, 202, job);
     });
-    h.Get("/api/v1/jobs", [this](const httplib::Request&, httplib::Response& res) {
-      send_json(res, 200, {{"jobs", jobs->list()}});
+    h.Get("/api/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+      const size_t limit = count_param(req, "limit", 50, 1, 500);
+      const std::string after = req.has_param("after") ? req.get_param_value("after") : "";
+      if (req.has_param("after") && !JobQueue::valid_id(after))
+        throw Error(ErrorCode::kUsage, "after: '" + after.substr(0, 40) +
+                                           "' is not a job id (12 digits: the previous page's "
+                                           "next)");
+      std::string next;
+      auto page = jobs->list(limit, after, &next);
+      send_json(res, 200,
+                {{"jobs", std::move(page)},
+                 {"next", next.empty() ? nlohmann::json(nullptr) : nlohmann::json(next)}});
     });
     h.Get(R"(/api/v1/jobs/([^/]+))", [this](const httplib::Request& req, httplib::Response& res) {
       send_json(res, 200, jobs->get(req.matches[1]));
     });
+    h.Post(R"(/api/v1/jobs/([^/]+)/cancel)",
+           [this](const httplib::Request& req, httplib::Response& res) {
+             send_json(res, 200, jobs->cancel(req.matches[1]));
+           });
     h.Delete(R"(/api/v1/jobs/([^/]+))",
              [this](const httplib::Request& req, httplib::Response& res) {
-               send_json(res, 200, jobs->cancel(req.matches[1]));
+               send_json(res, 200, jobs->remove(req.matches[1]));
              });
     h.Get(R"(/api/v1/jobs/([^/]+)/files/([^/]+))",
           [this](const httplib::Request& req, httplib::Response& res) {
@@ -346,11 +568,18 @@ struct Server::Impl {
                   // Waits in 1 s slices so that a client that has gone away frees its thread
                   // within a second; a heartbeat every 5 s keeps idle connections open.
                   if (!sink.is_writable()) return false;
-                  const Events ev = jobs->wait(id, *cursor, std::chrono::seconds(1));
+                  Events ev;
+                  try {
+                    ev = jobs->wait(id, *cursor, std::chrono::seconds(1));
+                  } catch (const Error&) {
+                    return false;  // removed (DELETE) after the stream began
+                  }
                   std::string out;
                   for (const auto& l : ev.logs) out += "event: log\ndata: " + l.dump() + "\n\n";
-                  if (ev.ended) {
-                    out += "event: done\ndata: " + ev.job.dump() + "\n\n";
+                  if (ev.ended || ev.stopped) {
+                    // done: the job has ended; stopped: the server is stopping, the job has not.
+                    out += std::string(ev.ended ? "event: done" : "event: stopped") +
+                           "\ndata: " + ev.job.dump() + "\n\n";
                     sink.write(out.data(), out.size());
                     sink.done();
                     return true;
@@ -364,16 +593,17 @@ struct Server::Impl {
           });
   }
 
-  std::string render(const nlohmann::json& b) {
+  // The PNG of a render, and in `camera` where its camera sat (PlacedCamera::to_json).
+  std::string render(const nlohmann::json& b, std::string* camera) {
     if (!b.is_object()) throw Error(ErrorCode::kUsage, "the request body: expected a JSON object");
     for (auto it = b.begin(); it != b.end(); ++it) {
-      static const std::vector<std::string> known = {"mesh", "azimuth", "elevation", "distance",
-                                                     "fov",  "size",    "pass"};
+      static const std::vector<std::string> known = {"mesh",       "azimuth",  "elevation",
+                                                     "projection", "distance", "fov",
+                                                     "ortho_half", "size",     "pass"};
       if (std::find(known.begin(), known.end(), it.key()) == known.end())
-        throw Error(
-            ErrorCode::kUsage,
-            it.key().substr(0, 60) +
-                ": unknown key (known: mesh, azimuth, elevation, distance, fov, size, pass)");
+        throw Error(ErrorCode::kUsage, it.key().substr(0, 60) +
+                                           ": unknown key (known: mesh, azimuth, elevation, "
+                                           "projection, distance, fov, ortho_half, size, pass)");
     }
     if (!b.contains("mesh") || !b["mesh"].is_string())
       throw Error(ErrorCode::kUsage, "mesh is required: an asset id");
@@ -386,7 +616,16 @@ struct Server::Impl {
     s.camera.elevation_deg = static_cast<float>(num("elevation", 0, -89.9, 89.9, false));
     s.camera.distance = static_cast<float>(num("distance", 1.8, 0.01, 1000, false));
     s.camera.fov_deg = static_cast<float>(num("fov", 49.13, 1, 179, false));
-    s.size = static_cast<int>(num("size", 512, 16, 2048, true));
+    s.camera.ortho_half = static_cast<float>(num("ortho_half", 0.5, 0.001, 1000, false));
+    if (b.contains("projection")) {
+      if (!b["projection"].is_string())
+        throw Error(ErrorCode::kUsage, "projection: expected model | perspective | orthographic");
+      s.camera.projection = parse_projection(b["projection"].get<std::string>());
+    } else {
+      s.camera.projection = Projection::kModel;
+    }
+    s.model = engine.camera();
+    s.size = static_cast<int>(num("size", engine.camera().image_size, 16, 2048, true));
     const std::string pass = b.value("pass", std::string("color"));
     static const std::map<std::string, std::string> passes = {
         {"color", "view"}, {"normal", "normal"}, {"depth", "depth"}, {"mask", "mask"}};
@@ -396,6 +635,7 @@ struct Server::Impl {
     s.pass = p->second;
     const auto mesh = assets.mesh(b["mesh"], "mesh");
     const ImageBuffer img = render_view(*mesh, s);
+    *camera = place_camera(*mesh, s).to_json();
     const auto png = encode_png(img);
     return std::string(png.begin(), png.end());
   }
@@ -430,7 +670,7 @@ int Server::port() const {
 }
 
 std::string Server::url() const {
-  return "http://" + impl_->options.host + ":" + std::to_string(impl_->port) + "/";
+  return "http://" + host_form(impl_->options.host) + ":" + std::to_string(impl_->port) + "/";
 }
 
 void Server::wait() {

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace vecset::serve {
 
@@ -25,10 +26,22 @@ struct ServeOptions {
   std::string data_dir = "vecset-data";
   std::string web_dir;  // the editor's files (index.html, ...); empty: no editor
   int64_t max_upload_bytes = 64ll << 20;
+  // The data folder's quota (assets and jobs), 0: none. Past it, the oldest ended jobs are
+  // removed, then the assets no job names; never a queued or running job's files.
+  int64_t max_data_bytes = 0;
   int max_queue = 16;
   std::string token;  // when set, required on every request
+  // A bind to an address that is not a loopback one needs a token, unless this says otherwise.
+  bool no_token = false;
+  // Host names that requests may name besides the bound address and the loopback names
+  // (127.0.0.1, localhost, [::1]): in Host, and as http://NAME:PORT in Origin.
+  std::vector<std::string> allow_hosts;
   int http_threads = 32;
+  int mesh_slots = 0;  // meshes requests may load or hold at once (0: max(2, the cores))
 };
+
+// Whether `host` (an address or name to bind to) is this machine only: localhost, ::1, 127.x.
+bool is_loopback(const std::string& host);
 
 class Server {
  public:

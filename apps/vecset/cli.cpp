@@ -25,6 +25,55 @@ void add_model_options(CLI::App* cmd, EngineOptions& o) {
   cmd->add_option("--dtype", o.dtype, "fp32 | fp16 | bf16 (CUDA)")->capture_default_str()->group(g);
 }
 
+void add_camera_options(CLI::App* cmd, ViewCamera& c, CameraFlags& f, bool required_angles) {
+  const char* g = "Camera";
+  auto* az = cmd->add_option("--azimuth", c.azimuth_deg,
+                             "camera azimuth in degrees (0: front, on +Z; 90: on +X)")
+                 ->group(g);
+  auto* el = cmd->add_option("--elevation", c.elevation_deg,
+                             "camera elevation in degrees (above: positive)")
+                 ->group(g);
+  if (required_angles) {
+    az->required();
+    el->required();
+  }
+  cmd->add_option("--projection", f.projection,
+                  "model (default: the model's own camera, placed about the object as the edit "
+                  "frames it) | perspective | orthographic (--distance, --fov, --ortho-half in "
+                  "the mesh's frame, looking at the origin)")
+      ->check(CLI::IsMember({"model", "perspective", "orthographic"}))
+      ->group(g);
+  f.distance = cmd->add_option("--distance", c.distance,
+                               "explicit camera: distance from the origin (Edit3D-Bench: 1.8)")
+                   ->group(g);
+  f.fov = cmd->add_option("--fov", c.fov_deg,
+                          "explicit perspective camera: vertical field of view (49.13)")
+              ->group(g);
+  cmd->add_flag("--ortho", f.ortho, "explicit orthographic camera (see --ortho-half)")->group(g);
+  f.ortho_half = cmd->add_option("--ortho-half", c.ortho_half,
+                                 "explicit orthographic camera: half the view height")
+                     ->group(g);
+}
+
+void finish_camera(ViewCamera& c, const CameraFlags& f) {
+  const bool explicit_values = f.distance->count() || f.fov->count() || f.ortho_half->count();
+  if (!f.projection.empty()) {
+    c.projection = parse_projection(f.projection);
+    if (f.ortho && c.projection != Projection::kOrthographic)
+      throw Error(ErrorCode::kUsage, "--ortho contradicts --projection " + f.projection);
+    if (c.projection == Projection::kModel && (explicit_values || f.ortho))
+      throw Error(ErrorCode::kUsage,
+                  "--projection model takes the model's camera: --distance, --fov, --ortho and "
+                  "--ortho-half are for an explicit camera");
+  } else if (f.ortho || f.ortho_half->count()) {
+    c.projection = Projection::kOrthographic;
+  } else if (explicit_values) {
+    c.projection = Projection::kPerspective;
+  } else {
+    c.projection = Projection::kModel;
+  }
+}
+
 void add_encode_options(CLI::App* cmd, EncodeSettings& e) {
   const char* g = "Encoding";
   cmd->add_option("--surface-points", e.surface_points, "surface samples fed to the VAE encoder")

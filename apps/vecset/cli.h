@@ -48,6 +48,22 @@ void add_model_options(CLI::App* cmd, EngineOptions& options);
 void add_encode_options(CLI::App* cmd, EncodeSettings& encode);
 void add_extract_options(CLI::App* cmd, ExtractSettings& extract);
 
+// The camera of a view: --azimuth, --elevation, --projection model|perspective|orthographic and
+// the explicit camera's --distance, --fov, --ortho (alias of --projection orthographic) and
+// --ortho-half. Without --projection, the model's camera is used unless --distance, --fov,
+// --ortho or --ortho-half is given (then perspective, or orthographic with --ortho/--ortho-half).
+// finish_camera() resolves the projection once the options are parsed.
+struct CameraFlags {
+  std::string projection;
+  bool ortho = false;
+  CLI::Option* distance = nullptr;
+  CLI::Option* fov = nullptr;
+  CLI::Option* ortho_half = nullptr;
+};
+void add_camera_options(CLI::App* cmd, ViewCamera& camera, CameraFlags& flags,
+                        bool required_angles = false);
+void finish_camera(ViewCamera& camera, const CameraFlags& flags);
+
 // The single edit parameters (vecset::edit_parameters(): --duplicate, --no-gating, ...) as
 // options of `cmd`; the values given land in `given` (name -> value; switches 1).
 void add_edit_param_options(CLI::App* cmd, std::map<std::string, double>& given);

@@ -23,13 +23,11 @@ void add_bake_command(CLI::App& root) {
   cmd->add_option("--edited", f->edited, "edited mesh, same frame as the source")->required();
   cmd->add_option("--edited-view", f->edited_view, "edited view I_E (PNG, RGB or RGBA)")
       ->required();
-  cmd->add_option("--azimuth", s.camera.azimuth_deg,
-                  "camera of I_E, degrees (0 = on +Z, 90 = on +X)")
-      ->required();
-  cmd->add_option("--elevation", s.camera.elevation_deg, "camera of I_E, degrees")->required();
-  cmd->add_option("--distance", s.camera.distance, "camera distance")->capture_default_str();
-  cmd->add_option("--fov", s.camera.fov_deg, "vertical field of view, degrees")
-      ->capture_default_str();
+  auto cam = std::make_shared<cli::CameraFlags>();
+  cli::add_camera_options(cmd, s.camera, *cam, true);
+  auto model = std::make_shared<std::string>();
+  cmd->add_option("--model", *model,
+                  "the model folder whose camera --projection model places (default: TripoSG's)");
   cmd->add_option("--tau", s.tau,
                   "change threshold in the meshes' frame (default: --tau-model / frame scale)");
   cmd->add_option("--tau-model", s.tau_model, "change threshold in the +-1 model frame")
@@ -48,7 +46,11 @@ void add_bake_command(CLI::App& root) {
   cmd->add_option("--report", f->report, "JSON report (fractions, thresholds)");
   cmd->add_flag("--measure", s.measure,
                 "add masked PSNR/SSIM of 16 benchmark renders vs the source to the report");
-  cmd->callback([f] { std::printf("%s\n", vecset::bake(*f).summary.c_str()); });
+  cmd->callback([f, cam, model] {
+    cli::finish_camera(f->settings.camera, *cam);
+    if (!model->empty()) f->settings.model = model_camera(*model);
+    std::printf("%s\n", vecset::bake(*f).summary.c_str());
+  });
 }
 
 }  // namespace vecset::cli

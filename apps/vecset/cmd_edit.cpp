@@ -9,6 +9,7 @@ using namespace vecset;
 
 void run(const cli::ModelJob<EditFiles>& a) {
   Engine engine(a.engine);
+  if (engine.domain().is_toy()) write_log(LogLevel::kWarn, "note: " + engine.domain().notice);
   const EditResult r = engine.edit(a.files);
   write_log(LogLevel::kInfo, "edited " + a.files.mesh + " -> " + a.files.output + ": " +
                                  std::to_string(r.editable_tokens) + " of " +
@@ -34,13 +35,8 @@ void add_edit_command(CLI::App& root) {
   c->add_option("--edited-view", f.edited_view, "edited view I_E")->required();
   c->add_option("--mask", f.mask, "2-D edit mask (white = edit), the views' aspect ratio")
       ->required();
-  c->add_option("--azimuth", f.camera.azimuth_deg, "camera azimuth in degrees (0: front, +Z)");
-  c->add_option("--elevation", f.camera.elevation_deg, "camera elevation in degrees");
-  c->add_option("--distance", f.camera.distance, "camera distance (benchmark: 1.8)");
-  c->add_option("--fov", f.camera.fov_deg, "vertical field of view in degrees (benchmark: 49.13)");
-  c->add_flag("--ortho", f.camera.orthographic, "the views are orthographic (see --ortho-half)");
-  c->add_option("--ortho-half", f.camera.ortho_half,
-                "half height of an orthographic view at the origin");
+  auto cam = std::make_shared<cli::CameraFlags>();
+  cli::add_camera_options(c, f.camera, *cam);
   c->add_option("-o,--output", f.output, "edited mesh (.glb)")->required();
   c->add_option("--report", f.report,
                 "JSON report (token counts, thresholds, timings, parameters)");
@@ -60,7 +56,8 @@ void add_edit_command(CLI::App& root) {
   c->add_option("--frame", s.frame, "auto | bench | normalize | model");
   cli::add_encode_options(c, s.encode);
   cli::add_extract_options(c, s.extract);
-  c->callback([a] {
+  c->callback([a, cam] {
+    cli::finish_camera(a->files.camera, *cam);
     a->files.settings.diagnostics = !a->files.diagnostics.empty();
     run(*a);
   });

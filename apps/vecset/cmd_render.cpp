@@ -1,4 +1,5 @@
-// vecset render: ray-cast passes of a mesh with Edit3D-Bench's camera (vecset::render_file).
+// vecset render: ray-cast passes of a mesh with the model's camera or an explicit one
+// (vecset::render_view_file).
 #include <memory>
 #include <string>
 
@@ -10,6 +11,7 @@ using namespace vecset;
 struct RenderArgs {
   std::string mesh;
   std::string out;
+  std::string model;
   RenderSettings settings;
 };
 
@@ -22,21 +24,23 @@ void add_render_command(CLI::App& root) {
   auto& s = args->settings;
   auto* cmd = root.add_subcommand(
       "render",
-      "render a mesh to PNG by ray casting (default: the Edit3D-Bench camera, azimuth 0 = front "
-      "view from +Z, azimuth 90 = from +X)");
+      "render a mesh to PNG by ray casting (default: the model's camera, placed about the object "
+      "as an edit frames it; TripoSG's is the Edit3D-Bench camera; azimuth 0 = front view from "
+      "+Z, azimuth 90 = from +X)");
   cmd->add_option("--mesh", args->mesh, "input mesh (.glb, .gltf, .obj, .ply)")->required();
   cmd->add_option("-o,--out", args->out, "output PNG")->required();
-  cmd->add_option("--azimuth", s.camera.azimuth_deg, "degrees; 0 = camera on +Z, 90 = on +X");
-  cmd->add_option("--elevation", s.camera.elevation_deg, "degrees above the XZ plane")
+  auto cam = std::make_shared<cli::CameraFlags>();
+  cli::add_camera_options(cmd, s.camera, *cam);
+  cmd->add_option("--model", args->model,
+                  "the model folder whose camera --projection model places (default: TripoSG's, "
+                  "Edit3D-Bench's camera); its image size unless --size is given");
+  cmd->add_option("--frame", s.frame,
+                  "the frame rule of the edit the view is for: auto | bench | "
+                  "normalize | model")
       ->capture_default_str();
-  cmd->add_option("--distance", s.camera.distance, "camera distance from the origin")
-      ->capture_default_str();
-  cmd->add_option("--fov", s.camera.fov_deg, "vertical field of view, degrees")
-      ->capture_default_str();
-  cmd->add_option("--size", s.size, "image width and height in pixels")->capture_default_str();
-  cmd->add_option("--pass", s.pass, "color | normal | depth | mask | face")->capture_default_str();
-  cmd->add_flag("--ortho", s.camera.orthographic, "orthographic projection");
-  cmd->add_option("--ortho-half", s.camera.ortho_half, "orthographic half height (world units)")
+  auto* size =
+      cmd->add_option("--size", s.size, "image width and height in pixels")->capture_default_str();
+  cmd->add_option("--pass", s.pass, "color | normal | depth | mask | face | view")
       ->capture_default_str();
   cmd->add_option("--supersample", s.supersample, "samples per pixel along each axis")
       ->capture_default_str();
@@ -45,7 +49,14 @@ void add_render_command(CLI::App& root) {
   cmd->add_option("--view", s.benchmark_view,
                   "one of the 16 benchmark views (0-7: elevation 15, 8-15: elevation 30, "
                   "azimuth 45 * (view % 8)); overrides the camera options");
-  cmd->callback([args] { render_view_file(args->mesh, args->out, args->settings); });
+  cmd->callback([args, cam, size] {
+    cli::finish_camera(args->settings.camera, *cam);
+    if (!args->model.empty()) {
+      args->settings.model = model_camera(args->model);
+      if (!size->count()) args->settings.size = args->settings.model.image_size;
+    }
+    render_view_file(args->mesh, args->out, args->settings);
+  });
 }
 
 }  // namespace vecset::cli

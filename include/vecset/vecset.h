@@ -84,20 +84,67 @@ struct MeshBuffer {
   bool empty() const { return triangles.empty(); }
 };
 
-// The camera of a view, looking at the origin: azimuth 0 looks from +Z (the front), 90 from +X;
-// elevation from above is positive. The defaults are Edit3D-Bench's camera.
+// The camera a model's condition images come from, in the model frame (+Y up, front +Z, the
+// object framed into the +-1 box as the job frames it): the front camera at `distance` on +Z.
+// A model folder states it in vecset_defaults.json ("camera"); TripoSG folders that do not get
+// Edit3D-Bench's camera (distance 1.8 at the benchmark's x0.5 scale: 3.6 here, fov 49.13).
+struct ModelCamera {
+  bool orthographic = false;
+  float distance = 3.6f;
+  float fov_deg = 49.13f;  // perspective: full vertical angle
+  float ortho_half = 1.f;  // orthographic: half height of the view
+  int image_size = 512;    // the size its views are rendered at unless asked otherwise
+  float background[3] = {1, 1, 1};
+};
+// The camera a model folder states (reads vecset_defaults.json only; throws kCorrupt naming the
+// field for a bad entry), and the same as JSON ({"projection": "orthographic", ...}).
+ModelCamera model_camera(const std::string& model_dir);
+std::string model_camera_json(const ModelCamera& camera);
+
+// What a model folder says about the inputs it knows (vecset_defaults.json "domain"): "general"
+// (TripoSG, the default) or "toy-world" (vecset-tiny: unions of simple primitives); and the
+// sentence to show a person when the model is a toy model (empty for general models).
+struct ModelDomain {
+  std::string domain = "general";
+  std::string notice;
+  bool is_toy() const { return domain != "general"; }
+};
+ModelDomain model_domain(const std::string& model_dir);
+
+// How a view's camera is given. kModel (the default): the model's camera (ModelCamera), placed
+// about the object exactly as the job frames it (the view turned to the model's front, the mesh
+// normalised or scaled x2 by the frame rule), so that the view is what the model was trained on.
+// kPerspective, kOrthographic: a camera in the mesh's own frame looking at the origin, with
+// `distance` and `fov_deg` or `ortho_half` (Edit3D-Bench's renders: perspective 1.8, 49.13).
+enum class Projection { kModel, kPerspective, kOrthographic };
+const char* to_string(Projection projection);          // "model", "perspective", "orthographic"
+Projection parse_projection(const std::string& name);  // throws kUsage naming the choices
+
+// The camera of a view: azimuth 0 looks from +Z (the front), 90 from +X; elevation from above is
+// positive.
 struct ViewCamera {
   float azimuth_deg = 0.f;
   float elevation_deg = 0.f;
-  float distance = 1.8f;
-  float fov_deg = 49.13f;     // vertical, perspective views
-  bool orthographic = false;  // orthographic views: ortho_half is half the view height
-  float ortho_half = 0.5f;
+  Projection projection = Projection::kModel;
+  float distance = 1.8f;    // kPerspective, kOrthographic: from the origin, the mesh's frame
+  float fov_deg = 49.13f;   // kPerspective: vertical
+  float ortho_half = 0.5f;  // kOrthographic: half the view height, the mesh's frame
 };
 
 // Files. Reading: .glb/.gltf/.obj/.ply (meshes), PNG/JPEG/BMP/TGA (images); errors name `what`.
 // Writing: to a temporary name, then renamed (no half-written file on failure).
 MeshBuffer load_mesh(const std::string& path, const std::string& what = "mesh");
+// The files a mesh refers to (an OBJ's mtllib and its materials' map_Kd, a glTF's buffers and
+// images that are not data URIs) are read from the mesh's own folder only (no absolute path, no
+// '..' out of it), as regular files of at most 256 MiB; a mesh that came from someone else (a
+// server's upload) is read with external_references off: none is read, the mesh is read without
+// them, and ignored_references (when given) gets their names as the file writes them.
+struct MeshReadOptions {
+  bool external_references = true;
+  std::vector<std::string>* ignored_references = nullptr;
+};
+MeshBuffer load_mesh(const std::string& path, const std::string& what,
+                     const MeshReadOptions& options);
 ImageBuffer load_image(const std::string& path, const std::string& what = "image");
 void save_mesh(const std::string& path, const MeshBuffer& mesh);  // .glb, .obj or .ply
 // One .glb with one primitive per part (each with its own texture or colours).
@@ -285,6 +332,10 @@ class Engine {
   std::string describe_json() const;
   int transformer_blocks() const;
 
+  // The model's camera and domain (read from its folder when the Engine is made).
+  const ModelCamera& camera() const;
+  const ModelDomain& domain() const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
@@ -297,8 +348,10 @@ class Engine {
 // picture over white that an edit renders as its source view when none is given (grey where the
 // mesh has no colours), with the same camera.
 struct RenderSettings {
-  ViewCamera camera;  // Edit3D-Bench's elevation and distance by default
-  int size = 512;     // width and height in pixels
+  ViewCamera camera;  // the model's camera by default, at Edit3D-Bench's elevation (15)
+  ModelCamera model;  // the camera kModel places (model_camera(dir) of the model the view is for)
+  std::string frame = "auto";  // kModel: the frame rule of the job the view is for
+  int size = 512;              // width and height in pixels
   std::string pass = "color";
   int benchmark_view = -1;  // 0..15: Edit3D-Bench's view instead of `camera`
   int supersample = 1;      // samples per pixel along each axis
@@ -307,6 +360,18 @@ struct RenderSettings {
   RenderSettings();
 };
 ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& settings);
+// Where the settings' camera sits for `mesh` (the mesh's frame): what a viewer needs to show the
+// same view (eye, target, up; the vertical field of view or the orthographic half height).
+struct PlacedCamera {
+  float eye[3] = {0, 0, 0};
+  float target[3] = {0, 0, 0};
+  float up[3] = {0, 1, 0};
+  bool orthographic = false;
+  float fov_deg = 0.f;
+  float ortho_half = 0.f;
+  std::string to_json() const;
+};
+PlacedCamera place_camera(const MeshBuffer& mesh, const RenderSettings& settings);
 // Reads `mesh_path`, renders and writes the PNG `output`.
 void render_view_file(const std::string& mesh_path, const std::string& output,
                       const RenderSettings& settings);
@@ -314,7 +379,9 @@ void render_view_file(const std::string& mesh_path, const std::string& output,
 // Detail-preserving texture baking (docs/texture.md): colours an edited mesh with the source's
 // colours where the geometry is unchanged and with the edited view where it changed.
 struct BakeSettings {
-  ViewCamera camera;                // the edited view's camera
+  ViewCamera camera;                // the edited view's camera (kModel: placed about the source)
+  ModelCamera model;                // the camera kModel places
+  std::string frame = "auto";       // kModel: the frame rule of the edit
   float tau = 0.f;                  // change threshold in the meshes' frame (0: tau_model / scale)
   float tau_model = 0.005f;         // change threshold in the +-1 model frame
   float frame_scale = 0.f;          // user -> model scale (0: the source's bounds to +-0.95)

@@ -1,5 +1,6 @@
 #include "api/convert.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -83,19 +84,107 @@ MeshBuffer to_buffer(const geometry::Mesh& m) {
   return b;
 }
 
-edit::EditInputs to_inputs(const ViewCamera& c) {
+render::ModelCamera to_model_camera(const ModelCamera& c) {
+  render::ModelCamera m;
+  m.orthographic = c.orthographic;
+  m.distance = c.distance;
+  m.fov_deg = c.fov_deg;
+  m.ortho_half = c.ortho_half;
+  m.image_size = c.image_size;
+  m.background = geometry::Vec3(c.background[0], c.background[1], c.background[2]);
+  return m;
+}
+
+ModelCamera to_public(const render::ModelCamera& m) {
+  ModelCamera c;
+  c.orthographic = m.orthographic;
+  c.distance = m.distance;
+  c.fov_deg = m.fov_deg;
+  c.ortho_half = m.ortho_half;
+  c.image_size = m.image_size;
+  for (int k = 0; k < 3; ++k) c.background[k] = m.background[k];
+  return c;
+}
+
+nlohmann::json camera_json(const render::ModelCamera& m) {
+  nlohmann::json j{{"projection", m.orthographic ? "orthographic" : "perspective"},
+                   {"distance", m.distance},
+                   {"image_size", m.image_size},
+                   {"background", {m.background.x(), m.background.y(), m.background.z()}},
+                   {"frame", "model"}};
+  if (m.orthographic)
+    j["ortho_half"] = m.ortho_half;
+  else
+    j["fov_deg"] = m.fov_deg;
+  return j;
+}
+
+edit::EditInputs to_inputs(const ViewCamera& c, const render::ModelCamera& model,
+                           sampling::FrameMode frame) {
   edit::EditInputs in;
   in.azimuth_deg = c.azimuth_deg;
   in.elevation_deg = c.elevation_deg;
   in.distance = c.distance;
   in.fov_deg = c.fov_deg;
-  in.orthographic = c.orthographic;
+  in.orthographic = c.projection == Projection::kOrthographic;
   in.ortho_half = c.ortho_half;
+  if (c.projection == Projection::kModel) {
+    in.model_camera = model;
+    in.frame = frame;
+  }
   return in;
 }
 
-render::Camera to_camera(const ViewCamera& c, int width, int height) {
-  return edit::view_camera(to_inputs(c), width, height);
+render::Camera to_camera(const ViewCamera& c, const geometry::Mesh& mesh,
+                         const render::ModelCamera& model, sampling::FrameMode frame, int width,
+                         int height) {
+  edit::EditInputs in = to_inputs(c, model, frame);
+  edit::check_edit_camera(in);
+  if (in.model_camera) edit::place_model_camera(in, mesh, *in.model_camera, frame);
+  return edit::view_camera(in, width, height);
+}
+
+namespace {
+render::ModelCamera read_camera(const nlohmann::json& j, const std::string& path) {
+  render::ModelCamera c;
+  const std::string what = path + " camera";
+  VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": expected a JSON object");
+  std::string projection = "perspective";
+  read_field(j, "projection", projection, what);
+  VECSET_CHECK(projection == "perspective" || projection == "orthographic", ErrorCode::kCorrupt,
+               what, ": field 'projection' is '", projection,
+               "'; expected perspective or orthographic");
+  c.orthographic = projection == "orthographic";
+  read_field(j, "distance", c.distance, what);
+  read_field(j, "fov_deg", c.fov_deg, what);
+  read_field(j, "ortho_half", c.ortho_half, what);
+  read_field(j, "image_size", c.image_size, what);
+  std::vector<float> bg;
+  read_field(j, "background", bg, what);
+  if (!bg.empty()) {
+    VECSET_CHECK(
+        bg.size() == 3 &&
+            std::all_of(bg.begin(), bg.end(), [](float v) { return v >= 0.f && v <= 1.f; }),
+        ErrorCode::kCorrupt, what, ": field 'background' must be 3 numbers in [0, 1] (RGB)");
+    c.background = geometry::Vec3(bg[0], bg[1], bg[2]);
+  }
+  VECSET_CHECK(c.distance > 0.f && c.distance <= 1000.f, ErrorCode::kCorrupt, what,
+               ": field 'distance' is ", c.distance, "; expected more than 0, at most 1000");
+  VECSET_CHECK(c.fov_deg > 0.f && c.fov_deg < 180.f, ErrorCode::kCorrupt, what,
+               ": field 'fov_deg' is ", c.fov_deg, "; expected more than 0, less than 180");
+  VECSET_CHECK(c.ortho_half > 0.f && c.ortho_half <= 1000.f, ErrorCode::kCorrupt, what,
+               ": field 'ortho_half' is ", c.ortho_half, "; expected more than 0, at most 1000");
+  VECSET_CHECK(c.image_size >= 16 && c.image_size <= 4096, ErrorCode::kCorrupt, what,
+               ": field 'image_size' is ", c.image_size, "; expected 16 to 4096");
+  return c;
+}
+}  // namespace
+
+std::string domain_notice(const std::string& domain) {
+  if (domain == "general") return {};
+  return "this model knows only the toy world (unions of boxes, spheres, cylinders and other "
+         "simple primitives in nine families); a real asset gives shredded or blob-like results. "
+         "Load a TripoSG folder (--model) for real meshes.";
 }
 
 ModelDefaults model_defaults(const std::string& model_dir) {
@@ -107,6 +196,10 @@ ModelDefaults model_defaults(const std::string& model_dir) {
   read_field(j, "extract_resolution", d.extract_resolution, path);
   read_field(j, "surface_points", d.surface_points, path);
   read_field(j, "mask_threshold", d.mask_threshold, path);
+  if (j.contains("camera")) d.camera = read_camera(j.at("camera"), path);
+  read_field(j, "domain", d.domain, path);
+  VECSET_CHECK(d.domain == "general" || d.domain == "toy-world", ErrorCode::kCorrupt, path,
+               ": field 'domain' is '", d.domain, "'; expected general or toy-world");
   // TripoSG's finest level is 512 cells and its encoder reads 204,800 points.
   VECSET_CHECK(d.extract_resolution >= 0 && d.extract_resolution <= 2048, ErrorCode::kCorrupt, path,
                ": extract_resolution is ", d.extract_resolution, "; expected 0 to 2048");

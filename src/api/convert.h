@@ -10,6 +10,7 @@
 #include "edit/mesh_edit.h"
 #include "geometry/mesh.h"
 #include "render/camera.h"
+#include "sampling/pipeline.h"
 
 namespace vecset::api {
 
@@ -23,9 +24,18 @@ ImageBuffer to_buffer(const Image& image);
 geometry::Mesh to_mesh(const MeshBuffer& buffer, const std::string& what);
 MeshBuffer to_buffer(const geometry::Mesh& mesh);
 
-edit::EditInputs to_inputs(const ViewCamera& camera);
-// The camera of a render of size x size pixels.
-render::Camera to_camera(const ViewCamera& camera, int width, int height);
+render::ModelCamera to_model_camera(const ModelCamera& camera);
+ModelCamera to_public(const render::ModelCamera& camera);
+nlohmann::json camera_json(const render::ModelCamera& camera);
+
+// The edit's inputs for a view camera: kModel carries `model` and the frame rule, placed about
+// the mesh by edit::make_edit_job; explicit projections are used as given.
+edit::EditInputs to_inputs(const ViewCamera& camera, const render::ModelCamera& model = {},
+                           sampling::FrameMode frame = sampling::FrameMode::kAuto);
+// The camera of a render of `mesh` (user frame) at width x height pixels.
+render::Camera to_camera(const ViewCamera& camera, const geometry::Mesh& mesh,
+                         const render::ModelCamera& model, sampling::FrameMode frame, int width,
+                         int height);
 
 // What a model folder states for itself in vecset_defaults.json (every key optional), over
 // TripoSG's pipeline defaults.
@@ -33,8 +43,12 @@ struct ModelDefaults {
   int extract_resolution = 0;       // finest cells of the ladder; 0: TripoSG's (octree depth 9)
   int64_t surface_points = 204800;  // VAE encoder input
   float mask_threshold = 0.5f;      // share of a patch the edit mask must cover
+  render::ModelCamera camera;       // "camera": the model's condition images (TripoSG: bench)
+  std::string domain = "general";   // "domain": general | toy-world
 };
 ModelDefaults model_defaults(const std::string& model_dir);
+// The notice shown when a toy model is given a real asset (empty for general models).
+std::string domain_notice(const std::string& domain);
 
 // Resolutions of an extraction: the settings', else the model's default ladder.
 std::vector<int> extract_resolutions(const ExtractSettings& settings, const ModelDefaults& model);

@@ -111,6 +111,13 @@ ModelDescription describe_model(const std::string& model_dir, bool load, const s
     for (const char* err : {"config_error", "weights_error"})
       if (c.contains(err)) text += "      error   " + c[err].get<std::string>() + "\n";
   }
+  {
+    const auto d = api::model_defaults(model_dir);
+    m["camera"] = api::camera_json(d.camera);
+    m["domain"] = d.domain;
+    text += "camera " + api::camera_json(d.camera).dump() + "\n";
+    text += "domain " + d.domain + "\n";
+  }
   const auto missing = m["missing"].get<std::vector<std::string>>();
   if (!missing.empty()) {
     text += "missing:";
@@ -118,6 +125,42 @@ ModelDescription describe_model(const std::string& model_dir, bool load, const s
     text += "\n";
   }
   return {m.dump(2), text};
+}
+VECSET_API_CATCH
+
+const char* to_string(Projection p) {
+  switch (p) {
+    case Projection::kModel:
+      return "model";
+    case Projection::kPerspective:
+      return "perspective";
+    case Projection::kOrthographic:
+      return "orthographic";
+  }
+  return "model";
+}
+
+Projection parse_projection(const std::string& name) {
+  for (Projection p : {Projection::kModel, Projection::kPerspective, Projection::kOrthographic})
+    if (name == to_string(p)) return p;
+  fail(ErrorCode::kUsage, "projection '", name,
+       "': expected model (the model's own camera), perspective or orthographic");
+}
+
+ModelCamera model_camera(const std::string& model_dir) try {
+  return api::to_public(api::model_defaults(model_dir).camera);
+}
+VECSET_API_CATCH
+
+std::string model_camera_json(const ModelCamera& camera) {
+  return api::camera_json(api::to_model_camera(camera)).dump();
+}
+
+ModelDomain model_domain(const std::string& model_dir) try {
+  ModelDomain d;
+  d.domain = api::model_defaults(model_dir).domain;
+  d.notice = api::domain_notice(d.domain);
+  return d;
 }
 VECSET_API_CATCH
 

@@ -1,5 +1,7 @@
 // vecset::Engine: one loaded model folder and the jobs that need it (edit, generate, round trip).
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "api/convert.h"
 #include "core/error.h"
@@ -99,10 +101,52 @@ struct Engine::Impl {
   std::unique_ptr<sampling::Pipeline> pipeline;  // opened on first use
   api::ModelDefaults model_defaults;
 
+  ModelCamera camera;  // the folder's statements, read at construction (no weights)
+  ModelDomain domain;
+
   explicit Impl(const EngineOptions& o) : options(o) {
     pipeline_options.device = sampling::parse_device(o.device);
     pipeline_options.dtype = sampling::parse_dtype(o.dtype);
     VECSET_CHECK(!o.model_dir.empty(), ErrorCode::kUsage, "the model folder is empty");
+    const auto d = api::model_defaults(o.model_dir);
+    camera = api::to_public(d.camera);
+    domain.domain = d.domain;
+    domain.notice = api::domain_notice(d.domain);
+  }
+
+  // The job's notices beside the edit's own (edit::camera_warnings): a toy model given a mesh,
+  // an explicit camera that is not the model's.
+  void add_warnings(const edit::EditJob& job, const EditSettings& s, nlohmann::json& report) const {
+    auto& w = report["warnings"];
+    if (!w.is_array()) w = nlohmann::json::array();
+    if (domain.is_toy()) w.push_back(domain.notice);
+    const auto& in = job.inputs;
+    if (!in.camera_is_model) {
+      edit::EditInputs placed = in;
+      edit::place_model_camera(placed, job.mesh, api::to_model_camera(camera), frame_mode(s.frame));
+      const auto a = edit::view_camera(in, 64, 64), b = edit::view_camera(placed, 64, 64);
+      const float scale = std::max(1e-6f, (b.eye - b.target).norm());
+      const bool same =
+          a.orthographic == b.orthographic && (a.eye - b.eye).norm() < 0.02f * scale &&
+          (a.target - b.target).norm() < 0.02f * scale &&
+          (a.orthographic ? std::fabs(a.ortho_half - b.ortho_half) < 0.02f * b.ortho_half
+                          : std::fabs(a.fov_deg - b.fov_deg) < 0.5f);
+      if (!same) {
+        const auto text =
+            str("the views' camera (", a.orthographic ? "orthographic" : "perspective",
+                ", distance ", in.distance, ") is not the model's own (",
+                api::camera_json(api::to_model_camera(camera)).dump(),
+                "): views rendered another way than the model's training views "
+                "give weaker edits; leave the camera to the model where you can");
+        log::warn("edit: ", text);
+        w.push_back(text);
+      }
+    }
+  }
+
+  // The edit's inputs for a camera: the model's own camera placed with the job's frame rule.
+  edit::EditInputs inputs(const ViewCamera& c, const EditSettings& s) const {
+    return api::to_inputs(c, api::to_model_camera(camera), frame_mode(s.frame));
   }
 
   sampling::Pipeline& pipe() {
@@ -162,6 +206,7 @@ struct Engine::Impl {
     auto out = edit::run_edit(
         pipe(), job, opt,
         [&c](const std::string& stage, int step, int steps) { c.report(stage, step, steps); });
+    add_warnings(job, s, out.report);
     if (s.texture) {
       c.report("texture", 0, 1);
       out.report["texture"] = edit::bake_edit_result(job, &out).to_json();
@@ -181,6 +226,14 @@ int Engine::transformer_blocks() const {
   return impl_->blocks();
 }
 
+const ModelCamera& Engine::camera() const {
+  return impl_->camera;
+}
+
+const ModelDomain& Engine::domain() const {
+  return impl_->domain;
+}
+
 void Engine::load() try { impl_->pipe().load_all(); }
 VECSET_API_CATCH
 
@@ -191,6 +244,8 @@ std::string Engine::describe_json() const {
   j["dtype"] = sampling::dtype_label(impl_->pipe().options().dtype);
   j["transformer_blocks"] = impl_->blocks();
   j["tokens"] = impl_->pipe().default_tokens();
+  j["camera"] = api::camera_json(api::to_model_camera(impl_->camera));
+  j["domain"] = impl_->domain.domain;
   return j.dump(2);
 }
 
@@ -198,10 +253,10 @@ EditResult Engine::edit(const EditRequest& r, const JobControl& control) try {
   const Control c{control};
   c.check();
   check_edit_settings(r.settings);  // parameters before the inputs
-  const auto job = edit::make_edit_job(api::to_inputs(r.camera), api::to_mesh(r.mesh, "mesh"),
-                                       api::to_image(r.source_view, "source_view"),
-                                       api::to_image(r.edited_view, "edited_view"),
-                                       api::to_image(r.mask, "mask"));
+  const auto job = edit::make_edit_job(
+      impl_->inputs(r.camera, r.settings), api::to_mesh(r.mesh, "mesh"),
+      api::to_image(r.source_view, "source_view"), api::to_image(r.edited_view, "edited_view"),
+      api::to_image(r.mask, "mask"));
   return to_result(impl_->run_edit(job, r.settings, c));
 }
 VECSET_API_CATCH
@@ -213,7 +268,7 @@ EditResult Engine::edit(const EditFiles& f, const JobControl& control) try {
   VECSET_CHECK(is_mesh_output(f.output), ErrorCode::kUsage, "output ", f.output,
                ": expected a .glb, .ply or .obj file");
   check_edit_settings(f.settings);  // parameters before any file is read or the model opened
-  edit::EditInputs in = api::to_inputs(f.camera);
+  edit::EditInputs in = impl_->inputs(f.camera, f.settings);
   in.mesh_path = f.mesh;
   in.source_view_path = f.source_view;
   in.edited_view_path = f.edited_view;

@@ -2,6 +2,7 @@
 // description of a model folder.
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -65,6 +66,13 @@ bool keep_freed_memory_for_reuse() {
 MeshBuffer load_mesh(const std::string& path, const std::string& what) {
   return api::to_buffer(io::read_mesh(path, what));
 }
+MeshBuffer load_mesh(const std::string& path, const std::string& what,
+                     const MeshReadOptions& options) {
+  io::MeshReadOptions o;
+  o.external_references = options.external_references;
+  o.ignored = options.ignored_references;
+  return api::to_buffer(io::read_mesh(path, what, o));
+}
 ImageBuffer load_image(const std::string& path, const std::string& what) {
   return api::to_buffer(vecset::read_image(path, what));
 }
@@ -120,7 +128,6 @@ VECSET_API_CATCH
 
 RenderSettings::RenderSettings() {
   camera.elevation_deg = render::kBenchElevationDeg;
-  camera.ortho_half = 0.55f;
   size = render::kBenchSize;
 }
 
@@ -134,7 +141,8 @@ render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSetting
                  " must be in 0..15");
     cam = render::benchmark_views(s.size)[s.benchmark_view];
   } else {
-    cam = api::to_camera(s.camera, s.size, s.size);
+    cam = api::to_camera(s.camera, mesh, api::to_model_camera(s.model),
+                         sampling::parse_frame_mode(s.frame), s.size, s.size);
   }
   render::RenderOptions opt;
   opt.supersample = s.supersample;
@@ -151,23 +159,60 @@ ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& s) try {
                  " must be in 1..16384");
     VECSET_CHECK(s.benchmark_view < 0, ErrorCode::kUsage,
                  "the view pass takes the edit's camera, not a benchmark view");
-    return api::to_buffer(
-        edit::render_shaded(api::to_mesh(mesh, "mesh"), api::to_camera(s.camera, s.size, s.size)));
+    const geometry::Mesh m = api::to_mesh(mesh, "mesh");
+    return api::to_buffer(edit::render_shaded(
+        m, api::to_camera(s.camera, m, api::to_model_camera(s.model),
+                          sampling::parse_frame_mode(s.frame), s.size, s.size)));
   }
   const render::Pass pass = render::parse_pass(s.pass);
   return api::to_buffer(render_mesh(api::to_mesh(mesh, "mesh"), s).pass_image(pass));
 }
 VECSET_API_CATCH
 
+std::string PlacedCamera::to_json() const {
+  return nlohmann::json{{"eye", {eye[0], eye[1], eye[2]}},
+                        {"target", {target[0], target[1], target[2]}},
+                        {"up", {up[0], up[1], up[2]}},
+                        {"projection", orthographic ? "orthographic" : "perspective"},
+                        {"fov_deg", fov_deg},
+                        {"ortho_half", ortho_half}}
+      .dump();
+}
+
+PlacedCamera place_camera(const MeshBuffer& mesh, const RenderSettings& s) try {
+  const geometry::Mesh m = api::to_mesh(mesh, "mesh");
+  const render::Camera cam = s.benchmark_view >= 0
+                                 ? render::benchmark_views(16)[std::clamp(s.benchmark_view, 0, 15)]
+                                 : api::to_camera(s.camera, m, api::to_model_camera(s.model),
+                                                  sampling::parse_frame_mode(s.frame), 16, 16);
+  PlacedCamera p;
+  const auto up = cam.true_up();
+  for (int k = 0; k < 3; ++k) {
+    p.eye[k] = cam.eye[k];
+    p.target[k] = cam.target[k];
+    p.up[k] = up[k];
+  }
+  p.orthographic = cam.orthographic;
+  p.fov_deg = cam.fov_deg;
+  p.ortho_half = cam.ortho_half;
+  return p;
+}
+VECSET_API_CATCH
+
 void render_view_file(const std::string& mesh_path, const std::string& output,
                       const RenderSettings& s) try {
-  const render::Pass pass = render::parse_pass(s.pass);
+  const bool view = s.pass == "view";
+  const render::Pass pass = view ? render::Pass::kColor : render::parse_pass(s.pass);
   fs::require_file(mesh_path, "--mesh");
   fs::check_not_input(output, {mesh_path});
   const geometry::Mesh mesh = io::read_mesh(mesh_path, "--mesh");
   log::Progress progress("render", 1, 0.0);
-  const render::RenderResult r = render_mesh(mesh, s);
-  vecset::write_png(output, r.pass_image(pass));
+  if (view) {
+    const ImageBuffer img = render_view(api::to_buffer(mesh), s);
+    save_png(output, img);
+  } else {
+    vecset::write_png(output, render_mesh(mesh, s).pass_image(pass));
+  }
   progress.step(1, str(output, " (", s.pass, ", ", s.size, " px)"));
 }
 VECSET_API_CATCH
@@ -200,13 +245,17 @@ Baked bake_meshes(const geometry::Mesh& source, const geometry::Mesh& edited, co
                   const BakeSettings& s, nlohmann::json report) {
   const auto opt = bake_options(s);
   const auto& c = s.camera;
-  const render::Camera cam = texture::edit_camera(c.azimuth_deg, c.elevation_deg, c.distance,
-                                                  c.fov_deg, view.width, view.height);
+  const render::Camera cam =
+      api::to_camera(c, source, api::to_model_camera(s.model), sampling::parse_frame_mode(s.frame),
+                     view.width, view.height);
   Baked b{texture::bake_texture(source, edited, view, cam, opt), std::move(report)};
   b.report["camera"] = {{"azimuth", c.azimuth_deg},
                         {"elevation", c.elevation_deg},
-                        {"distance", c.distance},
-                        {"fov", c.fov_deg}};
+                        {"projection", to_string(c.projection)},
+                        {"distance", (cam.eye - cam.target).norm()},
+                        {"fov", cam.fov_deg},
+                        {"orthographic", cam.orthographic},
+                        {"ortho_half", cam.ortho_half}};
   b.report["detection"] = s.detect;
   b.report["stats"] = b.result.stats.to_json();
   if (s.measure)

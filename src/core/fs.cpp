@@ -1,5 +1,6 @@
 #include "core/fs.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -39,17 +40,90 @@ void require_dir(const std::string& path, const std::string& what) {
     fail(ErrorCode::kNotFound, what, ": expected a folder but found a file: ", path);
 }
 
-std::vector<uint8_t> read_bytes(const std::string& path, const std::string& what) {
-  require_file(path, what);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(ErrorCode::kNotFound, what, ": cannot open ", path, ": ", std::strerror(errno));
-  std::vector<uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+namespace {
+
+const char* file_kind(mode_t mode) {
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISDIR(mode)) return "a folder";
+  return "not a regular file";
+}
+
+void check_regular(const struct stat& st, const std::string& path, const std::string& what,
+                   int64_t max_bytes) {
+  if (S_ISDIR(st.st_mode))
+    fail(ErrorCode::kNotFound, what, ": expected a file but found a folder: ", path);
+  if (!S_ISREG(st.st_mode))
+    fail(ErrorCode::kInvalidInput, what, ": ", path, " is ", file_kind(st.st_mode),
+         "; only regular files are read");
+  if (max_bytes >= 0 && st.st_size > max_bytes)
+    fail(ErrorCode::kInvalidInput, what, ": ", path, " holds ", st.st_size,
+         " bytes, more than the ", max_bytes, " a file referred to by another may hold");
+}
+
+}  // namespace
+
+std::vector<uint8_t> read_bytes(const std::string& path, const std::string& what,
+                                int64_t max_bytes) {
+  // stat before open: opening a FIFO blocks until a writer comes, and opening some devices does
+  // something. The opened file is checked again (it may have been replaced in between), and
+  // O_NONBLOCK keeps even that open from waiting.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT || errno == ENOTDIR || errno == ENAMETOOLONG)
+      fail(ErrorCode::kNotFound, what, ": file not found: ", path);
+    fail(ErrorCode::kNotFound, what, ": cannot open ", path, ": ", std::strerror(errno));
+  }
+  check_regular(st, path, what, max_bytes);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) fail(ErrorCode::kNotFound, what, ": cannot open ", path, ": ", std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  if (::fstat(fd, &st) != 0)
+    fail(ErrorCode::kNotFound, what, ": cannot open ", path, ": ", std::strerror(errno));
+  check_regular(st, path, what, max_bytes);
+  std::vector<uint8_t> data(static_cast<size_t>(st.st_size));
+  size_t got = 0;
+  while (got < data.size()) {
+    const ssize_t n = ::read(fd, data.data() + got, data.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) fail(ErrorCode::kCorrupt, what, ": cannot read ", path, ": ", std::strerror(errno));
+    if (n == 0) break;  // shorter than stat said: it shrank meanwhile
+    got += static_cast<size_t>(n);
+  }
+  data.resize(got);
   return data;
 }
 
-std::string read_text(const std::string& path, const std::string& what) {
-  auto bytes = read_bytes(path, what);
+std::string read_text(const std::string& path, const std::string& what, int64_t max_bytes) {
+  auto bytes = read_bytes(path, what, max_bytes);
   return std::string(bytes.begin(), bytes.end());
+}
+
+std::string resolve_reference(const std::string& dir, const std::string& reference,
+                              std::string* why) {
+  std::string ref = reference;
+  for (auto& c : ref)
+    if (c == '\\') c = '/';  // written on Windows
+  if (ref.empty() || ref.find('\0') != std::string::npos) {
+    *why = "it is empty";
+    return "";
+  }
+  const stdfs::path p(ref);
+  if (p.is_absolute() || p.has_root_name() || (ref.size() > 1 && ref[1] == ':')) {
+    *why = "it is an absolute path; only files in the mesh's folder are read";
+    return "";
+  }
+  const stdfs::path norm = p.lexically_normal();
+  if (norm.empty() || *norm.begin() == "..") {
+    *why = "it leaves the mesh's folder ('..'); only files in the mesh's folder are read";
+    return "";
+  }
+  return (dir.empty() ? norm : stdfs::path(dir) / norm).string();
 }
 
 nlohmann::json read_json(const std::string& path, const std::string& what) {
@@ -95,8 +169,9 @@ void write_atomic(const std::string& path, const std::function<void(const std::s
   std::error_code ec;
   stdfs::rename(tmp, path, ec);
   if (ec) {
+    const std::string why = ec.message();  // before the removal reuses `ec`
     stdfs::remove(tmp, ec);
-    fail(ErrorCode::kRuntime, "cannot write ", path, ": ", ec.message());
+    fail(ErrorCode::kRuntime, "cannot write ", path, ": ", why);
   }
 }
 

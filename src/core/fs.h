@@ -16,8 +16,21 @@ bool is_dir(const std::string& path);
 // Throws kNotFound naming `what` (e.g. "--mesh") when the file is absent or a folder.
 void require_file(const std::string& path, const std::string& what);
 void require_dir(const std::string& path, const std::string& what);
-std::string read_text(const std::string& path, const std::string& what);
-std::vector<uint8_t> read_bytes(const std::string& path, const std::string& what);
+// The most a file that another file refers to may hold (an OBJ's material library or texture, a
+// glTF's buffer or image): checked with stat before it is read.
+constexpr int64_t kMaxReferencedFileBytes = 256ll << 20;
+
+// A regular file, whole: a FIFO, a device, a socket or a folder is refused before it is opened
+// (kInvalidInput; a folder kNotFound), and so is a file over `max_bytes` when it is >= 0. Reads
+// the size stat gives, not to the end of whatever it is.
+std::string read_text(const std::string& path, const std::string& what, int64_t max_bytes = -1);
+std::vector<uint8_t> read_bytes(const std::string& path, const std::string& what,
+                                int64_t max_bytes = -1);
+// A file that the file in folder `dir` names as `reference` (an OBJ's mtllib, a glTF URI): the
+// path to read, from `dir` only. Empty, with the reason in `why`, when the reference is absolute,
+// empty, or has '..' that leaves `dir`.
+std::string resolve_reference(const std::string& dir, const std::string& reference,
+                              std::string* why);
 nlohmann::json read_json(const std::string& path, const std::string& what);
 std::string join(const std::string& a, const std::string& b);
 std::string extension_lower(const std::string& path);  // ".glb"

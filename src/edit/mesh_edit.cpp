@@ -175,11 +175,44 @@ void draw_disc(Image& im, float cx, float cy, float r, const float rgb[3]) {
 }  // namespace
 
 render::Camera view_camera(const EditInputs& in, int w, int h, float scale) {
+  const geometry::Vec3 target = in.target * scale;
   if (in.orthographic)
     return render::ortho_camera(in.azimuth_deg, in.elevation_deg, in.distance * scale,
-                                in.ortho_half * scale, w, h);
+                                in.ortho_half * scale, w, h, target);
   return render::orbit_camera(in.azimuth_deg, in.elevation_deg, in.distance * scale, in.fov_deg, w,
-                              h);
+                              h, target);
+}
+
+void place_model_camera(EditInputs& in, const geometry::Mesh& mesh,
+                        const render::ModelCamera& camera, sampling::FrameMode mode) {
+  VECSET_CHECK(camera.distance > 0.f &&
+                   (camera.orthographic ? camera.ortho_half > 0.f
+                                        : camera.fov_deg > 0.f && camera.fov_deg < 180.f),
+               ErrorCode::kCorrupt, "the model's camera is not valid (distance ", camera.distance,
+               ", fov ", camera.fov_deg, ", ortho half ", camera.ortho_half, ")");
+  // to_model = frame * turn (run_edit): the model-frame origin is turn^T (-t / s) in the user's
+  // frame and model lengths are user lengths times s.
+  const auto turn =
+      geometry::view_to_front(in.azimuth_deg * kDegToRad, in.elevation_deg * kDegToRad);
+  const auto frame =
+      sampling::choose_frame(geometry::transformed(mesh, geometry::rotation_transform(turn)), mode);
+  const float s = frame.to_model.scale;
+  in.target = turn.transpose() * (-frame.to_model.translation / s);
+  in.distance = camera.distance / s;
+  in.orthographic = camera.orthographic;
+  in.fov_deg = camera.fov_deg;
+  in.ortho_half = camera.ortho_half / s;
+  in.camera_is_model = true;
+}
+
+render::Camera model_view_camera(const geometry::Mesh& mesh, float azimuth_deg, float elevation_deg,
+                                 const render::ModelCamera& camera, sampling::FrameMode mode,
+                                 int width, int height) {
+  EditInputs in;
+  in.azimuth_deg = azimuth_deg;
+  in.elevation_deg = elevation_deg;
+  place_model_camera(in, mesh, camera, mode);
+  return view_camera(in, width, height);
 }
 
 EditJob load_edit_job(const EditInputs& in, int render_size) {
@@ -225,6 +258,7 @@ EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_vi
   job.inputs = in;
   job.mesh = std::move(mesh);
   geometry::validate(job.mesh, mesh_name);
+  if (in.model_camera) place_model_camera(job.inputs, job.mesh, *in.model_camera, in.frame);
   job.edited_view = std::move(edited_view);
   const int W = job.edited_view.width, H = job.edited_view.height;
   VECSET_CHECK(W > 0 && H > 0 && !job.edited_view.empty(), ErrorCode::kInvalidInput, edited_name,
@@ -257,7 +291,7 @@ EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_vi
          " covers the whole view: a local edit needs a mask of part of the object (use "
          "`vecset generate` to create a new shape)");
 
-  const auto cam = view_camera(in, W, H);
+  const auto cam = view_camera(job.inputs, W, H);
   render::RenderOptions ro;
   auto sil = render::render(job.mesh, cam, ro);
   job.silhouette = sil.mask;
@@ -279,6 +313,29 @@ EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_vi
     job.source_rendered = true;
   }
   return job;
+}
+
+std::vector<std::string> camera_warnings(const EditJob& job) {
+  std::vector<std::string> out;
+  const auto& in = job.inputs;
+  if (!job.source_rendered && !job.silhouette.empty()) {
+    const Image fg = view_foreground(job.source_view);
+    int64_t both = 0, either = 0;
+    for (size_t i = 0; i < fg.data.size(); ++i) {
+      const bool a = fg.data[i] > 0.5f, b = job.silhouette.data[i] > 0.5f;
+      both += a && b;
+      either += a || b;
+    }
+    const double iou = either > 0 ? double(both) / double(either) : 1.0;
+    if (iou < 0.8)
+      out.push_back(str("the source view's object outline differs from the mesh rendered with the ",
+                        in.camera_is_model ? "model's" : "given", " camera (silhouette IoU ",
+                        std::lround(iou * 100),
+                        "%): the views were probably rendered with "
+                        "another camera or from another side; the edit reads them as this "
+                        "camera's views"));
+  }
+  return out;
 }
 
 Image draw_tokens(const Image& base, const render::Camera& camera, const torch::Tensor& points,
@@ -444,6 +501,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     const float s = frame.to_model.scale;
     EditInputs front_in = in;
     front_in.azimuth_deg = front_in.elevation_deg = 0.f;
+    front_in.target = geometry::Vec3::Zero();  // the model frame's front camera
     auto front = view_camera(front_in, 512, 512, s);
     out.token_overlay = draw_tokens(shaded_view(with_grey(model_mesh), front), front,
                                     enc.query_points, out.result.seeds, out.result.editable);
@@ -481,7 +539,9 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
         {"distance", in.distance},
         {"fov_deg", in.fov_deg},
         {"orthographic", in.orthographic},
-        {"ortho_half", in.ortho_half}}},
+        {"ortho_half", in.ortho_half},
+        {"target", {in.target.x(), in.target.y(), in.target.z()}},
+        {"camera", in.camera_is_model ? "model" : "explicit"}}},
       {"frame", frame.to_json()},
       {"mask_patches", pm.count()},
       {"mask_mapping",
@@ -497,6 +557,11 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
       {"decode", decoded.to_json()},
       {"output", {{"vertices", out.edited.vertices.size()}, {"faces", out.edited.faces.size()}}}};
   if (out.kept_source) out.report["keep_source"] = out.kept_source->to_json();
+  out.report["warnings"] = nlohmann::json::array();
+  for (const auto& w : camera_warnings(job)) {
+    log::warn("edit: ", w);
+    out.report["warnings"].push_back(w);
+  }
   out.report["seconds"] = {{"images", t_images},
                            {"encode", t_encode},
                            {"selection", out.report["edit"]["seconds"].value("selection", 0.0)},

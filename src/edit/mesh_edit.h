@@ -34,15 +34,33 @@ struct EditInputs {
   std::string mask_path;
   float azimuth_deg = 0.f;
   float elevation_deg = 0.f;
-  // Camera of the views (the benchmark's by default: distance 1.8, fov 49.13 degrees).
+  // Camera of the views in the mesh's frame, looking at `target` (explicit cameras: the origin).
   float distance = 1.8f;
   float fov_deg = 49.13f;
   bool orthographic = false;  // orthographic views (toy cases): ortho_half = half view height
   float ortho_half = 0.5f;
+  geometry::Vec3 target{0, 0, 0};
+  // When set, the views come from the model's camera: make_edit_job replaces distance, fov,
+  // ortho_half and target by model_view_inputs(mesh, ...) with this frame mode (the edit's).
+  std::optional<render::ModelCamera> model_camera;
+  sampling::FrameMode frame = sampling::FrameMode::kAuto;
+  bool camera_is_model = false;  // set by make_edit_job once the model's camera was placed
 };
 
 // The camera of the views in the user's frame, of a scene scaled by `scale` about the origin.
 render::Camera view_camera(const EditInputs& in, int width, int height, float scale = 1.f);
+
+// The model's camera for the view (azimuth, elevation) of `mesh` (user frame): its model-frame
+// front camera carried into the user's frame through the edit's own frames (view_to_front, then
+// sampling::choose_frame(turned mesh, mode)): an orbit camera at (azimuth, elevation) at distance
+// / scale about the point that becomes the model-frame origin. A render with it, turned and framed
+// as the edit does, is exactly the model's condition view of the framed object.
+render::Camera model_view_camera(const geometry::Mesh& mesh, float azimuth_deg, float elevation_deg,
+                                 const render::ModelCamera& camera, sampling::FrameMode mode,
+                                 int width, int height);
+// The same placement written into `in` (distance, fov or ortho_half, target), for the mesh.
+void place_model_camera(EditInputs& in, const geometry::Mesh& mesh,
+                        const render::ModelCamera& camera, sampling::FrameMode mode);
 
 struct EditJob {
   EditInputs inputs;
@@ -110,6 +128,12 @@ void write_edited_mesh(const EditOutput& out, const std::string& path);
 // empty and the diagnostics into `diagnostics_dir` when not empty. Refuses to overwrite any input.
 void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
                         const std::string& report_path, const std::string& diagnostics_dir);
+
+// What a person should know about the job's views (empty when nothing): an explicit camera
+// that is not the model's, or a given source view whose object outline disagrees with the mesh
+// rendered from the job's camera (silhouette IoU under 0.8: it was rendered with another camera,
+// from another side or of another mesh). Each line names the cameras and the figure.
+std::vector<std::string> camera_warnings(const EditJob& job);
 
 // The object's pixels in a view: alpha >= 0.5 when the image has transparency, else the pixels
 // farther than 0.1 (any channel) from the mean colour of the image border (its background).

@@ -72,9 +72,13 @@ struct GltfDoc {
   std::vector<std::string> extensions_required;
 };
 
-// tinygltf: .glb or .gltf by the file's extension (external buffers and images beside it), or
-// .glb bytes. Throws kCorrupt naming `what` for a file tinygltf cannot read.
-GltfDoc load_with_tinygltf(const std::string& path, const std::string& what);
+struct References;
+
+// tinygltf: .glb or .gltf by the file's extension (external buffers and images as `refs` allows:
+// from the mesh's folder, or none), or .glb bytes (nothing outside them). Throws kCorrupt naming
+// `what` for a file tinygltf cannot read, kInvalidInput for one that needs a file not read.
+GltfDoc load_with_tinygltf(const std::string& path, const std::string& what,
+                           const References& refs);
 GltfDoc load_with_tinygltf(const std::vector<uint8_t>& bytes, const std::string& what);
 
 // Flattens the document into one mesh (rules in io/mesh_io.h).

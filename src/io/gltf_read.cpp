@@ -351,9 +351,9 @@ Mesh gltf_to_mesh(const GltfDoc& doc, const std::string& what) {
   return r.run();
 }
 
-Mesh read_gltf_file(const std::string& path, const std::string& what) {
+Mesh read_gltf_file(const std::string& path, const std::string& what, const References& refs) {
   const std::string named = str(what, " (", path, ")");
-  return gltf_to_mesh(load_with_tinygltf(path, named), named);
+  return gltf_to_mesh(load_with_tinygltf(path, named, refs), named);
 }
 
 Mesh read_gltf_memory(const std::vector<uint8_t>& bytes, const std::string& what) {

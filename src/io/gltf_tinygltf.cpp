@@ -2,10 +2,13 @@
 // Images are kept encoded (decoded with stb only when used as baseColor).
 #include <Eigen/Geometry>
 
+#include <filesystem>
+
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
 #include "io/gltf_doc.h"
+#include "io/mesh_io_parts.h"
 
 #ifdef VECSET_TINYGLTF_IMPLEMENTATION
 // No shared libtinygltf: compile its implementation here, without its own stb copy.
@@ -163,35 +166,141 @@ GltfDoc convert(tinygltf::Model& m, const std::string& what) {
   return d;
 }
 
-void check(bool ok, const std::string& err, const std::string& warn, const std::string& what) {
+// tinygltf's file system, for the files a glTF names (buffers and images that are not data
+// URIs): only those References allows, never the working folder (where tinygltf looks too),
+// regular files of at most fs::kMaxReferencedFileBytes; no path is expanded; nothing is written.
+struct FileAccess {
+  std::string base;                  // the mesh's folder, absolute, as tinygltf is given it
+  const References* refs = nullptr;  // null: nothing outside the bytes is read
+  std::string what;
+  std::string refused;  // why the first reference that was not read was not
+};
+
+// The reference as the file writes it, from the path tinygltf joined it into; false for the
+// other places tinygltf looks.
+bool reference_of(const FileAccess& a, const std::string& joined, std::string* name) {
+  const std::string prefix = !a.base.empty() && a.base.back() == '/' ? a.base : a.base + "/";
+  if (a.base.empty() || joined.compare(0, prefix.size(), prefix) != 0) return false;
+  *name = joined.substr(prefix.size());
+  return true;
+}
+
+bool file_exists(const std::string& joined, void* user) {
+  auto& a = *static_cast<FileAccess*>(user);
+  std::string name;
+  if (!a.refs) {
+    if (a.refused.empty())
+      a.refused = str("'", joined, "' is a file of its own; nothing outside the .glb is read");
+    return false;
+  }
+  if (!reference_of(a, joined, &name)) return false;
+  if (!a.refs->follow) {
+    a.refs->ignore(name);
+    if (a.refused.empty())
+      a.refused = str("'", name,
+                      "' is a file of its own, and the files a mesh refers to are not read here "
+                      "(a .glb that holds its buffers and images is)");
+    return false;
+  }
+  std::string why;
+  if (fs::resolve_reference(a.refs->dir, name, &why).empty()) {
+    if (a.refused.empty()) a.refused = str("'", name, "' is not read: ", why);
+    log::warn(a.what, ": '", name, "' is not read: ", why);
+    return false;
+  }
+  return fs::exists(a.refs->resolve(name, a.what, "file"));
+}
+
+bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& joined,
+                     void* user) {
+  auto& a = *static_cast<FileAccess*>(user);
+  std::string name, why;
+  if (!a.refs || !a.refs->follow || !reference_of(a, joined, &name) ||
+      fs::resolve_reference(a.refs->dir, name, &why).empty()) {
+    *err = "not read";
+    return false;
+  }
+  try {
+    *out = fs::read_bytes(a.refs->resolve(name, a.what, "file"), str(a.what, ": '", name, "'"),
+                          fs::kMaxReferencedFileBytes);
+    return true;
+  } catch (const Error& e) {
+    if (a.refused.empty()) a.refused = e.what();
+    *err = e.what();
+    return false;
+  }
+}
+
+bool write_nothing(std::string*, const std::string&, const std::vector<unsigned char>&, void*) {
+  return false;
+}
+
+std::string same_path(const std::string& path, void*) {
+  return path;
+}
+
+void use(tinygltf::TinyGLTF& loader, FileAccess& access) {
+  loader.SetImageLoader(&keep_encoded, nullptr);
+  tinygltf::FsCallbacks callbacks;
+  callbacks.FileExists = &file_exists;
+  callbacks.ExpandFilePath = &same_path;
+  callbacks.ReadWholeFile = &read_whole_file;
+  callbacks.WriteWholeFile = &write_nothing;
+  callbacks.user_data = &access;
+  loader.SetFsCallbacks(callbacks);
+}
+
+void check(bool ok, const std::string& err, const std::string& warn, const FileAccess& access) {
+  if (!ok && !access.refused.empty())
+    fail(ErrorCode::kInvalidInput, access.what, ": ", access.refused,
+         " (tinygltf: ", err.empty() ? std::string("unknown error") : err.substr(0, 200), ")");
   if (!ok)
-    fail(ErrorCode::kCorrupt, what, ": not a readable glTF 2.0 file (",
+    fail(ErrorCode::kCorrupt, access.what, ": not a readable glTF 2.0 file (",
          err.empty() ? std::string("unknown error") : err, ")");
-  if (!warn.empty()) log::debug(what, ": tinygltf: ", warn);
+  if (!warn.empty()) log::debug(access.what, ": tinygltf: ", warn);
 }
 
 }  // namespace
 
-GltfDoc load_with_tinygltf(const std::string& path, const std::string& what) {
+GltfDoc load_with_tinygltf(const std::string& path, const std::string& what,
+                           const References& beside) {
+  const std::vector<uint8_t> bytes = fs::read_bytes(path, what);
+  References refs = beside;
+  refs.dir = std::filesystem::path(path).parent_path().string();
+  VECSET_CHECK(bytes.size() < (1ull << 32), ErrorCode::kUnsupported, what, ": ", bytes.size(),
+               " bytes; glTF files of 4 GiB or more are not read");
+  FileAccess access;
+  std::error_code ec;
+  const auto dir = std::filesystem::absolute(refs.dir.empty() ? "." : refs.dir, ec);
+  access.base = (ec ? std::filesystem::path(refs.dir) : dir).lexically_normal().string();
+  if (access.base.size() > 1 && access.base.back() == '/') access.base.pop_back();
+  access.refs = &refs;
+  access.what = what;
   tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&keep_encoded, nullptr);
+  use(loader, access);
   tinygltf::Model model;
   std::string err, warn;
-  const bool binary = fs::extension_lower(path) == ".glb";
-  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
-  check(ok, err, warn, what);
+  const bool ok =
+      fs::extension_lower(path) == ".glb"
+          ? loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
+                                        static_cast<unsigned int>(bytes.size()), access.base)
+          : loader.LoadASCIIFromString(&model, &err, &warn,
+                                       reinterpret_cast<const char*>(bytes.data()),
+                                       static_cast<unsigned int>(bytes.size()), access.base);
+  check(ok, err, warn, access);
   return convert(model, what);
 }
 
 GltfDoc load_with_tinygltf(const std::vector<uint8_t>& bytes, const std::string& what) {
+  FileAccess access;
+  access.what = what;
   tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(&keep_encoded, nullptr);
+  use(loader, access);
   tinygltf::Model model;
   std::string err, warn;
   const bool ok = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
                                               static_cast<unsigned int>(bytes.size()));
-  check(ok, err, warn, what);
+  check(ok, err, warn, access);
   return convert(model, what);
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -28,6 +29,24 @@ namespace detail {
 
 std::shared_ptr<Image> decode_image(const uint8_t* data, size_t size, const std::string& what) {
   return std::make_shared<Image>(vecset::decode_image(data, size, what));
+}
+
+void References::ignore(const std::string& name) const {
+  if (!ignored || std::find(ignored->begin(), ignored->end(), name) != ignored->end()) return;
+  ignored->push_back(name);
+}
+
+std::string References::resolve(const std::string& name, const std::string& what, const char* kind,
+                                const std::string& sub) const {
+  if (!follow) {
+    ignore(name);
+    return "";
+  }
+  std::string why;
+  const std::string path = fs::resolve_reference(
+      dir, sub.empty() || name.empty() ? name : (std::filesystem::path(sub) / name).string(), &why);
+  if (path.empty()) log::warn(what, ": ", kind, " '", name, "' is not read: ", why);
+  return path;
 }
 
 namespace {
@@ -257,7 +276,7 @@ bool assimp_supported() {
 #endif
 }
 
-Mesh read_mesh(const std::string& path, const std::string& what) {
+Mesh read_mesh(const std::string& path, const std::string& what, const MeshReadOptions& options) {
   const std::string ext = fs::extension_lower(path);
   const bool gltf = ext == ".glb" || ext == ".gltf";
   const bool other = ext == ".obj" || ext == ".ply" || ext == ".stl" || ext == ".off";
@@ -265,17 +284,20 @@ Mesh read_mesh(const std::string& path, const std::string& what) {
     fail(ErrorCode::kUnsupported, what, ": unsupported mesh format '", ext, "' of ", path,
          " (supported: ", supported_list(), ")");
   fs::require_file(path, what);
+  detail::References refs;
+  refs.follow = options.external_references;
+  refs.ignored = options.ignored;
   Mesh mesh;
   if (gltf)
-    mesh = detail::read_gltf_file(path, what);
+    mesh = detail::read_gltf_file(path, what, refs);
   else if (ext == ".ply")
     // Our own reader, also where assimp is present: assimp 5.2's PLY loader crashed or hung on 38
     // of 80 mutated PLY files (docs/robustness.md), ours on none.
     mesh = detail::read_ply_native(path, str(what, " (", path, ")"));
   else if (assimp_supported() || ext != ".obj")
-    mesh = detail::read_assimp_file(path, what);
+    mesh = detail::read_assimp_file(path, what, refs);
   else
-    mesh = detail::read_obj_native(path, str(what, " (", path, ")"));
+    mesh = detail::read_obj_native(path, str(what, " (", path, ")"), refs);
   geometry::validate(mesh, str(what, " (", path, ")"));
   return mesh;
 }

@@ -49,9 +49,22 @@
 
 namespace vecset::io {
 
+// The files a mesh refers to: an OBJ's mtllib and the map_Kd of its materials, a glTF's buffers
+// and images whose URI is not a data URI. They are read from the mesh's own folder only (an
+// absolute path, or '..' out of that folder, is refused: an error for a glTF buffer, a warning
+// and the file skipped for the optional material libraries and textures), and only as regular
+// files of at most fs::kMaxReferencedFileBytes. The mesh file itself must be a regular file.
+struct MeshReadOptions {
+  // Off (a server's uploads): none of them is read, the mesh is read without them, and
+  // `ignored` (when given) gets their names as the file writes them.
+  bool external_references = true;
+  std::vector<std::string>* ignored = nullptr;
+};
+
 // Reads a mesh by extension (.glb, .gltf, .obj, .ply, .stl, .off). `what` names the input in
 // error messages (e.g. "--mesh"). The result has passed geometry::validate.
-geometry::Mesh read_mesh(const std::string& path, const std::string& what = "mesh");
+geometry::Mesh read_mesh(const std::string& path, const std::string& what = "mesh",
+                         const MeshReadOptions& options = {});
 
 // Parses a .glb held in memory (no external resources).
 geometry::Mesh read_glb_bytes(const std::vector<uint8_t>& bytes, const std::string& what = "glb");

@@ -33,14 +33,32 @@ struct ObjMaterial {
   std::shared_ptr<Image> texture;
 };
 
-std::map<std::string, ObjMaterial> read_mtl(const std::string& path, const std::string& what) {
-  std::map<std::string, ObjMaterial> out;
+// A texture or material library named by the OBJ: its bytes, or empty with a warning when it
+// cannot be read (a FIFO, a device, over the size limit, absent): both are optional.
+std::vector<uint8_t> read_optional(const std::string& path, const std::string& what,
+                                   const char* kind) {
   if (!fs::exists(path)) {
-    log::warn(what, ": material library ", path, " not found; using white");
-    return out;
+    log::warn(what, ": ", kind, " ", path, " not found; ",
+              kind[0] == 't' ? "using the material colour" : "using white");
+    return {};
   }
-  const std::string dir = std::filesystem::path(path).parent_path().string();
-  std::istringstream in(fs::read_text(path, what));
+  try {
+    return fs::read_bytes(path, str(what, ": ", kind), fs::kMaxReferencedFileBytes);
+  } catch (const Error& e) {
+    log::warn(e.what(), "; ignoring it");
+    return {};
+  }
+}
+
+// `name` as the mtllib line writes it; its textures are named relative to its own folder.
+std::map<std::string, ObjMaterial> read_mtl(const std::string& name, const References& refs,
+                                            const std::string& what) {
+  std::map<std::string, ObjMaterial> out;
+  const std::string path = refs.resolve(name, what, "material library");
+  if (path.empty()) return out;
+  const std::vector<uint8_t> bytes = read_optional(path, what, "material library");
+  const std::string sub = std::filesystem::path(name).parent_path().string();
+  std::istringstream in(std::string(bytes.begin(), bytes.end()));
   std::string line, current;
   while (std::getline(in, line)) {
     std::istringstream ls(line);
@@ -56,11 +74,11 @@ std::map<std::string, ObjMaterial> read_mtl(const std::string& path, const std::
     } else if (key == "map_Kd" && !current.empty()) {
       std::string tok, last;
       while (ls >> tok) last = tok;  // options (-s, -o ...) come before the file name
-      const std::string p = fs::join(dir, last);
-      if (fs::exists(p))
-        out[current].texture = std::make_shared<Image>(read_image(p, str(what, ": texture")));
-      else
-        log::warn(what, ": texture ", p, " not found; using the material colour");
+      const std::string p = refs.resolve(last, what, "texture", sub);
+      if (p.empty()) continue;
+      const std::vector<uint8_t> tex = read_optional(p, what, "texture");
+      if (!tex.empty())
+        out[current].texture = decode_image(tex.data(), tex.size(), str(what, ": texture ", p));
     }
   }
   return out;
@@ -83,9 +101,10 @@ int obj_index(const std::string& s, size_t n, const std::string& what) {
 
 }  // namespace
 
-Mesh read_obj_native(const std::string& path, const std::string& what) {
+Mesh read_obj_native(const std::string& path, const std::string& what, const References& beside) {
   std::istringstream in(fs::read_text(path, what));
-  const std::string dir = std::filesystem::path(path).parent_path().string();
+  References refs = beside;
+  refs.dir = std::filesystem::path(path).parent_path().string();
   std::vector<Vec3> pos, col;
   std::vector<Vec2> tex;
   std::map<std::string, ObjMaterial> materials;
@@ -122,7 +141,9 @@ Mesh read_obj_native(const std::string& path, const std::string& what) {
     } else if (key == "mtllib") {
       std::string name;
       std::getline(ls >> std::ws, name);
-      for (auto& [k, m] : read_mtl(fs::join(dir, name), what)) materials[k] = m;
+      while (!name.empty() && std::isspace(static_cast<unsigned char>(name.back())))
+        name.pop_back();
+      for (auto& [k, m] : read_mtl(name, refs, what)) materials[k] = m;
     } else if (key == "usemtl") {
       std::string name;
       ls >> name;

@@ -60,6 +60,24 @@ Camera orbit_camera(float azimuth_deg, float elevation_deg, float distance, floa
 Camera ortho_camera(float azimuth_deg, float elevation_deg, float distance, float ortho_half,
                     int width, int height, const Vec3& target = Vec3(0, 0, 0));
 
+// The camera a model's condition images come from, stated in the model frame (+Y up, front +Z,
+// the object fitted into the +-1 box as the edit frames it): the front camera at `distance` on
+// +Z looking at the origin. A model folder states it in vecset_defaults.json ("camera");
+// TripoSG's default is Edit3D-Bench's camera (distance 1.8 at the benchmark's x0.5 scale, so 3.6
+// in the model frame, fov 49.13 degrees). vecset-tiny: orthographic, [-1, 1]^2, 64 px.
+struct ModelCamera {
+  bool orthographic = false;
+  float distance = 3.6f;   // model frame
+  float fov_deg = 49.13f;  // perspective: full vertical angle
+  float ortho_half = 1.f;  // orthographic: half height of the view, model frame
+  int image_size = 512;    // the size its views are rendered at unless asked otherwise
+  Vec3 background{1, 1, 1};
+  bool operator==(const ModelCamera& o) const {
+    return orthographic == o.orthographic && distance == o.distance && fov_deg == o.fov_deg &&
+           ortho_half == o.ortho_half && image_size == o.image_size && background == o.background;
+  }
+};
+
 // Edit3D-Bench camera constants.
 constexpr float kBenchDistance = 1.8f;
 constexpr float kBenchFovDeg = 49.13f;

@@ -37,17 +37,19 @@ MeshBuffer pedestal(bool edited) {
   return m;
 }
 
+std::string model_dir() {
+  return std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
+}
+
+// The views an edit on vecset-tiny reads: its own camera (model_camera), as a host renders them.
 RenderSettings front_view(const std::string& pass) {
   RenderSettings s;
   s.camera.azimuth_deg = 0.f;
   s.camera.elevation_deg = 15.f;
+  s.model = model_camera(model_dir());
   s.size = 128;
   s.pass = pass;
   return s;
-}
-
-std::string model_dir() {
-  return std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
 }
 
 class E2EApi : public ::testing::Test {
@@ -284,6 +286,62 @@ TEST(UnitApi, AMeshBufferSurvivesAGlbRoundTrip) {
     return v;
   };
   EXPECT_EQ(sorted(back.positions), sorted(m.positions));
+}
+
+TEST(UnitApi, TheModelCameraIsReadFromTheFolderAndNamedInJson) {
+  const ModelCamera tiny = model_camera(model_dir());
+  EXPECT_TRUE(tiny.orthographic);
+  EXPECT_FLOAT_EQ(tiny.ortho_half, 1.f);
+  EXPECT_EQ(tiny.image_size, 64);
+  EXPECT_NE(model_camera_json(tiny).find("\"orthographic\""), std::string::npos);
+  // A folder that states none (TripoSG as downloaded): Edit3D-Bench's camera, model frame.
+  const auto dir = stdfs::temp_directory_path() / "vecset_api_camera";
+  stdfs::create_directories(dir);
+  const ModelCamera bench = model_camera(dir.string());
+  EXPECT_FALSE(bench.orthographic);
+  EXPECT_FLOAT_EQ(bench.distance, 3.6f);
+  EXPECT_FLOAT_EQ(bench.fov_deg, 49.13f);
+  EXPECT_EQ(model_domain(dir.string()).domain, "general");
+  EXPECT_TRUE(model_domain(dir.string()).notice.empty());
+  EXPECT_TRUE(model_domain(model_dir()).is_toy());
+  EXPECT_FALSE(model_domain(model_dir()).notice.empty());
+  // A bad entry is named by its field.
+  save_text((dir / "vecset_defaults.json").string(), R"({"camera": {"projection": "fisheye"}})");
+  try {
+    model_camera(dir.string());
+    ADD_FAILURE() << "a fisheye camera was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kCorrupt);
+    EXPECT_NE(std::string(e.what()).find("projection"), std::string::npos) << e.what();
+  }
+  save_text((dir / "vecset_defaults.json").string(), R"({"camera": {"fov_deg": 190}})");
+  EXPECT_THROW(model_camera(dir.string()), Error);
+  stdfs::remove_all(dir);
+  EXPECT_STREQ(to_string(parse_projection("orthographic")), "orthographic");
+  EXPECT_THROW(parse_projection("ortho"), Error);
+}
+
+TEST(UnitApi, APlacedCameraIsWhereTheRenderLooksFrom) {
+  // A mesh far from the origin: the model's camera looks at its centre, an explicit one at the
+  // origin.
+  MeshBuffer m;
+  add_box(m, 9.f, 0.f, -1.f, 11.f, 2.f, 1.f);
+  RenderSettings s = front_view("mask");
+  s.camera.elevation_deg = 0.f;
+  const PlacedCamera placed = place_camera(m, s);
+  EXPECT_NEAR(placed.target[0], 10.f, 1e-4f);
+  EXPECT_NEAR(placed.target[1], 1.f, 1e-4f);
+  EXPECT_TRUE(placed.orthographic);
+  const ImageBuffer img = render_view(m, s);
+  int64_t on = 0;
+  for (auto v : img.pixels) on += v > 127;
+  // The 2 x 2 face fills 95% of the view's height and width: 0.95^2 of the pixels.
+  EXPECT_NEAR(double(on) / img.pixels.size(), 0.9025, 0.03);
+  s.camera.projection = Projection::kPerspective;
+  s.camera.distance = 1.8f;
+  const PlacedCamera explicit_cam = place_camera(m, s);
+  EXPECT_NEAR(explicit_cam.target[0], 0.f, 1e-6f);
+  EXPECT_NEAR(explicit_cam.eye[2], 1.8f, 1e-5f);
 }
 
 }  // namespace

@@ -8,14 +8,18 @@ this script starts one itself. With $BLENDER_USER_SCRIPTS set (the wrapper point
 temporary folder) the add-on is installed from a zip of integrations/blender/vecset_edit through
 Preferences' installer, else it is enabled from the repository folder.
 
-Checks: the capture (operator with the scene camera, function with a direction) gives the
-expected azimuth/elevation for a transformed object and exports it in its own frame; the server's
-silhouette of a view and Blender's render of the same view from a camera placed by convention.py
-agree (IoU >= 0.98 on the demo and on an asymmetric object, four views each, while a mirrored
-azimuth does not; <artefact-dir>/iou.json and both silhouettes as PNG); a background job
-can be cancelled; a whole edit (mask over the top fifth, the view painted white there) comes back
-as a new object at the original's matrix_world, the original hidden, changed inside the masked
-region and the same outside. <artefact-dir>/addon_test.json has every figure.
+Checks: Check server reads the model's camera and, for a toy model, its notice; the capture
+(operator with the scene camera, function with a direction) gives the expected azimuth/elevation
+for a transformed object, exports it in its own frame and makes the camera 'vecset view' where
+the server's camera sat (the render's X-Vecset-Camera: the model's projection and size, carried
+by the object's matrix_world); the server's silhouette of a view and Blender's render of the
+same view through that camera (core.match_view_camera) agree (IoU >= 0.98 on the demo and on an
+asymmetric object, four views each with the model's camera and one with the explicit
+perspective camera, while a mirrored azimuth does not; <artefact-dir>/iou.json and both
+silhouettes as PNG); a background job can be cancelled; a whole edit (mask over the top fifth,
+the view painted white there) comes back as a new object at the original's matrix_world, the
+original hidden, changed inside the masked region and the same outside, with the report's
+warnings in the panel. <artefact-dir>/addon_test.json has every figure.
 """
 
 import json
@@ -35,7 +39,9 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 ADDON_DIR = os.path.join(REPO, "integrations", "blender", "vecset_edit")
 DEMO = os.path.join(REPO, "web", "demos", "snowman.glb")
 IOU_MIN = 0.98
+OFFSET_VIEWS = [(30.0, 15.0), (-120.0, 35.0)]  # the mesh data off its origin and larger
 IOU_VIEWS = [(30.0, 15.0), (0.0, 0.0), (-120.0, 35.0), (90.0, -20.0)]
+EXPLICIT_VIEW = (30.0, 15.0)  # also with the explicit perspective camera (projection perspective)
 EDIT_VIEW = (30.0, 15.0)
 SIZE = 256
 
@@ -89,7 +95,7 @@ def matrix_rows(m):
 
 
 def place_camera(cam, obj_matrix, convention, azimuth, elevation):
-    """The camera of the edit's view (az, el) for an object at obj_matrix (uniform scale)."""
+    """A camera looking along the view (az, el) of an object at obj_matrix (uniform scale)."""
     world = obj_matrix @ Matrix(convention.camera_matrix(azimuth, elevation))
     loc, rot, _ = world.decompose()
     cam.matrix_world = Matrix.Translation(loc) @ rot.to_matrix().to_4x4()
@@ -102,6 +108,10 @@ def setup_render(scene, cam):
     cam.data.angle_y = math.radians(49.13)
     cam.data.clip_start = 0.01
     cam.data.clip_end = 100.0
+    setup_film(scene)
+
+
+def setup_film(scene):
     r = scene.render
     r.engine = "CYCLES"
     r.resolution_x = r.resolution_y = SIZE
@@ -150,22 +160,43 @@ def make_asymmetric_object(context):
     return o
 
 
-def silhouette_iou(context, cam, target, target_id, az, el, name, art, c, convention, png,
-                   blender_view=None):
-    """IoU of the server's mask pass at (az, el) and Blender's render (at blender_view)."""
-    tag = "%s_az%+04d_el%+03d" % (name, az, el)
-    server_png = c.render(target_id, az, el, SIZE, "mask")
+def make_offset_object(context, source):
+    """A copy of source whose mesh data lies off its origin and is 2.5 times larger (the server
+    frames it: the model's camera then looks at a point off the origin), at source's transform."""
+    mesh = source.data.copy()
+    mesh.transform(Matrix.Translation((0.7, -0.4, 0.3)) @ Matrix.Scale(2.5, 4))
+    o = bpy.data.objects.new("offset", mesh)
+    context.scene.collection.objects.link(o)
+    o.matrix_world = source.matrix_world.copy()
+    context.view_layer.update()
+    return o
+
+
+def silhouette_iou(context, core, target, target_id, az, el, name, art, c, png,
+                   blender_view=None, projection=None):
+    """IoU of the server's mask pass at (az, el) and Blender's render through the camera that
+    core.match_view_camera places from the server's camera (at blender_view: that view's)."""
+    tag = "%s_az%+04d_el%+03d%s" % (name, az, el, "_" + projection if projection else "")
+    server_png, camera = c.render_with_camera(target_id, az, el, SIZE, "mask",
+                                              projection=projection)
     with open(os.path.join(art, "server_silhouette_%s.png" % tag), "wb") as f:
         f.write(server_png)
     w, h, _, sv = png.decode(server_png)
     sv = bytes(255 if v >= 128 else 0 for v in sv)
-    place_camera(cam, target.matrix_world, convention, *(blender_view or (az, el)))
+    if blender_view:
+        camera = c.render_with_camera(target_id, blender_view[0], blender_view[1], 16, "mask",
+                                      projection=projection)[1]
+    cam = core.match_view_camera(context, camera, target.matrix_world)
+    context.scene.camera = cam
     context.view_layer.update()
     bw, bh, bv = blender_silhouette(context.scene,
                                     os.path.join(art, "blender_render_%s.png" % tag), png)
     png.write(os.path.join(art, "blender_silhouette_%s.png" % tag), bw, bh, 1, bv)
     value = iou(sv, bv) if (w, h) == (bw, bh) else 0.0
     return {"object": name, "azimuth": az, "elevation": el, "iou": round(value, 5),
+            "projection": camera["projection"], "camera": camera,
+            "blender_camera": {"type": cam.data.type, "ortho_scale": cam.data.ortho_scale,
+                               "angle_y_deg": math.degrees(cam.data.angle_y)},
             "server_pixels": sum(1 for v in sv if v), "blender_pixels": sum(1 for v in bv if v)}
 
 
@@ -248,6 +279,19 @@ def run(url, art, test_client, addon):
     s.seed = 7
     c = core.make_client(s)
     check(bpy.ops.vecset.check_server() == {"FINISHED"}, "Check server: " + s.server_info)
+    schema = c.schema()
+    model_camera = schema["camera"]
+    toy = schema["domain"]["domain"] != "general"
+    FIGURES["model"] = {"camera": model_camera, "domain": schema["domain"],
+                        "panel": {"model_camera": s.model_camera, "notice": s.domain_notice}}
+    check(s.model_camera.startswith(model_camera["projection"]) and
+          ("%d px" % model_camera["image_size"]) in s.model_camera,
+          "the panel's model camera %r (schema: %s)" % (s.model_camera, model_camera))
+    check(s.domain == schema["domain"]["domain"] and
+          s.domain_notice == (schema["domain"]["notice"] if toy else ""),
+          "the panel's notice before a run: %r (domain %s)" % (s.domain_notice, s.domain))
+    if toy:
+        check(bool(s.domain_notice), "a toy model shows its notice")
 
     # The Capture view operator with the scene camera (no viewport under -b).
     cam = bpy.data.objects.new("check camera", bpy.data.cameras.new("check camera"))
@@ -273,6 +317,44 @@ def run(url, art, test_client, addon):
               tuple(round(x, 4) for x in direction), info["azimuth"], info["elevation"],
               EDIT_VIEW))
     check(info["warning"] == "", "no framing warning for the demo (%r)" % info["warning"])
+    # Match view camera: 'vecset view' is where the server's camera sat, carried by M.
+    camera = info["camera"]
+    check(camera is not None and camera["projection"] == model_camera["projection"],
+          "the capture's render says where its camera sat: %s" % (camera,))
+    vcam = bpy.data.objects.get(core.VIEW_CAMERA)
+    check(vcam is not None and vcam.type == "CAMERA" and info["camera_object"] == vcam and
+          vcam.name in scene.objects, "the capture made the camera %r" % core.VIEW_CAMERA)
+    eye_world = M @ Vector(convention.gltf_to_blender(camera["eye"]))
+    target_world = M @ Vector(convention.gltf_to_blender(camera["target"]))
+    up_world = (M.to_3x3() @ Vector(convention.gltf_to_blender(camera["up"]))).normalized()
+    cam_dir = (vcam.matrix_world.to_3x3().normalized() @ Vector((0.0, 0.0, -1.0))).normalized()
+    cam_up = (vcam.matrix_world.to_3x3().normalized() @ Vector((0.0, 1.0, 0.0))).normalized()
+    err_eye = (vcam.matrix_world.translation - eye_world).length
+    err_dir = (cam_dir - (target_world - eye_world).normalized()).length
+    err_up = (cam_up - up_world).length
+    cam_angles = convention.angles_from_world_view(matrix_rows(M), tuple(cam_dir))
+    FIGURES["view_camera"] = {"camera": camera, "eye_error": err_eye, "direction_error": err_dir,
+                              "up_error": err_up, "type": vcam.data.type,
+                              "ortho_scale": vcam.data.ortho_scale,
+                              "angle_y_deg": math.degrees(vcam.data.angle_y),
+                              "angles": cam_angles}
+    check(err_eye < 1e-4 and err_dir < 1e-5 and err_up < 1e-5,
+          "'vecset view' sits at the server's eye in the world and looks at its target (errors "
+          "%.2g, %.2g, up %.2g)" % (err_eye, err_dir, err_up))
+    check(abs(cam_angles[0] - EDIT_VIEW[0]) < 1e-3 and abs(cam_angles[1] - EDIT_VIEW[1]) < 1e-3,
+          "'vecset view' looks along azimuth %.4f, elevation %.4f" % cam_angles)
+    if camera["projection"] == "orthographic":
+        check(vcam.data.type == "ORTHO" and vcam.data.sensor_fit == "VERTICAL" and
+              abs(vcam.data.ortho_scale - 2 * camera["ortho_half"] * 1.3) < 1e-5,
+              "'vecset view' is orthographic with ortho_scale %.5f (2 x %.4f x the scale 1.3)" % (
+                  vcam.data.ortho_scale, camera["ortho_half"]))
+    else:
+        check(vcam.data.type == "PERSP" and
+              abs(math.degrees(vcam.data.angle_y) - camera["fov_deg"]) < 1e-3,
+              "'vecset view' is perspective with %.3f degrees" % math.degrees(vcam.data.angle_y))
+    check(len(vcam.data.background_images) == 1 and
+          vcam.data.background_images[0].image == s.view_image,
+          "'vecset view' shows the captured view as its background")
     check(s.view_image is not None and tuple(s.view_image.size) == (SIZE, SIZE),
           "the view image %s" % (tuple(s.view_image.size) if s.view_image else None,))
     mw, mh, mgrey = core.image_bytes(s.mask_image, 1)
@@ -307,14 +389,32 @@ def run(url, art, test_client, addon):
     for target, target_id, name in ((obj, mesh_id, "demo"), (asym, asym_id, "asymmetric")):
         for o in (obj, asym):
             o.hide_render = o is not target
-        for az, el in IOU_VIEWS:
-            v = silhouette_iou(context, cam, target, target_id, az, el, name, art, c, convention,
-                               png)
+        runs = [(az, el, None) for az, el in IOU_VIEWS] + [EXPLICIT_VIEW + ("perspective",)]
+        for az, el, projection in runs:
+            v = silhouette_iou(context, core, target, target_id, az, el, name, art, c, png,
+                               projection=projection)
             views.append(v)
-            check(v["iou"] >= IOU_MIN, "%s: silhouette IoU %.4f at azimuth %g, elevation %g" % (
-                name, v["iou"], az, el))
-    control = silhouette_iou(context, cam, asym, asym_id, 30.0, 15.0, "control", art, c,
-                             convention, png, blender_view=(-30.0, 15.0))
+            check(v["iou"] >= IOU_MIN, "%s: silhouette IoU %.4f at azimuth %g, elevation %g "
+                                       "(%s camera)" % (name, v["iou"], az, el, v["projection"]))
+            if projection is None:
+                check(v["projection"] == model_camera["projection"],
+                      "%s: the default render is the model's %s camera" % (name, v["projection"]))
+    offset = make_offset_object(context, asym)
+    offset_id = c.upload(core.export_object(context, offset, os.path.join(art, "offset")))["id"]
+    for o in (obj, asym, offset):
+        o.hide_render = o is not offset
+    for az, el in OFFSET_VIEWS:
+        v = silhouette_iou(context, core, offset, offset_id, az, el, "offset", art, c, png)
+        views.append(v)
+        reach = math.sqrt(sum(x * x for x in v["camera"]["target"]))
+        check(v["iou"] >= IOU_MIN and reach > 0.1,
+              "offset: silhouette IoU %.4f at azimuth %g, elevation %g, the camera looking at "
+              "%s (%.2f from the origin)" % (v["iou"], az, el,
+                                             [round(x, 3) for x in v["camera"]["target"]], reach))
+    bpy.data.objects.remove(offset)
+    asym.hide_render = False
+    control = silhouette_iou(context, core, asym, asym_id, 30.0, 15.0, "control", art, c, png,
+                             blender_view=(-30.0, 15.0))
     check(control["iou"] < 0.9, "control: the asymmetric object at azimuth -30 against the "
                                 "server's +30 gives IoU %.4f (< 0.9)" % control["iou"])
     obj.hide_render = False
@@ -322,8 +422,7 @@ def run(url, art, test_client, addon):
     iou_doc = {"views": views, "min_iou": min(v["iou"] for v in views), "threshold": IOU_MIN,
                "control_mirrored_azimuth": control, "engine": scene.render.engine,
                "samples": scene.cycles.samples, "demo_matrix_world": matrix_rows(M),
-               "fov_deg": 49.13, "distance": convention.DISTANCE, "size": SIZE,
-               "blender": bpy.app.version_string}
+               "model_camera": model_camera, "size": SIZE, "blender": bpy.app.version_string}
     with open(os.path.join(art, "iou.json"), "w") as f:
         json.dump(iou_doc, f, indent=2)
     FIGURES["iou"] = iou_doc
@@ -384,6 +483,15 @@ def run(url, art, test_client, addon):
           "the result has vertex colours and a material (%s)" % [
               m.name for m in new.data.materials if m])
     check("Tokens" in s.report_text and "Seconds" in s.report_text, "report figures in the panel")
+    report = json.loads(bpy.data.texts[core.REPORT_TEXT].as_string())
+    warnings = report.get("warnings")
+    FIGURES["edit"]["warnings"] = warnings
+    shown = s.report_warnings.split("\n") if s.report_warnings else []
+    check(isinstance(warnings, list) and shown == warnings,
+          "the report's warnings in the panel: %r" % (s.report_warnings,))
+    if toy:
+        check(schema["domain"]["notice"] in (warnings or []),
+              "the report warns that the model is a toy model")
     check(core.REPORT_TEXT in bpy.data.texts, "the report is kept as a text block")
 
     # Geometry in the object frame (Blender +Z is glTF's +Y, the height).

@@ -194,6 +194,58 @@ class ConventionTest(unittest.TestCase):
             w = convention.world_view_from_angles(sx, az, el)
             self.assertAngles(convention.angles_from_world_view(sx, w), az, el, places=7)
 
+    def test_placed_camera(self):
+        # A render's camera (glTF frame) about a target off the origin, as the server places the
+        # model's camera: a Blender look-at camera at the eye, and the same view's angles.
+        for az, el, target, distance in [(30, 15, (0.1, -0.2, 0.05), 1.5), (0, 0, (0, 0, 0), 3.6),
+                                         (-120, 35, (0.3, 0.0, -0.1), 0.8),
+                                         (90, -20, (0, 0.1, 0), 2.0)]:
+            with self.subTest(azimuth=az, elevation=el):
+                d = convention.camera_direction_gltf(az, el)
+                eye = tuple(t + distance * c for t, c in zip(target, d))
+                a, e = math.radians(az), math.radians(el)
+                up = (-math.sin(e) * math.sin(a), math.cos(e), -math.sin(e) * math.cos(a))
+                camera = {"eye": list(eye), "target": list(target), "up": list(up),
+                          "projection": "orthographic", "fov_deg": 45.0, "ortho_half": 0.5}
+                m = convention.placed_camera_matrix(camera)
+                cols = [tuple(m[r][c] for r in range(3)) for c in range(3)]
+                for i in range(3):
+                    for j in range(3):
+                        dot = sum(cols[i][k] * cols[j][k] for k in range(3))
+                        self.assertAlmostEqual(dot, 1.0 if i == j else 0.0)
+                self.assertVec(tuple(-c for c in cols[2]), convention.view_direction(az, el))
+                self.assertVec(cols[1], convention.gltf_to_blender(up))  # no roll
+                self.assertVec(convention.blender_to_gltf(tuple(m[r][3] for r in range(3))), eye)
+                self.assertAngles(convention.angles_from_camera(camera), az, el, places=7)
+                if target == (0, 0, 0):  # the explicit camera's look-at, at the same distance
+                    ref = convention.camera_matrix(az, el, distance)
+                    for r in range(4):
+                        self.assertVec(m[r], ref[r])
+
+    def test_placed_camera_data(self):
+        ortho = {"eye": [0, 0, 1.5], "target": [0, 0, 0], "up": [0, 1, 0],
+                 "projection": "orthographic", "fov_deg": 45.0, "ortho_half": 0.5}
+        d = convention.placed_camera_data(ortho, scale=1.3)
+        self.assertEqual((d["type"], d["sensor_fit"]), ("ORTHO", "VERTICAL"))
+        self.assertAlmostEqual(d["ortho_scale"], 2 * 0.5 * 1.3)  # full height, object scaled
+        self.assertNotIn("angle_y", d)
+        self.assertLess(d["clip_start"], 1.5 * 1.3 - 0.5 * 1.3)
+        self.assertGreater(d["clip_end"], 1.5 * 1.3 + 1.3)
+        persp = dict(ortho, projection="perspective", fov_deg=49.13, eye=[0, 0, 1.8])
+        d = convention.placed_camera_data(persp)
+        self.assertEqual((d["type"], d["lens_unit"]), ("PERSP", "FOV"))
+        self.assertAlmostEqual(d["angle_y"], math.radians(49.13))
+        self.assertNotIn("ortho_scale", d)
+
+    def test_parse_camera_header(self):
+        text = ('{"eye":[0.0,0.0,1.5],"fov_deg":45.0,"ortho_half":0.5,'
+                '"projection":"orthographic","target":[-0.0,-0.0,-0.0],"up":[0.0,1.0,0.0]}')
+        c = client.parse_camera(text)
+        self.assertEqual(c["projection"], "orthographic")
+        self.assertEqual((c["eye"], c["up"], c["ortho_half"]), ([0.0, 0.0, 1.5], [0, 1, 0], 0.5))
+        for bad in (None, "", "not json", '{"eye": [1, 2]}', '{"eye": 1, "target": 2, "up": 3}'):
+            self.assertIsNone(client.parse_camera(bad))
+
     def test_snapping_and_wrapping(self):
         d = convention.view_direction(37.0, 8.0)
         self.assertAngles(convention.angles_from_view(d, snap=15), 30.0, 15.0)
@@ -241,7 +293,17 @@ class ClientTest(unittest.TestCase):
         h = self.c.health()
         self.assertEqual(h["status"], "ok")
         self.assertIn("capacity", h["queue"])
+        self.assertIn(h["camera"]["projection"], ("perspective", "orthographic"))
+        self.assertIn(h["domain"], ("general", "toy-world"))
         s = self.c.schema()
+        self.assertEqual(s["camera"], h["camera"])
+        self.assertEqual(s["camera"]["frame"], "model")
+        self.assertGreaterEqual(s["camera"]["image_size"], 16)
+        self.assertEqual(s["domain"]["domain"], h["domain"])
+        # A toy model says so in a sentence; a general model has nothing to say.
+        self.assertEqual(bool(s["domain"]["notice"]), s["domain"]["domain"] != "general")
+        self.assertIn("projection", s["kinds"]["edit"]["params"])
+        self.assertEqual(s["kinds"]["edit"]["params"]["projection"]["default"], "model")
         self.assertIn("edit", s["kinds"])
         self.assertIn("azimuth", s["kinds"]["edit"]["params"])
         self.assertIn("official", s["presets"])
@@ -269,6 +331,39 @@ class ClientTest(unittest.TestCase):
         w, h, ch, sil = png.decode(self.c.render(self.mesh, 0, 0, 64, "mask"))
         self.assertEqual(ch, 1)
         self.assertGreater(sum(1 for v in sil if v > 127), 100)
+
+    def test_render_with_camera(self):
+        model = self.c.schema()["camera"]
+        for az, el in [(30, 15), (0, 0), (-120, 35)]:
+            with self.subTest(azimuth=az, elevation=el):
+                data, camera = self.c.render_with_camera(self.mesh, az, el, 64)
+                self.assertEqual(data, self.c.render(self.mesh, az, el, 64))  # the same view
+                self.assertEqual(png.decode(data)[:2], (64, 64))
+                self.assertEqual(camera["projection"], model["projection"])
+                a, e = convention.angles_from_camera(camera)
+                self.assertAlmostEqual(a, az, places=3)
+                self.assertAlmostEqual(e, el, places=3)
+                if camera["projection"] == "orthographic":
+                    self.assertGreater(camera["ortho_half"], 0.0)
+                else:
+                    self.assertAlmostEqual(camera["fov_deg"], model["fov_deg"], places=3)
+        # The explicit perspective camera: the origin from 1.8 with 49.13 degrees, which is
+        # convention.camera_matrix's eye.
+        _, camera = self.c.render_with_camera(self.mesh, 30, 15, 32, projection="perspective")
+        self.assertEqual(camera["projection"], "perspective")
+        self.assertAlmostEqual(camera["fov_deg"], 49.13, places=3)
+        m = convention.camera_matrix(30, 15)
+        eye = convention.blender_to_gltf(tuple(m[r][3] for r in range(3)))
+        for got, want in zip(camera["eye"] + camera["target"], list(eye) + [0, 0, 0]):
+            self.assertAlmostEqual(got, want, places=5)
+        _, camera = self.c.render_with_camera(self.mesh, 0, 0, 32, projection="orthographic",
+                                              ortho_half=0.6)
+        self.assertEqual(camera["projection"], "orthographic")
+        self.assertAlmostEqual(camera["ortho_half"], 0.6, places=5)
+        with self.assertRaises(client.VecsetError) as e:
+            self.c.render(self.mesh, projection="fisheye")
+        self.assertEqual(e.exception.code, 2)
+        self.assertIn("projection", e.exception.message)
 
     def test_errors_name_the_field(self):
         with self.assertRaises(client.VecsetError) as e:
@@ -325,6 +420,10 @@ class ClientTest(unittest.TestCase):
             self.assertEqual(f.read(), blob)
         report = json.loads(self.c.download(job["id"], "report.json"))
         self.assertIn("tokens", report["edit"])
+        self.assertIsInstance(report["warnings"], list)
+        domain = self.c.schema()["domain"]
+        if domain["domain"] != "general":
+            self.assertIn(domain["notice"], report["warnings"])
         # The hat (the top fifth) is gone or changed; the bottom is the source's own mesh.
         src = glb.read(DEMO)[0].vertices
         res = [v for m in glb.parse(blob) for v in m.vertices]

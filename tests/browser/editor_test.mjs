@@ -1,7 +1,9 @@
 // Headless-browser test of the web editor against a running `vecset serve`:
-// load the snowman demo, render the front view, paint a mask over the top of the object and
-// paint that area white in the edited view, run the edit, wait for it, and check the 3-D view,
-// the result download, the report and the console.
+// load the snowman demo, render the front view (the 3-D view's camera must be the one the server
+// placed for it, its X-Vecset-Camera header, and the picture laid over the 3-D view must line up
+// with it), paint a mask over the top of the object and paint that area white in the edited
+// view, run the edit, wait for it, and check the 3-D view, the result download, the report (its
+// warnings shown), the model's camera and toy-model notice, and the console.
 // Usage: node tests/browser/editor_test.mjs <server-url> <artefact-dir>
 // (tests/browser/run.sh starts the server and runs this.) CHROMIUM: the browser's path.
 import fs from 'node:fs';
@@ -27,6 +29,8 @@ const timings = [];
 const failures = [];
 const consoleErrors = [];
 const logLines = [];
+const renderCameras = []; // { body, camera, status } of every POST /api/v1/render, in order
+const EYE_TOLERANCE = 1e-3;
 
 function log(msg) {
   const line = `[browser ${((Date.now() - t0) / 1000).toFixed(1).padStart(6)} s] ${msg}`;
@@ -149,6 +153,125 @@ async function paintBox(page, selector, box) {
   await page.mouse.up();
 }
 
+// Whether the element is shown: not hidden, laid out with a size and not transparent.
+async function visible(page, selector) {
+  return page.$eval(selector, (e) => {
+    const r = e.getBoundingClientRect();
+    const style = getComputedStyle(e);
+    return (
+      !e.hidden && r.width > 0 && r.height > 0 && style.visibility !== 'hidden' && style.opacity !== '0'
+    );
+  });
+}
+
+// The object's bounding box (client pixels) in the 3-D view (pixels unlike the background, the
+// top-left pixel) and in the picture laid over it (pixels unlike white), read after two
+// animation frames.
+async function overlayBoxes(page) {
+  return page.evaluate(
+    () =>
+      new Promise((resolve) => {
+        requestAnimationFrame(() =>
+          requestAnimationFrame(() => {
+            const box = (source, w, h, rect, isObject) => {
+              const tmp = document.createElement('canvas');
+              tmp.width = w;
+              tmp.height = h;
+              const ctx = tmp.getContext('2d', { willReadFrequently: true });
+              ctx.drawImage(source, 0, 0, w, h);
+              const d = ctx.getImageData(0, 0, w, h).data;
+              let x0 = w;
+              let y0 = h;
+              let x1 = -1;
+              let y1 = -1;
+              for (let y = 0; y < h; y += 1) {
+                for (let x = 0; x < w; x += 1) {
+                  const i = 4 * (y * w + x);
+                  if (!isObject(d, i)) continue;
+                  x0 = Math.min(x0, x);
+                  x1 = Math.max(x1, x);
+                  y0 = Math.min(y0, y);
+                  y1 = Math.max(y1, y);
+                }
+              }
+              if (x1 < 0) return null;
+              const sx = rect.width / w;
+              const sy = rect.height / h;
+              return {
+                left: rect.left + x0 * sx,
+                right: rect.left + (x1 + 1) * sx,
+                top: rect.top + y0 * sy,
+                bottom: rect.top + (y1 + 1) * sy,
+                pixel: Math.max(sx, sy),
+              };
+            };
+            const c = document.querySelector('#viewport canvas');
+            const img = document.querySelector('#view-overlay');
+            let bg = null;
+            const view = box(c, c.width, c.height, c.getBoundingClientRect(), (d, i) => {
+              if (!bg) bg = [d[0], d[1], d[2]];
+              const diff = Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]);
+              return diff > 24;
+            });
+            const picture = box(
+              img,
+              img.naturalWidth,
+              img.naturalHeight,
+              img.getBoundingClientRect(),
+              (d, i) => 765 - d[i] - d[i + 1] - d[i + 2] > 24,
+            );
+            resolve({ view, picture, shown: !img.hidden });
+          }),
+        );
+      }),
+  );
+}
+
+// An OBJ (with vertex colours) far from its origin and larger than the demos: a sphere and a box
+// beside it. The model's camera then looks at a point off the origin, from farther away.
+function offCentreObj() {
+  const v = [];
+  const f = [];
+  const colour = '0.8 0.35 0.2';
+  const [cx, cy, cz, r] = [1.1, 0.5, -0.6, 0.7];
+  const rings = 16;
+  const segments = 24;
+  for (let i = 0; i <= rings; i += 1) {
+    const phi = (Math.PI * i) / rings;
+    for (let j = 0; j < segments; j += 1) {
+      const th = (2 * Math.PI * j) / segments;
+      const s = r * Math.sin(phi);
+      v.push([cx + s * Math.cos(th), cy + r * Math.cos(phi), cz + s * Math.sin(th)]);
+    }
+  }
+  for (let i = 0; i < rings; i += 1) {
+    for (let j = 0; j < segments; j += 1) {
+      const a = i * segments + j + 1;
+      const b = i * segments + ((j + 1) % segments) + 1;
+      f.push([a, a + segments, b + segments], [a, b + segments, b]);
+    }
+  }
+  const base = v.length;
+  const [bx, by, bz, h] = [1.95, 0.9, -0.6, 0.25];
+  for (const dx of [-h, h]) {
+    for (const dy of [-h, h]) for (const dz of [-h, h]) v.push([bx + dx, by + dy, bz + dz]);
+  }
+  for (const q of [
+    [0, 1, 3, 2],
+    [4, 6, 7, 5],
+    [0, 4, 5, 1],
+    [2, 3, 7, 6],
+    [0, 2, 6, 4],
+    [1, 5, 7, 3],
+  ]) {
+    const [a, b, c, d] = q.map((k) => base + k + 1);
+    f.push([a, b, c], [a, c, d]);
+  }
+  const lines = v.map((p) => `v ${p.map((x) => x.toFixed(5)).join(' ')} ${colour}`);
+  for (const t of f) lines.push(`f ${t.join(' ')}`);
+  return `${lines.join('\n')}\n`;
+}
+
 async function text(page, selector) {
   return page.$eval(selector, (e) => e.textContent.trim());
 }
@@ -162,6 +285,106 @@ async function shot(page, name, element) {
     await page.screenshot({ path: file });
   }
   log(`saved ${file}`);
+}
+
+// Sets the view inputs and renders the view; waits for the picture.
+async function renderAt(page, azimuth, elevation) {
+  for (const [id, v] of [
+    ['#azimuth', String(azimuth)],
+    ['#elevation', String(elevation)],
+  ]) {
+    await page.$eval(
+      id,
+      (e, val) => {
+        e.value = val;
+        e.dispatchEvent(new Event('change', { bubbles: true }));
+      },
+      v,
+    );
+  }
+  await page.click('#render-view');
+  await page.waitForFunction(
+    (label) =>
+      document.querySelector('#view-label').textContent.includes(label) &&
+      !document.querySelector('#render-view').disabled,
+    { timeout: STEP_TIMEOUT_MS },
+    `azimuth ${azimuth}°, elevation ${elevation}°`,
+  );
+  const error = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
+  check(!error, `error shown: ${error}`);
+}
+
+// The 3-D view's camera against the X-Vecset-Camera header of the last colour render: the same
+// projection (the model's), eye, target and up within EYE_TOLERANCE, the same angle or height.
+async function checkViewerCamera(page, schema) {
+  const rendered = renderCameras.filter((r) => r.body && r.body.pass === 'color' && r.status === 200);
+  check(rendered.length > 0, 'no POST /api/v1/render of the colour view was seen');
+  const { body, camera } = rendered[rendered.length - 1];
+  check(camera, 'the render answered without an X-Vecset-Camera header');
+  log(`render ${JSON.stringify(body)} -> X-Vecset-Camera ${JSON.stringify(camera)}`);
+  check(
+    camera.projection === schema.camera.projection,
+    `the render's camera is ${camera.projection}, the model's ${schema.camera.projection}`,
+  );
+  const got = await page.evaluate(() => window.vecsetEditor.viewer.cameraState());
+  log(`viewer camera ${JSON.stringify(got)}`);
+  check(
+    got.projection === camera.projection,
+    `viewer projection ${got.projection}, header ${camera.projection}`,
+  );
+  for (const key of ['eye', 'target', 'up']) {
+    const err = Math.max(...camera[key].map((v, k) => Math.abs(v - got[key][k])));
+    check(
+      err < EYE_TOLERANCE,
+      `viewer ${key} ${got[key]} differs from the header's ${camera[key]} by ${err}`,
+    );
+  }
+  if (camera.projection === 'orthographic')
+    check(
+      Math.abs(got.ortho_half - camera.ortho_half) < 1e-6,
+      `viewer half height ${got.ortho_half}, header ${camera.ortho_half}`,
+    );
+  else
+    check(
+      Math.abs(got.fov_deg - camera.fov_deg) < 1e-6,
+      `viewer fov ${got.fov_deg}, header ${camera.fov_deg}`,
+    );
+}
+
+// Turns the overlay on, compares the object's box in the 3-D view and in the picture over it
+// (within two picture pixels and two screen pixels: antialiasing, the shading's edge), saves a
+// screenshot and turns the overlay off again.
+async function checkOverlay(page, shotName) {
+  await page.click('#overlay-toggle');
+  await page.$eval('#overlay-opacity', (e) => {
+    e.value = '0.5';
+    e.dispatchEvent(new Event('input', { bubbles: true }));
+  });
+  await page.waitForFunction(
+    () => {
+      const img = document.querySelector('#view-overlay');
+      return !img.hidden && img.complete && img.naturalWidth > 0;
+    },
+    { timeout: STEP_TIMEOUT_MS },
+  );
+  const { view, picture, shown } = await overlayBoxes(page);
+  check(shown, "the overlay is hidden at the picture's camera");
+  check(
+    view && picture,
+    `no object found: 3-D view ${JSON.stringify(view)}, picture ${JSON.stringify(picture)}`,
+  );
+  const tolerance = 2 * picture.pixel + 2;
+  const sides = ['left', 'right', 'top', 'bottom'];
+  const errors = sides.map((k) => Math.abs(view[k] - picture[k]));
+  const fmt = (b) => sides.map((k) => `${k} ${b[k].toFixed(1)}`).join(', ');
+  log(`object box in the 3-D view: ${fmt(view)}; in the picture: ${fmt(picture)} (client px)`);
+  check(
+    Math.max(...errors) <= tolerance,
+    `the overlay does not line up: edges differ by ${errors.map((e) => e.toFixed(1))} px ` +
+      `(at most ${tolerance.toFixed(1)})`,
+  );
+  await shot(page, shotName);
+  await page.click('#overlay-toggle');
 }
 
 async function main() {
@@ -202,6 +425,21 @@ async function main() {
     });
     page.on('response', (r) => {
       if (r.status() >= 400) logLines.push(`HTTP ${r.status()} ${r.request().method()} ${r.url()}`);
+      if (r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/v1/render') {
+        let body = null;
+        let camera = null;
+        try {
+          body = JSON.parse(r.request().postData() || 'null');
+        } catch {
+          body = null;
+        }
+        try {
+          camera = JSON.parse(r.headers()['x-vecset-camera'] || 'null');
+        } catch {
+          camera = null;
+        }
+        renderCameras.push({ body, camera, status: r.status() });
+      }
     });
 
     await step('open the page', async () => {
@@ -212,6 +450,36 @@ async function main() {
         options.length > 0 && options.some((o) => /snowman/i.test(o)),
         `no snowman among the demos: ${options.join(', ')}`,
       );
+    });
+
+    const schema = await step("the model's camera and the toy-model notice", async () => {
+      const s = await page.evaluate(async () => (await fetch('/api/v1/schema')).json());
+      check(s.camera && s.camera.projection, `the schema has no camera: ${JSON.stringify(s.camera)}`);
+      check(s.domain && s.domain.domain, `the schema has no domain: ${JSON.stringify(s.domain)}`);
+      const line = await text(page, '#model-camera');
+      log(`schema camera ${JSON.stringify(s.camera)}; shown: "${line}"`);
+      check(await visible(page, '#model-camera'), 'the model camera line is not shown');
+      check(
+        line.includes(s.camera.projection),
+        `the model camera line "${line}" does not say ${s.camera.projection}`,
+      );
+      check(
+        line.includes(`${s.camera.image_size} px`),
+        `the model camera line "${line}" lacks the image size`,
+      );
+      const toy = s.domain.domain !== 'general';
+      log(`domain ${s.domain.domain}; notice: "${s.domain.notice}"`);
+      for (const id of ['#domain-notice', '#run-notice']) {
+        const shown = await visible(page, id);
+        if (toy) {
+          check(shown, `the toy-model notice ${id} is not visible`);
+          const t = await text(page, id);
+          check(t.includes(s.domain.notice), `${id} says "${t}", not the schema's notice`);
+        } else {
+          check(!shown, `${id} is shown for a general model`);
+        }
+      }
+      return s;
     });
 
     await step('load the snowman demo', async () => {
@@ -234,29 +502,35 @@ async function main() {
       await shot(page, 'loaded.png');
     });
 
-    await step('render the view at azimuth 0, elevation 0', async () => {
-      for (const [id, v] of [
-        ['#azimuth', '0'],
-        ['#elevation', '0'],
-      ]) {
-        await page.$eval(
-          id,
-          (e, val) => {
-            e.value = val;
-            e.dispatchEvent(new Event('change', { bubbles: true }));
-          },
-          v,
-        );
-      }
-      await page.click('#render-view');
-      await page.waitForFunction(
-        () =>
-          /azimuth 0°, elevation 0°/.test(document.querySelector('#view-label').textContent) &&
-          !document.querySelector('#render-view').disabled,
-        { timeout: STEP_TIMEOUT_MS },
-      );
-      const error = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
-      check(!error, `error shown: ${error}`);
+    await step('render an oblique view (azimuth 30, elevation 15): camera and overlay', async () => {
+      await renderAt(page, 30, 15);
+      await checkViewerCamera(page, schema);
+      await checkOverlay(page, 'overlay_oblique.png');
+    });
+
+    await step('render the view at azimuth 0, elevation 0', () => renderAt(page, 0, 0));
+
+    await step("the 3-D view's camera is the render's", () => checkViewerCamera(page, schema));
+
+    await step('the overlay lines up with the 3-D view', () => checkOverlay(page, 'overlay.png'));
+
+    await step('orbit the 3-D view and come back to the edit view', async () => {
+      const before = await page.evaluate(() => window.vecsetEditor.viewer.cameraState());
+      const r = await page.$eval('#viewport', (e) => {
+        const b = e.getBoundingClientRect();
+        return { x: b.left + b.width / 2, y: b.top + b.height / 2 };
+      });
+      await page.mouse.move(r.x, r.y);
+      await page.mouse.down();
+      for (let k = 1; k <= 10; k += 1) await page.mouse.move(r.x + 12 * k, r.y + 3 * k);
+      await page.mouse.up();
+      const moved = await page.evaluate(() => window.vecsetEditor.viewer.cameraState());
+      const dist = Math.hypot(...moved.eye.map((v, k) => v - before.eye[k]));
+      log(`orbit: the eye moved by ${dist.toFixed(3)} (${moved.projection})`);
+      check(dist > 0.05, `the orbit controls did not move the camera (${dist})`);
+      check(moved.projection === before.projection, `the orbit changed the projection to ${moved.projection}`);
+      await page.click('#reset-camera');
+      await checkViewerCamera(page, schema);
     });
 
     const area = await step('paint the mask over the top of the object', async () => {
@@ -430,6 +704,27 @@ async function main() {
       const rows = await page.$$eval('#report-table tr', (trs) => trs.map((tr) => tr.textContent.trim()));
       log(`report table: ${rows.length} rows (${rows.slice(0, 6).join(' | ')} ...)`);
       check(rows.length > 1, 'the report table is empty');
+      const report = await page.evaluate(
+        async (id) => (await fetch(`/api/v1/jobs/${id}/files/report.json`)).json(),
+        jobId,
+      );
+      const warnings = Array.isArray(report.warnings) ? report.warnings : [];
+      log(`report warnings: ${JSON.stringify(warnings)}`);
+      check(Array.isArray(report.warnings), 'the report has no warnings array');
+      if (schema.domain.domain !== 'general')
+        check(warnings.includes(schema.domain.notice), "the report's warnings lack the toy-model notice");
+      const shownWarnings = await page.$$eval('#job-warnings li', (lis) =>
+        lis.map((li) => li.textContent),
+      );
+      const boxShown = await visible(page, '#job-warnings-box');
+      check(
+        boxShown === (warnings.length > 0),
+        `the warnings box is ${boxShown ? 'shown' : 'hidden'} with ${warnings.length} warning(s)`,
+      );
+      check(
+        JSON.stringify(shownWarnings) === JSON.stringify(warnings),
+        `the page shows the warnings ${JSON.stringify(shownWarnings)}`,
+      );
       const images = await page.$$eval('#diagnostics img', (imgs) =>
         imgs.map((i) => ({ src: i.src, ok: i.complete && i.naturalWidth > 0 })),
       );
@@ -452,6 +747,24 @@ async function main() {
       log(`copy command: ${copied}; command: ${command.slice(0, 160)}${command.length > 160 ? '...' : ''}`);
       await page.evaluate(() => document.querySelector('#step-run').scrollIntoView());
       await shot(page, 'report.png');
+    });
+
+    await step('an off-centre mesh: camera and overlay at azimuth 30, elevation 15', async () => {
+      const file = path.join(artefacts, 'off_centre.obj');
+      fs.writeFileSync(file, offCentreObj());
+      const input = await page.$('#file-input');
+      await input.uploadFile(file);
+      await page.waitForFunction(
+        () => /off_centre\.obj/.test(document.querySelector('#mesh-info').textContent),
+        { timeout: STEP_TIMEOUT_MS },
+      );
+      await renderAt(page, 30, 15);
+      await checkViewerCamera(page, schema);
+      const rendered = renderCameras.filter((r) => r.body && r.body.pass === 'color');
+      const { target } = rendered[rendered.length - 1].camera;
+      log(`the camera looks at ${target.map((x) => x.toFixed(3))}`);
+      check(Math.hypot(...target) > 0.1, `the camera of the off-centre mesh looks at ${target}`);
+      await checkOverlay(page, 'overlay_off_centre.png');
     });
 
     await step('console', async () => {

@@ -412,7 +412,7 @@ def check_held_streams(s, image):
           "may stream" % (streaming, refused, [x for x in statuses if x not in (200, 503)]))
     say("3. 40 event streams held open on a running job: %d streamed, %d got 503; /health in "
         "%.2f s" % (streaming, refused, health_while_held))
-    s.json("DELETE", "/api/v1/jobs/%s" % jid, expect=(200, 202))
+    s.json("POST", "/api/v1/jobs/%s/cancel" % jid, expect=(200, 202))
     j = s.wait_ended(jid)
     check(j["state"] == "cancelled", "3. the long job ended %s after its cancel" % j["state"])
     return {"held_streaming": streaming, "held_refused": refused,
@@ -616,7 +616,10 @@ def bad_requests(limit_bytes):
         ("job id not 12 digits", request_bytes("GET", "/api/v1/jobs/abc"), (400,)),
         ("job id too long", request_bytes("GET", "/api/v1/jobs/" + "1" * 4000), (400,)),
         ("absent job", request_bytes("GET", "/api/v1/jobs/999999999999"), (404,)),
-        ("cancel of an absent job", request_bytes("DELETE", "/api/v1/jobs/999999999998"), (404,)),
+        ("cancel of an absent job", request_bytes("POST", "/api/v1/jobs/999999999998/cancel"),
+         (404,)),
+        ("removal of an absent job", request_bytes("DELETE", "/api/v1/jobs/999999999998"),
+         (404,)),
         ("events of a bad id", request_bytes("GET", "/api/v1/jobs/12345/events"), (400,)),
         ("asset id not hex", request_bytes("GET", "/api/v1/assets/ZZZ/info"), (400,)),
         ("absent asset", request_bytes("GET", "/api/v1/assets/" + absent), (404,)),
@@ -630,8 +633,8 @@ def bad_requests(limit_bytes):
             "GET", "/vendor/three/build/../../../../../../etc/passwd"), (400, 404)),
         ("JSON to the upload", request_bytes(
             "POST", "/api/v1/assets", b'{"file": "x"}', jsn), (415,)),
-        ("text body to jobs", request_bytes(
-            "POST", "/api/v1/jobs", b"kind=edit&x=" + b"y" * pad, "text/plain"), (400,)),
+        ("text body to jobs", request_bytes(  # a JSON endpoint takes application/json only
+            "POST", "/api/v1/jobs", b"kind=edit&x=" + b"y" * pad, "text/plain"), (415,)),
         ("no endpoint", request_bytes("POST", "/api/v1/nothing", b"{}", jsn), (404,)),
         ("PUT on jobs", request_bytes("PUT", "/api/v1/jobs", b"{}", jsn), (400, 404, 405)),
     ]
@@ -658,10 +661,10 @@ def bad_requests(limit_bytes):
     # Garbage over raw sockets.
     for name, raw in [("garbage request line", b"GARBAGE\r\n\r\n"),
                       ("binary request line", bytes(range(1, 32)) + b"\xff\xfe\r\n\r\n"),
-                      ("HTTP/9.9", b"GET /api/v1/health HTTP/9.9\r\nHost: x\r\n\r\n"),
+                      ("HTTP/9.9", b"GET /api/v1/health HTTP/9.9\r\nHost: 127.0.0.1\r\n\r\n"),
                       ("request line of 20 KB", b"GET /" + b"a" * 20000 + b" HTTP/1.1\r\n\r\n"),
-                      ("header of 20 KB", b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nX-Pad: " +
-                       b"p" * 20000 + b"\r\n\r\n")]:
+                      ("header of 20 KB", b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1"
+                       b"\r\nX-Pad: " + b"p" * 20000 + b"\r\n\r\n")]:
         cases.append((name, raw, (400, 413, 414, 431, 505, None)))
     return cases
 
@@ -747,8 +750,9 @@ def check_flood(s, limit_bytes, count, seconds):
     # A negative Content-Length: refused at once with 400 (the HTTP layer would read it as
     # 2^64 - 5 and answer only when its read of that body timed out, 5 s later).
     t = time.monotonic()
-    status, _ = exchange(s.port, b"POST /api/v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Length: -5"
-                         b"\r\nContent-Type: application/json\r\n\r\n{}", timeout=30)
+    status, _ = exchange(s.port, b"POST /api/v1/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                         b"Content-Length: -5\r\nContent-Type: application/json\r\n\r\n{}",
+                         timeout=30)
     took = time.monotonic() - t
     check(status == 400, "4. a negative Content-Length got HTTP %s, expected 400" % status)
     check(took < 2.0, "4. a negative Content-Length took %.1f s to refuse" % took)

@@ -10,11 +10,18 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
 
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include "serve/assets.h"
+#include "serve/http_error.h"
 #include "serve/server.h"
 #include "serve/sha256.h"
 
@@ -94,6 +101,10 @@ class Client {
     return http_.Post(path.c_str(), headers_, body, type);
   }
   httplib::Result del(const std::string& path) { return http_.Delete(path.c_str(), headers_); }
+  // POST /api/v1/jobs/{id}/cancel.
+  httplib::Result cancel(const std::string& id) {
+    return http_.Post(("/api/v1/jobs/" + id + "/cancel").c_str(), headers_, "", "application/json");
+  }
   httplib::Result upload(const std::string& bytes, const std::string& name) {
     httplib::MultipartFormDataItems items = {{"file", bytes, name, "application/octet-stream"}};
     return http_.Post("/api/v1/assets", headers_, items);
@@ -244,6 +255,7 @@ TEST_F(E2EServe, RenderIsTheSourceViewTheEditWouldRender) {
   rs.camera.elevation_deg = 10;
   rs.size = 96;
   rs.pass = "view";
+  rs.model = model_camera(kModel);  // the server renders with its model's camera
   EXPECT_EQ(r->body, png_bytes(render_view(load_mesh(kDemo), rs)));
 
   EXPECT_EQ(c.post("/api/v1/render", {{"mesh", id}, {"pass", "x-ray"}})->status, 400);
@@ -502,14 +514,14 @@ TEST_F(E2EServe, QueuedAndRunningJobsCanBeCancelled) {
   auto jb = c.job(b);
   EXPECT_EQ(jb["state"], "queued");
   EXPECT_TRUE(jb["queue_position"].is_number());
-  auto cb = json::parse(c.del("/api/v1/jobs/" + b)->body);
+  auto cb = json::parse(c.cancel(b)->body);
   EXPECT_EQ(cb["state"], "cancelled");
-  EXPECT_EQ(c.del("/api/v1/jobs/" + b)->status, 409);
+  EXPECT_EQ(c.cancel(b)->status, 409);
   // The running one stops at its next step.
   for (int i = 0; i < 600 && c.job(a)["step"].get<int>() < 2; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(c.job(a)["state"], "running");
-  EXPECT_TRUE(json::parse(c.del("/api/v1/jobs/" + a)->body)["cancel_requested"].get<bool>());
+  EXPECT_TRUE(json::parse(c.cancel(a)->body)["cancel_requested"].get<bool>());
   const auto ja = c.wait_ended(a, 120);
   EXPECT_EQ(ja["state"], "cancelled") << ja;
   EXPECT_EQ(ja["error"]["code"], 8);
@@ -607,6 +619,696 @@ TEST(E2EServeToken, EveryRequestNeedsTheTokenWhenOneIsSet) {
   EXPECT_EQ(c.get("/api/v1/health")->status, 200);
   c.headers_ = {{"Cookie", "theme=dark; vecset_token=s3cret-token"}};
   EXPECT_EQ(c.get("/api/v1/jobs")->status, 200);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Safe to leave running: uploads never read the files they name, foreign pages and hosts are
+// refused, a network bind needs a token, and the worker survives a state it cannot write.
+
+const uint8_t kMarker[3] = {255, 0, 255};  // a colour no render of the test's meshes has
+
+// A picture of the marker colour, outside the data folder, that hostile uploads name.
+struct Outside {
+  std::string folder, marker, fifo;
+};
+const Outside& outside() {
+  static const Outside o = [] {
+    Outside x;
+    x.folder = (stdfs::temp_directory_path() / "serve_outside").string();
+    stdfs::remove_all(x.folder);
+    stdfs::create_directories(x.folder);
+    ImageBuffer m{8, 8, 3, std::vector<uint8_t>(8 * 8 * 3)};
+    for (size_t i = 0; i < m.pixels.size(); ++i) m.pixels[i] = kMarker[i % 3];
+    x.marker = x.folder + "/marker.png";
+    save_png(x.marker, m);
+    x.fifo = x.folder + "/fifo";
+    ::mkfifo(x.fifo.c_str(), 0600);
+    // A material that would texture a mesh with the marker, were it read.
+    std::ofstream(x.folder + "/evil.mtl") << "newmtl m\nKd 1 1 1\nmap_Kd " << x.marker << "\n";
+    std::ofstream(x.folder + "/zero.mtl") << "newmtl m\nKd 1 1 1\nmap_Kd /dev/zero\n";
+    return x;
+  }();
+  return o;
+}
+
+// "../" up to the root from `folder`, then `path` without its leading '/'.
+std::string climbing(const std::string& folder, const std::string& path) {
+  std::string up;
+  for (auto p = stdfs::absolute(folder); p.has_relative_path(); p = p.parent_path()) up += "../";
+  return up + path.substr(1);
+}
+
+// A quad facing the front camera, textured through material 'm' of `mtllib`.
+std::string quad_obj(const std::string& mtllib) {
+  return "mtllib " + mtllib +
+         "\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+         "usemtl m\nf 1/1 2/2 3/3 4/4\n";
+}
+
+// The same quad as a GLB: its texture is `png` in the binary chunk when `image_uri` is empty,
+// else the image at that URI; its geometry is in the binary chunk, or in `buffer_uri`.
+std::string quad_glb(const std::string& png, const std::string& image_uri,
+                     const std::string& buffer_uri = "") {
+  std::string bin;
+  auto f32 = [&](float v) { bin.append(reinterpret_cast<const char*>(&v), 4); };
+  for (float v : {-1.f, -1.f, 0.f, 1.f, -1.f, 0.f, 1.f, 1.f, 0.f, -1.f, 1.f, 0.f}) f32(v);
+  for (float v : {0.f, 1.f, 1.f, 1.f, 1.f, 0.f, 0.f, 0.f}) f32(v);
+  for (uint16_t i : {0, 1, 2, 0, 2, 3}) bin.append(reinterpret_cast<const char*>(&i), 2);
+  const size_t geometry = bin.size();  // 92
+  while (bin.size() % 4) bin += '\0';
+  json image = {{"uri", image_uri}};
+  if (image_uri.empty()) {
+    image = {{"bufferView", 3}, {"mimeType", "image/png"}};
+    bin += png;
+    while (bin.size() % 4) bin += '\0';
+  }
+  json buffer = {{"byteLength", bin.size()}};
+  if (!buffer_uri.empty()) buffer["uri"] = buffer_uri;
+  json views = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
+                {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
+                {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}}};
+  if (image_uri.empty())
+    views.push_back(
+        {{"buffer", 0}, {"byteOffset", (geometry + 3) / 4 * 4}, {"byteLength", png.size()}});
+  const json doc = {
+      {"asset", {{"version", "2.0"}}},
+      {"buffers", {buffer}},
+      {"bufferViews", views},
+      {"accessors",
+       {{{"bufferView", 0},
+         {"componentType", 5126},
+         {"count", 4},
+         {"type", "VEC3"},
+         {"min", {-1, -1, 0}},
+         {"max", {1, 1, 0}}},
+        {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
+        {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
+      {"images", {image}},
+      {"textures", {{{"source", 0}}}},
+      {"materials", {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}}},
+      {"meshes",
+       {{{"primitives",
+          {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
+            {"indices", 2},
+            {"material", 0}}}}}}},
+      {"nodes", {{{"mesh", 0}}}},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"scene", 0}};
+  std::string text = doc.dump();
+  while (text.size() % 4) text += ' ';
+  auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const bool with_bin = buffer_uri.empty();
+  const size_t total = 12 + 8 + text.size() + (with_bin ? 8 + bin.size() : 0);
+  std::string out = "glTF" + u32(2) + u32(static_cast<uint32_t>(total));
+  out += u32(static_cast<uint32_t>(text.size())) + "JSON" + text;
+  if (with_bin) out += u32(static_cast<uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+  return out;
+}
+
+// Whether a rendered PNG has a pixel of the marker's hue (its shading may darken it).
+bool shows_marker(const std::string& png_bytes_) {
+  const std::string path =
+      (stdfs::temp_directory_path() / ("serve_render_" + std::to_string(::getpid()) + ".png"))
+          .string();
+  std::ofstream(path, std::ios::binary) << png_bytes_;
+  const ImageBuffer img = load_image(path);
+  stdfs::remove(path);
+  for (size_t i = 0; i + 2 < img.pixels.size(); i += static_cast<size_t>(img.channels)) {
+    const int r = img.pixels[i], g = img.pixels[i + 1], b = img.pixels[i + 2];
+    if (r > 60 && b > 60 && g * 3 < std::min(r, b)) return true;
+  }
+  return false;
+}
+
+long rss_kb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  return 0;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+TEST_F(E2EServe, UploadsNeverReadTheFilesTheyNameAndNoRenderShowsThem) {
+  const Outside& o = outside();
+  Client c(server_->port());
+  c.http_.set_read_timeout(10, 0);  // an upload that blocked would fail here, not hang the test
+  const std::string png = read_file(o.marker);
+  // The detector works: the marker embedded in the GLB shows in its render.
+  const std::string own = c.asset(quad_glb(png, ""), "embedded.glb");
+  auto r = c.post("/api/v1/render", {{"mesh", own}, {"size", 64}});
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  ASSERT_TRUE(shows_marker(r->body)) << "the embedded marker does not show: the check is blind";
+
+  const std::string assets = data_ + "/assets";
+  struct Case {
+    std::string name, bytes, reference;
+  };
+  std::vector<Case> cases;
+  for (const std::string& lib :
+       {climbing(assets, o.folder + "/evil.mtl"), o.folder + "/evil.mtl",
+        std::string("../../../../../../../../") + o.folder.substr(1) + "/evil.mtl",
+        o.folder + "/zero.mtl", std::string("/dev/zero"), std::string("/dev/stdin"), o.fifo,
+        std::string("/etc/passwd")})
+    cases.push_back({"mtllib " + lib, quad_obj(lib), lib});
+  for (const std::string& uri :
+       {o.marker, climbing(assets, o.marker), std::string("/dev/zero"), std::string("/dev/stdin"),
+        o.fifo, std::string("/etc/passwd"), std::string("%2e%2e/%2e%2e/") + o.marker.substr(1)})
+    cases.push_back({"image uri " + uri, quad_glb("", uri), uri});
+  // Twice: the second time the files are known (200) and the server's memory has settled (the
+  // first requests of its HTTP threads grow their allocator arenas).
+  long rss_first = rss_kb(), rss_second = 0;
+  double slowest_upload = 0, slowest_render = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) rss_second = rss_kb();
+    for (const auto& k : cases) {
+      const auto t0 = std::chrono::steady_clock::now();
+      auto up = c.upload(k.bytes, k.name.substr(0, 5) == "mtlli" ? "quad.obj" : "quad.glb");
+      const double took = seconds_since(t0);
+      slowest_upload = std::max(slowest_upload, took);
+      ASSERT_TRUE(up) << k.name << ": no answer";
+      EXPECT_LT(took, 1.0) << k.name;
+      ASSERT_TRUE(up->status == 201 || up->status == 200) << k.name << ": " << up->body;
+      const json info = json::parse(up->body);
+      EXPECT_EQ(info["kind"], "mesh");
+      EXPECT_FALSE(info["textured"].get<bool>()) << k.name;
+      const auto& ignored = info["external_references_ignored"];
+      const std::string named = k.name.rfind("image", 0) == 0 && k.reference.rfind("%2e", 0) == 0
+                                    ? "../../" + o.marker.substr(1)  // the URI as decoded
+                                    : k.reference;
+      EXPECT_NE(std::find(ignored.begin(), ignored.end(), named), ignored.end())
+          << k.name << ": " << info;
+      EXPECT_EQ(json::parse(c.get("/api/v1/assets/" + info["id"].get<std::string>() + "/info")
+                                ->body)["external_references_ignored"],
+                ignored);
+      for (const json& view : {json{{"azimuth", 0}}, json{{"azimuth", 180}}}) {
+        json body = view;
+        body["mesh"] = info["id"];
+        body["size"] = 64;
+        const auto t1 = std::chrono::steady_clock::now();
+        auto rendered = c.post("/api/v1/render", body);
+        ASSERT_TRUE(rendered) << k.name;
+        slowest_render = std::max(slowest_render, seconds_since(t1));
+        EXPECT_LT(seconds_since(t1), 1.0) << k.name;
+        ASSERT_EQ(rendered->status, 200) << k.name << ": " << rendered->body;
+        EXPECT_FALSE(shows_marker(rendered->body)) << k.name << " shows the picture outside";
+      }
+    }
+  }
+  // Nothing was read: /dev/zero read even for a second would be gigabytes. (The process holds
+  // the suite's other servers and jobs too, so its size moves by tens of MiB on its own.)
+  const long rss_end = rss_kb();
+  std::printf(
+      "%zu hostile uploads, twice: slowest answer %.3f s, slowest render %.3f s; test process "
+      "VmRSS %.1f MiB before, %.1f after the first pass, %.1f after the second\n",
+      cases.size(), slowest_upload, slowest_render, rss_first / 1024.0, rss_second / 1024.0,
+      rss_end / 1024.0);
+  EXPECT_LT(rss_end - rss_second, 256l << 10) << "kB over the second pass";
+  // Geometry in a file of its own: refused (it cannot be read without it), at once.
+  for (const std::string& uri : {std::string("/dev/zero"), o.fifo, std::string("quad.bin")}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto up = c.upload(quad_glb(png, "", uri), "external.glb");
+    ASSERT_TRUE(up) << uri;
+    EXPECT_LT(seconds_since(t0), 1.0) << uri;
+    EXPECT_EQ(up->status, 422) << uri << ": " << up->body;
+    EXPECT_NE(error_of(up)["message"].get<std::string>().find(uri), std::string::npos) << up->body;
+  }
+  for (const auto& e : stdfs::directory_iterator(assets))
+    EXPECT_EQ(e.path().filename().string().find("incoming-"), std::string::npos) << e.path();
+  EXPECT_EQ(c.get("/api/v1/health")->status, 200);
+}
+
+TEST_F(E2EServe, ForeignOriginsAndHostsAreRefusedAndThePagesOwnIsNot) {
+  Client c(server_->port());
+  const std::string port = std::to_string(server_->port());
+  const std::string mesh = c.asset(read_file(kDemo), "snowman.glb");
+  const std::string png = png_bytes(ImageBuffer{4, 4, 3, std::vector<uint8_t>(48, 9)});
+  const json job = {{"kind", "roundtrip"}, {"inputs", {{"mesh", mesh}}}};
+  const json render = {{"mesh", mesh}, {"size", 32}};
+  // Each request, sent with the headers `h`: its status.
+  auto statuses = [&](const httplib::Headers& h, std::string* message) {
+    c.headers_ = h;
+    std::vector<int> out;
+    std::vector<httplib::Result> rs;
+    rs.push_back(c.upload(png, "p.png"));
+    rs.push_back(c.post("/api/v1/render", render));
+    rs.push_back(c.get("/api/v1/jobs"));
+    rs.push_back(c.get("/api/v1/assets/" + mesh));
+    rs.push_back(c.get("/api/v1/health"));
+    rs.push_back(c.get("/"));
+    rs.push_back(c.post("/api/v1/jobs", job));  // last: it queues a job when accepted
+    for (auto& r : rs) {
+      out.push_back(r ? r->status : -1);
+      if (r && r->status == 403 && message) *message = error_of(r)["message"];
+    }
+    if (rs.back() && rs.back()->status == 202) {  // cancelled again (with the same headers)
+      const std::string id = json::parse(rs.back()->body)["id"];
+      EXPECT_EQ(c.cancel(id)->status, 200);
+    }
+    c.headers_ = {};
+    return out;
+  };
+  const std::vector<int> refused(7, 403);
+  for (const std::string& origin :
+       {std::string("http://evil.example"), "http://evil.example:" + port, std::string("null"),
+        std::string("http://127.0.0.1:1"), "https://127.0.0.1:" + port,
+        "http://127.0.0.1.evil.example:" + port}) {
+    std::string message;
+    EXPECT_EQ(statuses({{"Origin", origin}}, &message), refused) << origin;
+    EXPECT_EQ(message.rfind("Origin: '", 0), 0u) << message;
+  }
+  for (const std::string& host :
+       {std::string("evil.example"), "evil.example:" + port, std::string("127.0.0.1:x"),
+        std::string("10.1.2.3:") + port, std::string("[::1"), std::string("")}) {
+    std::string message;
+    EXPECT_EQ(statuses({{"Host", host}}, &message), refused) << "Host: " << host;
+    EXPECT_EQ(message.rfind("Host: '", 0), 0u) << message;
+  }
+  // The page's own origin, and the loopback names with or without the port.
+  const std::vector<int> accepted = {201, 200, 200, 200, 200, 200, 202};
+  for (const httplib::Headers& h : std::vector<httplib::Headers>{
+           {{"Origin", "http://127.0.0.1:" + port}},
+           {{"Origin", "http://localhost:" + port}},
+           {{"Host", "localhost:" + port}},
+           {{"Host", "127.0.0.1"}},
+           {{"Host", "[::1]:" + port}, {"Origin", "http://[::1]:" + port}}}) {
+    auto got = statuses(h, nullptr);
+    got[0] = got[0] == 200 ? 201 : got[0];  // the picture is known after the first upload
+    EXPECT_EQ(got, accepted) << h.begin()->first << ": " << h.begin()->second;
+  }
+}
+
+TEST_F(E2EServe, AJsonBodyThatDoesNotSayItIsJsonIsRefused) {
+  Client c(server_->port());
+  const std::string mesh = c.asset(read_file(kDemo), "snowman.glb");
+  const std::string body = json{{"mesh", mesh}}.dump();
+  for (const char* path : {"/api/v1/render", "/api/v1/jobs"})
+    for (const char* type : {"text/plain", "application/x-www-form-urlencoded", "", "text/json"}) {
+      auto r = c.post_raw(path, body, type);
+      ASSERT_TRUE(r);
+      EXPECT_EQ(r->status, 415) << path << " " << type;
+      EXPECT_EQ(error_of(r)["message"].get<std::string>().rfind("Content-Type: expected "
+                                                                "application/json",
+                                                                0),
+                0u)
+          << r->body;
+    }
+  EXPECT_EQ(c.post_raw("/api/v1/render", json{{"mesh", mesh}, {"size", 16}}.dump(),
+                       "application/json; charset=utf-8")
+                ->status,
+            200);
+  EXPECT_TRUE(json::parse(c.get("/api/v1/jobs")->body)["jobs"].is_array());
+}
+
+TEST(E2EServeAllowHost, ANameGivenByAllowHostIsAcceptedInHostAndOrigin) {
+  auto o = options_for((stdfs::temp_directory_path() / "serve_allow_host").string());
+  o.allow_hosts = {"Vecset.Lan"};
+  serve::Server s(o);
+  s.start();
+  Client c(s.port());
+  const std::string port = std::to_string(s.port());
+  c.headers_ = {{"Host", "vecset.lan:" + port}, {"Origin", "http://vecset.lan:" + port}};
+  EXPECT_EQ(c.get("/api/v1/health")->status, 200);
+  c.headers_ = {{"Host", "other.lan:" + port}};
+  EXPECT_EQ(c.get("/api/v1/health")->status, 403);
+  o.allow_hosts = {"vecset.lan:8080"};
+  EXPECT_THROW(serve::Server bad(o), Error);  // a port does not belong there
+}
+
+// The vecset program beside this test program (build/vecset), or empty.
+std::string vecset_program() {
+  std::error_code ec;
+  const auto self = stdfs::read_symlink("/proc/self/exe", ec);
+  const auto p = self.parent_path().parent_path() / "vecset";
+  return !ec && stdfs::exists(p) ? p.string() : "";
+}
+
+TEST(E2EServeBind, ANetworkAddressWithoutATokenRefusesToStart) {
+  auto o = options_for((stdfs::temp_directory_path() / "serve_bind").string());
+  o.host = "0.0.0.0";
+  try {
+    serve::Server s(o);
+    ADD_FAILURE() << "a server on 0.0.0.0 without a token was made";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kUsage);
+    const std::string m = e.what();
+    EXPECT_NE(m.find("--token"), std::string::npos) << m;
+    EXPECT_NE(m.find("--no-token"), std::string::npos) << m;
+  }
+  o.token = "t";
+  EXPECT_NO_THROW(serve::Server s(o));  // made, not started: nothing listens beyond 127.0.0.1
+  o.token.clear();
+  o.no_token = true;
+  EXPECT_NO_THROW(serve::Server s(o));
+  // The program: a non-zero exit with the message, before anything is loaded or bound.
+  const std::string program = vecset_program();
+  if (program.empty()) GTEST_SKIP() << "no vecset program beside the test program";
+  const std::string log = (stdfs::temp_directory_path() / "serve_bind.log").string();
+  const std::string cmd = "env -u VECSET_TOKEN " + program + " serve --model " + kModel +
+                          " --host 0.0.0.0 --port 0 --data " +
+                          (stdfs::temp_directory_path() / "serve_bind").string() + " > " + log +
+                          " 2>&1";
+  const auto t0 = std::chrono::steady_clock::now();
+  const int status = std::system(("timeout 60 " + cmd).c_str());
+  EXPECT_LT(seconds_since(t0), 60.0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  const std::string out = read_file(log);
+  EXPECT_NE(out.find("--host 0.0.0.0 serves other machines"), std::string::npos) << out;
+  EXPECT_EQ(out.find("vecset serve: http://"), std::string::npos) << out;
+}
+
+// A generate job of `steps` steps on a picture of the demo.
+json long_job(Client& c, int steps) {
+  const std::string img = c.asset(png_bytes(hat_removal(load_mesh(kDemo), 64).view), "view.png");
+  return {{"kind", "generate"}, {"inputs", {{"image", img}}}, {"params", {{"steps", steps}}}};
+}
+
+std::string submit(Client& c, const json& job) {
+  auto r = c.post("/api/v1/jobs", job);
+  EXPECT_TRUE(r && r->status == 202) << (r ? r->body : "no answer");
+  return r ? json::parse(r->body).value("id", "") : "";
+}
+
+void wait_running(Client& c, const std::string& id) {
+  for (int i = 0; i < 600 && c.job(id)["state"] != "running"; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+}
+
+TEST(E2EServeStop, AStreamOfAJobThatHasNotEndedSaysStoppedNotDone) {
+  serve::Server s(options_for((stdfs::temp_directory_path() / "serve_stop").string()));
+  s.start();
+  Client c(s.port());
+  const json job = long_job(c, 500);
+  const std::string running = submit(c, job), queued = submit(c, job);
+  wait_running(c, running);
+  ASSERT_EQ(c.job(running)["state"], "running");
+  std::string streams[2];
+  std::vector<std::thread> readers;
+  for (int k = 0; k < 2; ++k)
+    readers.emplace_back([&, k] {
+      httplib::Client h("127.0.0.1", s.port());
+      h.set_read_timeout(30, 0);
+      h.Get(("/api/v1/jobs/" + (k == 0 ? running : queued) + "/events").c_str(),
+            [&](const char* data, size_t n) {
+              streams[k].append(data, n);
+              return streams[k].size() < (1u << 20);
+            });
+    });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const auto t0 = std::chrono::steady_clock::now();
+  s.stop();
+  for (auto& t : readers) t.join();
+  EXPECT_LT(seconds_since(t0), 30.0);
+  // The queued job cannot have ended; the running one is cancelled by the stop, and either ends
+  // first (done, cancelled) or not (stopped); never done while it still runs.
+  EXPECT_NE(streams[1].find("event: stopped"), std::string::npos) << streams[1];
+  EXPECT_EQ(streams[1].find("event: done"), std::string::npos) << streams[1];
+  for (const std::string& text : streams) {
+    const size_t done = text.find("event: done\ndata: ");
+    if (done == std::string::npos) continue;
+    const std::string line = text.substr(done + 18, text.find('\n', done + 18) - done - 18);
+    EXPECT_NE(json::parse(line)["state"], "running") << line;
+  }
+}
+
+TEST(E2EServeDiskFaults, AStateThatCannotBeWrittenFailsItsJobAndTheServerGoesOn) {
+  const std::string data = (stdfs::temp_directory_path() / "serve_state_fault").string();
+  stdfs::remove_all(data);
+  serve::Server s(options_for(data));
+  s.start();
+  Client c(s.port());
+  const json job = long_job(c, 500);
+  const std::string a = submit(c, job), b = submit(c, job);
+  wait_running(c, a);
+  // b's state.json becomes a folder that is not empty: writing it (rename over it) fails, as on
+  // a full disk, when the worker takes b.
+  const std::string state = data + "/jobs/" + b + "/state.json";
+  stdfs::remove(state);
+  stdfs::create_directories(state + "/x");
+  c.cancel(a);
+  const json jb = c.wait_ended(b, 120);
+  EXPECT_EQ(jb["state"], "failed") << jb;
+  const std::string why = jb["error"]["message"];
+  EXPECT_NE(why.find("cannot record the job's state"), std::string::npos) << why;
+  EXPECT_NE(why.find("state.json: Is a directory"), std::string::npos) << why;  // the reason
+  // The server goes on: it answers, and the next job runs to its end.
+  EXPECT_EQ(c.get("/api/v1/health")->status, 200);
+  const std::string mesh = c.asset(read_file(kDemo), "snowman.glb");
+  const std::string next = submit(c, {{"kind", "roundtrip"}, {"inputs", {{"mesh", mesh}}}});
+  EXPECT_EQ(c.wait_ended(next, 300)["state"], "done");
+}
+
+TEST(UnitServe, MeshSlotsAreACountingSemaphoreThatGivesUpAfterItsTimeout) {
+  serve::Slots slots(2);
+  EXPECT_TRUE(slots.acquire(std::chrono::milliseconds(0)));
+  EXPECT_TRUE(slots.acquire(std::chrono::milliseconds(0)));
+  EXPECT_EQ(slots.available(), 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(slots.acquire(std::chrono::milliseconds(50)));
+  EXPECT_GE(seconds_since(t0), 0.045);
+  // A release wakes one waiter (bounded: the waiter gives up after 30 s).
+  std::thread releaser([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    slots.release();
+  });
+  EXPECT_TRUE(slots.acquire(std::chrono::seconds(30)));
+  releaser.join();
+  slots.release();
+  slots.release();
+  EXPECT_EQ(slots.available(), 2);
+}
+
+TEST(UnitServe, AMeshHoldsItsSlotUntilTheRequestLetsGoOfIt) {
+  const std::string folder = (stdfs::temp_directory_path() / "serve_mesh_slots").string();
+  stdfs::remove_all(folder);
+  serve::AssetStore store(folder, 1, std::chrono::milliseconds(100));
+  const std::string id = store.add(read_file(kDemo), "snowman.glb").first["id"];
+  auto held = store.mesh(id, "mesh");
+  ASSERT_TRUE(held && !held->empty());
+  // The one slot is held (the mesh is cached: a hit needs a slot too).
+  try {
+    store.mesh(id, "mesh");
+    ADD_FAILURE() << "a second mesh was given while the only slot was held";
+  } catch (const serve::HttpError& e) {
+    EXPECT_EQ(e.status(), 503);
+    EXPECT_NE(std::string(e.what()).find("mesh: the server is busy"), std::string::npos)
+        << e.what();
+  }
+  held.reset();
+  EXPECT_TRUE(store.mesh(id, "mesh"));
+}
+
+TEST(E2EServeRemove, AnEndedJobIsRemovedWithItsFolderAndAQueuedOrRunningOneIsNot) {
+  const std::string data = (stdfs::temp_directory_path() / "serve_remove").string();
+  stdfs::remove_all(data);
+  serve::Server s(options_for(data));
+  s.start();
+  Client c(s.port());
+  const std::string mesh = c.asset(read_file(kDemo), "snowman.glb");
+  const std::string done = submit(c, {{"kind", "roundtrip"}, {"inputs", {{"mesh", mesh}}}});
+  ASSERT_EQ(c.wait_ended(done, 300)["state"], "done");
+  ASSERT_TRUE(stdfs::exists(data + "/jobs/" + done + "/result.glb"));
+  const json job = long_job(c, 500);
+  const std::string running = submit(c, job), queued = submit(c, job);
+  wait_running(c, running);
+  ASSERT_EQ(c.job(running)["state"], "running");
+  for (const std::string& id : {running, queued}) {
+    auto r = c.del("/api/v1/jobs/" + id);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 409) << r->body;
+    EXPECT_NE(error_of(r)["message"].get<std::string>().find("job " + id + " is "),
+              std::string::npos)
+        << r->body;
+    EXPECT_TRUE(stdfs::exists(data + "/jobs/" + id + "/job.json"));
+    EXPECT_EQ(c.get("/api/v1/jobs/" + id)->status, 200);
+  }
+  auto r = c.del("/api/v1/jobs/" + done);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(json::parse(r->body)["id"], done);
+  EXPECT_FALSE(stdfs::exists(data + "/jobs/" + done));
+  EXPECT_EQ(c.get("/api/v1/jobs/" + done)->status, 404);
+  EXPECT_EQ(c.get("/api/v1/jobs/" + done + "/files/result.glb")->status, 404);
+  EXPECT_EQ(c.del("/api/v1/jobs/" + done)->status, 404);
+  EXPECT_EQ(c.del("/api/v1/jobs/999999999999")->status, 404);
+  EXPECT_EQ(c.del("/api/v1/jobs/abc")->status, 400);
+  // A full queue (4 waiting) is a 503 that says when to ask again.
+  std::vector<std::string> more;
+  for (int i = 0; i < 4; ++i) {
+    auto q = c.post("/api/v1/jobs", job);
+    ASSERT_TRUE(q);
+    if (q->status == 202) {
+      more.push_back(json::parse(q->body)["id"]);
+      continue;
+    }
+    EXPECT_EQ(q->status, 503) << q->body;
+    EXPECT_EQ(q->get_header_value("Retry-After"), "5");
+    break;
+  }
+  EXPECT_EQ(more.size(), 3u);
+  for (const auto& id : more) EXPECT_EQ(c.cancel(id)->status, 200);
+  for (const auto& id : more) EXPECT_EQ(c.del("/api/v1/jobs/" + id)->status, 200);
+  // Cancelled, they can go too; then jobs/ is empty.
+  EXPECT_EQ(c.cancel(queued)->status, 200);
+  EXPECT_EQ(c.cancel(running)->status, 200);
+  ASSERT_EQ(c.wait_ended(running, 120)["state"], "cancelled");
+  for (const std::string& id : {running, queued})
+    EXPECT_EQ(c.del("/api/v1/jobs/" + id)->status, 200);
+  EXPECT_TRUE(stdfs::is_empty(data + "/jobs"));
+  EXPECT_TRUE(json::parse(c.get("/api/v1/jobs")->body)["jobs"].empty());
+}
+
+// A finished job as a server leaves it: its records and a result of `bytes` bytes.
+void write_done_job(const std::string& data, const std::string& id, size_t bytes) {
+  const std::string folder = data + "/jobs/" + id;
+  stdfs::create_directories(folder);
+  std::ofstream(folder + "/job.json") << json({{"kind", "roundtrip"}, {"inputs", json::object()}});
+  std::ofstream(folder + "/state.json")
+      << json({{"state", "done"}, {"created", "2026-01-01T00:00:00Z"}}).dump();
+  std::ofstream(folder + "/result.glb", std::ios::binary) << std::string(bytes, 'x');
+}
+
+TEST(E2EServePages, PagesOfTwoVisitEveryJobOnceNewestFirst) {
+  const std::string data = (stdfs::temp_directory_path() / "serve_pages").string();
+  stdfs::remove_all(data);
+  for (int i = 1; i <= 7; ++i) write_done_job(data, "00000000000" + std::to_string(i), 10);
+  serve::Server s(options_for(data));
+  s.start();
+  Client c(s.port());
+  auto page = [&](const std::string& query) {
+    auto r = c.get("/api/v1/jobs" + query);
+    EXPECT_TRUE(r && r->status == 200) << (r ? r->body : "no answer");
+    return r ? json::parse(r->body) : json();
+  };
+  std::vector<std::string> seen;
+  std::string after;
+  int pages = 0;
+  for (; pages < 10; ++pages) {  // 4 pages of 2
+    const json p = page("?limit=2" + (after.empty() ? "" : "&after=" + after));
+    EXPECT_LE(p["jobs"].size(), 2u);
+    for (const auto& j : p["jobs"]) seen.push_back(j["id"]);
+    if (p["next"].is_null()) break;
+    after = p["next"];
+    EXPECT_EQ(after, seen.back());
+  }
+  EXPECT_EQ(pages, 3);
+  EXPECT_EQ(seen, std::vector<std::string>({"000000000007", "000000000006", "000000000005",
+                                            "000000000004", "000000000003", "000000000002",
+                                            "000000000001"}));
+  // The default page holds them all; a removed `after` still marks the place.
+  const json all = page("");
+  EXPECT_EQ(all["jobs"].size(), 7u);
+  EXPECT_TRUE(all["next"].is_null());
+  EXPECT_EQ(c.del("/api/v1/jobs/000000000005")->status, 200);
+  const json rest = page("?limit=2&after=000000000005");
+  ASSERT_EQ(rest["jobs"].size(), 2u);
+  EXPECT_EQ(rest["jobs"][0]["id"], "000000000004");
+  EXPECT_EQ(rest["next"], "000000000003");
+  EXPECT_TRUE(page("?after=000000000001")["jobs"].empty());
+  // Bad parameters are named.
+  for (const std::string& q :
+       {std::string("?limit=0"), std::string("?limit=501"), std::string("?limit=x"),
+        std::string("?limit=-1"), std::string("?limit=")}) {
+    auto r = c.get("/api/v1/jobs" + q);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << q;
+    EXPECT_EQ(error_of(r)["message"].get<std::string>().rfind("limit: ", 0), 0u) << r->body;
+  }
+  for (const std::string& q :
+       {std::string("?after=abc"), std::string("?after=1234567890123"), std::string("?after=")}) {
+    auto r = c.get("/api/v1/jobs" + q);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << q;
+    EXPECT_EQ(error_of(r)["message"].get<std::string>().rfind("after: ", 0), 0u) << r->body;
+  }
+  EXPECT_EQ(page("?limit=500")["jobs"].size(), 6u);
+}
+
+// A PNG of noise (it does not compress): about w * h * 3 bytes.
+std::string noise_png(int w, int h, uint32_t seed) {
+  ImageBuffer img{w, h, 3, std::vector<uint8_t>(static_cast<size_t>(w) * h * 3)};
+  for (auto& p : img.pixels) {
+    seed = seed * 1664525u + 1013904223u;
+    p = static_cast<uint8_t>(seed >> 24);
+  }
+  return png_bytes(img);
+}
+
+int64_t data_bytes(const std::string& data) {
+  int64_t n = 0;
+  for (const auto& e : stdfs::recursive_directory_iterator(data))
+    if (e.is_regular_file()) n += static_cast<int64_t>(e.file_size());
+  return n;
+}
+
+TEST(E2EServeQuota, TheOldestEndedJobGoesFirstAndNoQueuedOrRunningJobsInputs) {
+  const std::string data = (stdfs::temp_directory_path() / "serve_quota").string();
+  stdfs::remove_all(data);
+  std::string img_run, img_queued;
+  {
+    serve::Server s(options_for(data));  // the demo and the two jobs' inputs stored
+    s.start();
+    Client c(s.port());
+    img_run = c.asset(noise_png(64, 64, 1), "run.png");
+    img_queued = c.asset(noise_png(64, 64, 2), "queued.png");
+  }
+  write_done_job(data, "000000000001", 80000);
+  write_done_job(data, "000000000002", 40000);
+  const int64_t base = data_bytes(data);
+  serve::ServeOptions o = options_for(data);
+  o.max_data_bytes = base + 140000;
+  serve::Server s(o);
+  s.start();
+  Client c(s.port());
+  auto generate = [](const std::string& img) {
+    return json{{"kind", "generate"}, {"inputs", {{"image", img}}}, {"params", {{"steps", 500}}}};
+  };
+  const std::string running = submit(c, generate(img_run)),
+                    queued = submit(c, generate(img_queued));
+  wait_running(c, running);
+  ASSERT_EQ(c.job(running)["state"], "running");
+  auto exists = [&](const std::string& asset) {
+    return c.get("/api/v1/assets/" + asset + "/info")->status == 200;
+  };
+  // Each about 100 KB: the 1st fits; the 2nd removes the oldest job (80 KB) and that is enough;
+  // the 3rd removes the other job, then the oldest asset no job names (the 1st upload).
+  std::vector<std::string> up;
+  up.push_back(c.asset(noise_png(184, 184, 11), "1.png"));
+  EXPECT_EQ(c.get("/api/v1/jobs/000000000001")->status, 200);
+  up.push_back(c.asset(noise_png(184, 184, 12), "2.png"));
+  EXPECT_EQ(c.get("/api/v1/jobs/000000000001")->status, 404);
+  EXPECT_FALSE(stdfs::exists(data + "/jobs/000000000001"));
+  EXPECT_EQ(c.get("/api/v1/jobs/000000000002")->status, 200);
+  EXPECT_TRUE(exists(up[0]));
+  up.push_back(c.asset(noise_png(184, 184, 13), "3.png"));
+  EXPECT_EQ(c.get("/api/v1/jobs/000000000002")->status, 404);
+  EXPECT_FALSE(exists(up[0]));
+  EXPECT_TRUE(exists(up[1]));
+  EXPECT_TRUE(exists(up[2]));
+  EXPECT_LE(data_bytes(data), o.max_data_bytes);
+  // The queued and running jobs, their inputs and the demo stay.
+  EXPECT_TRUE(exists(img_run));
+  EXPECT_TRUE(exists(img_queued));
+  EXPECT_TRUE(exists(serve::sha256_hex(read_file(kDemo))));
+  EXPECT_EQ(c.job(running)["state"], "running");
+  EXPECT_EQ(c.job(queued)["state"], "queued");
+  EXPECT_TRUE(stdfs::exists(data + "/jobs/" + queued + "/job.json"));
+  // A file larger than the whole quota is refused, naming it; nothing is removed for it.
+  auto r = c.upload(noise_png(700, 700, 14), "big.png");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 507) << r->body;
+  EXPECT_NE(error_of(r)["message"].get<std::string>().find("--max-data-gb"), std::string::npos)
+      << r->body;
+  EXPECT_TRUE(exists(up[1]));
+  // Once the jobs end, they are ended jobs like any other.
+  c.cancel(queued);
+  c.cancel(running);
+  EXPECT_EQ(c.wait_ended(running, 120)["state"], "cancelled");
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
     c = Client("http://127.0.0.1:8080", token=None)
     mesh = c.upload("snowman.glb")["id"]
     png = c.render(mesh, azimuth=0, elevation=0, size=512)
+    png, camera = c.render_with_camera(mesh, azimuth=0, elevation=0, size=512)  # + where it sat
     job = c.submit_edit(mesh, edited_view=ev_id, mask=mask_id, azimuth=0, elevation=0)
     job = c.follow(job["id"], on_progress=print)      # SSE, polling as a fallback
     glb = c.download(job["id"], "result.glb")
@@ -39,6 +40,40 @@ class JobTimeout(VecsetError):
 
     def __init__(self, job_id, seconds):
         super().__init__(0, None, "job %s: no end within %g s" % (job_id, seconds))
+
+
+class ServerStopped(VecsetError):
+    """The server stopped before the job ended (its event stream said 'stopped')."""
+
+    def __init__(self, job_id):
+        super().__init__(0, None, "the server stopped before job %s ended; start it again" %
+                         job_id)
+
+
+def parse_camera(text):
+    """The X-Vecset-Camera header of a render as a dict, or None when missing or unreadable.
+
+    {"eye": [x, y, z], "target": [x, y, z], "up": [x, y, z], "projection": "perspective" |
+    "orthographic", "fov_deg": F, "ortho_half": H}: where the camera that made the picture sat,
+    in the mesh's own glTF frame (+Y up).
+    """
+    if not text:
+        return None
+    try:
+        c = json.loads(text)
+    except ValueError:
+        return None
+    try:
+        out = {k: [float(x) for x in c[k]] for k in ("eye", "target", "up")}
+        if any(len(v) != 3 for v in out.values()):
+            return None
+        out["projection"] = ("orthographic" if c.get("projection") == "orthographic"
+                             else "perspective")
+        out["fov_deg"] = float(c.get("fov_deg") or 0.0)
+        out["ortho_half"] = float(c.get("ortho_half") or 0.0)
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+    return out
 
 
 def _error_from_http(e):
@@ -94,13 +129,16 @@ class Client:
         return json.loads(data.decode("utf-8")) if data else None
 
     def _bytes(self, method, path, payload=None, timeout=None):
+        return self._bytes_and_headers(method, path, payload, timeout)[0]
+
+    def _bytes_and_headers(self, method, path, payload=None, timeout=None):
         body, headers = None, {}
         if payload is not None:
             body = json.dumps(payload).encode("utf-8")
             headers["Content-Type"] = "application/json"
         headers["Accept"] = "*/*"
         with self._request(method, path, body, headers, timeout) as r:
-            return r.read()
+            return r.read(), r.headers
 
     # -- endpoints --------------------------------------------------------------------------
 
@@ -145,15 +183,33 @@ class Client:
         return self._bytes("GET", "/assets/%s" % asset_id)
 
     def render(self, mesh, azimuth=0.0, elevation=0.0, size=512, pass_="color", distance=None,
-               fov=None):
+               fov=None, projection=None, ortho_half=None):
         """POST /render -> PNG bytes of the edit's camera view of an uploaded mesh."""
+        return self.render_with_camera(mesh, azimuth, elevation, size, pass_, distance, fov,
+                                       projection, ortho_half)[0]
+
+    def render_with_camera(self, mesh, azimuth=0.0, elevation=0.0, size=512, pass_="color",
+                           distance=None, fov=None, projection=None, ortho_half=None):
+        """POST /render -> (PNG bytes, camera): the view and where its camera sat.
+
+        projection: None or "model" (the server's default: the model's own camera placed about
+        the mesh as the edit frames it), "perspective" (distance, fov) or "orthographic"
+        (distance, ortho_half), both looking at the origin. camera: parse_camera of the answer's
+        X-Vecset-Camera header (the mesh's glTF frame), None from a server that sends none.
+        """
         payload = {"mesh": mesh, "azimuth": float(azimuth), "elevation": float(elevation),
                    "size": int(size), "pass": pass_}
+        if projection is not None:
+            payload["projection"] = projection
         if distance is not None:
             payload["distance"] = float(distance)
         if fov is not None:
             payload["fov"] = float(fov)
-        return self._bytes("POST", "/render", payload, timeout=max(self.timeout, 120.0))
+        if ortho_half is not None:
+            payload["ortho_half"] = float(ortho_half)
+        data, headers = self._bytes_and_headers("POST", "/render", payload,
+                                                timeout=max(self.timeout, 120.0))
+        return data, parse_camera(headers.get("X-Vecset-Camera"))
 
     def submit(self, kind, inputs, params=None):
         """POST /jobs -> the job object (queued)."""
@@ -164,7 +220,8 @@ class Client:
 
     def submit_edit(self, mesh, edited_view, mask, azimuth=0.0, elevation=0.0, source_view=None,
                     **params):
-        """An edit job; params: preset, seed, texture, diagnostics, edit={...}, distance, fov."""
+        """An edit job; params: preset, seed, texture, diagnostics, edit={...}, projection
+        ("model" unless given: the model's camera), distance, fov, ortho_half."""
         inputs = {"mesh": mesh, "edited_view": edited_view, "mask": mask}
         if source_view:
             inputs["source_view"] = source_view
@@ -181,8 +238,8 @@ class Client:
         return self._json("GET", "/jobs")["jobs"]
 
     def cancel(self, job_id):
-        """DELETE /jobs/{id} -> the job object (VecsetError 409 when it has ended)."""
-        return self._json("DELETE", "/jobs/%s" % job_id)
+        """POST /jobs/{id}/cancel -> the job object (VecsetError 409 when it has ended)."""
+        return self._json("POST", "/jobs/%s/cancel" % job_id)
 
     def download(self, job_id, name, path=None):
         """GET /jobs/{id}/files/{name}: the bytes, also written to path when given."""
@@ -200,7 +257,8 @@ class Client:
     def events(self, job_id, read_timeout=30.0):
         """Yields (event, data) of GET /jobs/{id}/events until the stream closes.
 
-        data is the parsed JSON (the job object for 'progress' and 'done'). The server sends a
+        data is the parsed JSON (the job object for 'progress', 'done' and 'stopped': the
+        server stopped before the job ended, and the stream ends there). The server sends a
         heartbeat every 5 s, so a read that waits read_timeout seconds means a lost connection.
         """
         headers = {"Accept": "text/event-stream", "Cache-Control": "no-cache"}
@@ -221,7 +279,7 @@ class Client:
                         except ValueError:
                             payload = text
                         yield event, payload
-                        if event == "done":
+                        if event in ("done", "stopped"):
                             return
                     event, data = "message", []
                 elif line.startswith(":"):
@@ -248,6 +306,8 @@ class Client:
         if use_sse:
             try:
                 for event, data in self.events(job_id):
+                    if event == "stopped":
+                        raise ServerStopped(job_id)
                     if event in ("progress", "done") and isinstance(data, dict):
                         job = data
                         if on_progress:
@@ -260,7 +320,7 @@ class Client:
                         return job or self.job(job_id)
                     if timeout is not None and time.monotonic() - start > timeout:
                         raise JobTimeout(job_id, timeout)
-            except JobTimeout:
+            except (JobTimeout, ServerStopped):
                 raise
             except VecsetError as e:
                 if e.status != 0:

@@ -5,10 +5,14 @@ Frames:
   * glTF object frame G: what the glTF exporter writes with +Y up (export_yup, its default):
       G = (Bx, Bz, -By)        and back        B = (Gx, -Gz, Gy).
     The server's cameras live in G.
-  * The edit's camera at (azimuth a, elevation e) sits at distance 1.8 from the origin in the
-    direction c_G = (sin a cos e, sin e, cos a cos e) and looks at the origin; up is +Y_G.
-    In B: c_B = (sin a cos e, -cos a cos e, sin e); the view direction (camera -> origin) is
-    v_B = -c_B.
+  * The edit's camera at (azimuth a, elevation e) sits in the direction
+    c_G = (sin a cos e, sin e, cos a cos e) from the point it looks at; up is +Y_G.
+    In B: c_B = (sin a cos e, -cos a cos e, sin e); the view direction (camera -> target) is
+    v_B = -c_B. By default it is the model's own camera, placed by the server about the mesh as
+    the edit frames it (perspective or orthographic; its distance, target and size depend on
+    the mesh): a render says where it sat (X-Vecset-Camera, client.parse_camera), and
+    placed_camera_matrix / placed_camera_data turn that into a Blender camera. The explicit
+    perspective camera looks at the origin from DISTANCE with FOV_DEG (camera_matrix).
   * A view direction in Blender world space w becomes v_B = inverse(L) w, L the 3x3 part of the
     object's matrix_world (a direction follows the inverse map of points).
 
@@ -18,8 +22,8 @@ So Blender's Front view (looking along +Y) is azimuth 0, Right (looking along -X
 
 import math
 
-DISTANCE = 1.8  # the edit's camera distance from the object's origin
-FOV_DEG = 49.13  # full vertical field of view (square images)
+DISTANCE = 1.8  # the explicit perspective camera's distance from the object's origin
+FOV_DEG = 49.13  # its full vertical field of view (square images)
 MAX_ELEVATION = 89.9  # the API's range for elevation
 
 
@@ -135,7 +139,8 @@ def world_view_from_angles(matrix_world, azimuth, elevation):
 
 
 def camera_matrix(azimuth, elevation, distance=DISTANCE):
-    """4x4 (rows) placing a Blender camera as the edit's camera, in the Blender object frame.
+    """4x4 (rows) placing a Blender camera as the explicit perspective camera (the origin from
+    distance), in the Blender object frame.
 
     Blender cameras look along their local -Z with +Y up: the columns are right, up, -forward
     and the eye position. Up is the object's +Z (glTF +Y), as on the server.
@@ -149,3 +154,55 @@ def camera_matrix(azimuth, elevation, distance=DISTANCE):
     eye = tuple(-distance * c for c in f)
     cols = (right, up, tuple(-c for c in f), eye)
     return [[cols[c][r] for c in range(4)] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
+
+
+def look_at_matrix(eye, target, up):
+    """4x4 (rows) of a Blender camera at eye looking at target with up leaning to up (one frame).
+
+    The columns are right, up, -forward (Blender cameras look along their local -Z) and eye.
+    """
+    f = _norm(tuple(t - e for t, e in zip(target, eye)))
+    right = _cross(f, up)
+    if math.sqrt(sum(c * c for c in right)) < 1e-9:
+        raise ValueError("camera: up %r is parallel to the view direction" % (tuple(up),))
+    right = _norm(right)
+    true_up = _cross(right, f)
+    cols = (right, true_up, tuple(-c for c in f), tuple(float(c) for c in eye))
+    return [[cols[c][r] for c in range(4)] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
+
+
+def placed_camera_matrix(camera):
+    """4x4 (rows) of a Blender camera where a render's camera sat, in the Blender object frame.
+
+    camera: the X-Vecset-Camera header as a dict (client.parse_camera), in the glTF frame.
+    """
+    return look_at_matrix(gltf_to_blender(camera["eye"]), gltf_to_blender(camera["target"]),
+                          gltf_to_blender(camera["up"]))
+
+
+def placed_camera_data(camera, scale=1.0):
+    """The Blender camera settings of a render's camera, for an object scaled by `scale`.
+
+    A dict of Camera data attributes: type ("ORTHO" or "PERSP"), sensor_fit "VERTICAL" (the
+    server's angle and half height are vertical), ortho_scale = 2 ortho_half (Blender's
+    ortho_scale is the full extent along the fitted side; the full width of the larger side for
+    square images), or angle_y (radians) and lens_unit "FOV"; clip_start / clip_end about the
+    distance to the target.
+    """
+    d = math.sqrt(sum((a - b) ** 2 for a, b in zip(camera["eye"], camera["target"]))) * scale
+    out = {"sensor_fit": "VERTICAL", "clip_start": max(1e-4, 0.01 * d),
+           "clip_end": max(1.0, 100.0 * d)}
+    if camera.get("projection") == "orthographic":
+        out["type"] = "ORTHO"
+        out["ortho_scale"] = 2.0 * float(camera["ortho_half"]) * scale
+    else:
+        out["type"] = "PERSP"
+        out["lens_unit"] = "FOV"
+        out["angle_y"] = math.radians(float(camera.get("fov_deg") or FOV_DEG))
+    return out
+
+
+def angles_from_camera(camera):
+    """(azimuth, elevation) of a render's camera (its view direction, glTF frame)."""
+    v = tuple(t - e for t, e in zip(camera["target"], camera["eye"]))
+    return angles_from_view(gltf_to_blender(v))

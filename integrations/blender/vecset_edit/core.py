@@ -4,6 +4,7 @@ Scripts and tests can call these without the panel:
 
     from vecset_edit import core
     info = core.capture_view(bpy.context, obj, direction=Vector((0, 1, 0)))   # world direction
+    # the camera object 'vecset view' now sees what the model gets: info["camera"]
     core.use_mask_file(bpy.context, "mask.png"); core.use_edited_file(bpy.context, "edited.png")
     new_obj = core.run_edit(bpy.context)                                       # waits
 """
@@ -24,6 +25,7 @@ from . import convention, glb, png
 VIEW_IMAGE = "vecset view"
 MASK_IMAGE = "vecset mask"
 REPORT_TEXT = "vecset report.json"
+VIEW_CAMERA = "vecset view"  # the camera object (and its data) of the captured view
 
 
 def settings(context=None):
@@ -64,6 +66,33 @@ def gltf_available():
 
 def _matrix_list(m):
     return [list(row) for row in m]
+
+
+# -- the model -----------------------------------------------------------------------------------
+
+def describe_camera(camera):
+    """A short line on a camera of the schema or of a render: 'orthographic, 64 px', ..."""
+    if not camera:
+        return ""
+    if camera.get("projection") == "orthographic":
+        text = "orthographic"
+        if camera.get("ortho_half") and "image_size" not in camera:
+            text += ", half height %.3g" % camera["ortho_half"]
+    else:
+        text = "perspective %.4g\u00b0" % float(camera.get("fov_deg") or convention.FOV_DEG)
+    if camera.get("image_size"):
+        text += ", %d px" % camera["image_size"]
+    return text
+
+
+def refresh_model_info(s, c=None):
+    """Reads the server's schema into the settings: the model's camera and domain notice."""
+    schema = (c or make_client(s)).schema()
+    domain = schema.get("domain") or {}
+    s.domain = domain.get("domain", "") or ""
+    s.domain_notice = (domain.get("notice", "") or "") if s.domain != "general" else ""
+    s.model_camera = describe_camera(schema.get("camera"))
+    return schema
 
 
 # -- view directions ----------------------------------------------------------------------------
@@ -330,10 +359,16 @@ def capture_view(context, obj=None, direction=None, angles=None, use_camera=None
         azimuth, elevation = convention.angles_from_world_view(
             _matrix_list(matrix), tuple(direction), s.snap if s.use_snap else 0.0)
     c = make_client(s)
+    try:
+        refresh_model_info(s, c)
+    except vclient.VecsetError as e:
+        if e.status == 0:
+            raise
     folder = work_dir()
     mesh_path = export_object(context, obj, os.path.join(folder, "source"))
     asset = c.upload(mesh_path)
-    png_bytes = c.render(asset["id"], azimuth, elevation, s.render_size, "color")
+    png_bytes, camera = c.render_with_camera(asset["id"], azimuth, elevation, s.render_size,
+                                             "color")
     view_path = os.path.join(folder, "view-%s.png" % asset["id"][:12])
     with open(view_path, "wb") as f:
         f.write(png_bytes)
@@ -346,20 +381,98 @@ def capture_view(context, obj=None, direction=None, angles=None, use_camera=None
     s.elevation = elevation
     s.view_image = view
     s.mask_image = mask
+    s.view_camera = json.dumps(camera) if camera else ""
     s.job_id = ""
     s.job_state = ""
     s.job_text = ""
+    s.report_text = ""
+    s.report_warnings = ""
+    # Match view camera: a Blender camera where the server's camera sat, around the object.
+    cam = match_view_camera(context, camera, matrix, view) if camera else None
     show_images(context, view, mask)
     return {"mesh": asset, "azimuth": azimuth, "elevation": elevation, "export": mesh_path,
-            "view": view_path, "size": tuple(view.size), "warning": framing_warning(obj)}
+            "view": view_path, "size": tuple(view.size), "camera": camera,
+            "camera_object": cam,
+            "warning": framing_warning(obj) if camera is None else ""}
+
+
+def view_camera(s):
+    """The captured view's camera (the render's X-Vecset-Camera, glTF frame), or None."""
+    try:
+        return json.loads(s.view_camera) if s.view_camera else None
+    except ValueError:
+        return None
+
+
+def camera_world_matrix(matrix, camera):
+    """matrix_world of a Blender camera where a render's camera sat, for an object at matrix.
+
+    The camera's placement in the object's frame (convention.placed_camera_matrix) carried by
+    the object's matrix_world, with the scale taken out (exact for a uniform scale).
+    """
+    world = matrix @ Matrix(convention.placed_camera_matrix(camera))
+    loc, rot, _ = world.decompose()
+    return Matrix.Translation(loc) @ rot.to_matrix().to_4x4()
+
+
+def match_view_camera(context, camera, matrix, view_image=None):
+    """Creates or updates the camera object 'vecset view' to see what the model gets.
+
+    camera: a render's camera (client.parse_camera), matrix: the object's matrix_world at the
+    capture. The camera gets the render's projection (orthographic with ortho_scale = 2
+    ortho_half times the object's scale, or perspective with its vertical angle) and, with
+    view_image, that picture as its background (in front, half transparent: looking through
+    the camera shows whether the picture lines up). Returns the camera object.
+    """
+    cam = bpy.data.objects.get(VIEW_CAMERA)
+    if cam is None or cam.type != "CAMERA":
+        data = bpy.data.cameras.get(VIEW_CAMERA) or bpy.data.cameras.new(VIEW_CAMERA)
+        cam = bpy.data.objects.new(VIEW_CAMERA, data)
+    if cam.name not in context.scene.objects:
+        context.scene.collection.objects.link(cam)
+    scale = abs(matrix.to_3x3().determinant()) ** (1.0 / 3.0)
+    data = cam.data
+    for name, value in convention.placed_camera_data(camera, scale).items():
+        setattr(data, name, value)
+    data.shift_x = data.shift_y = 0.0
+    cam.matrix_world = camera_world_matrix(matrix, camera)
+    if view_image is not None:
+        data.show_background_images = True
+        bg = data.background_images[0] if len(data.background_images) else (
+            data.background_images.new())
+        bg.source = "IMAGE"
+        bg.image = view_image
+        bg.alpha = 0.5
+        bg.frame_method = "FIT"
+        bg.display_depth = "FRONT"
+    return cam
+
+
+def look_through_view_camera(context):
+    """Shows the 3D viewport through 'vecset view' (its local camera; the scene's is kept)."""
+    cam = bpy.data.objects.get(VIEW_CAMERA)
+    if cam is None or cam.type != "CAMERA":
+        raise RuntimeError("no '%s' camera: capture a view first" % VIEW_CAMERA)
+    space = getattr(context, "space_data", None)
+    if space is None or getattr(space, "type", "") != "VIEW_3D":
+        screen = getattr(context, "screen", None)
+        space = next((a.spaces.active for a in (screen.areas if screen else [])
+                      if a.type == "VIEW_3D"), None)
+    if space is None:
+        raise RuntimeError("no 3D viewport to look through the camera")
+    space.use_local_camera = True
+    space.camera = cam
+    space.region_3d.view_perspective = "CAMERA"
+    return cam
 
 
 def framing_warning(obj):
-    """A hint when the object's own frame does not suit the edit's camera, else ''.
+    """A hint when the object's own frame does not suit the explicit camera, else ''.
 
-    The camera looks at the object's origin from 1.8 units with a 49 degree field of view:
-    geometry about one unit across around the origin fills the view (the demos span
-    [-0.5, 0.5]).
+    Only for a server that does not place the model's camera about the object (no
+    X-Vecset-Camera): its camera looks at the object's origin from 1.8 units with a 49 degree
+    field of view, so geometry about one unit across around the origin fills the view (the
+    demos span [-0.5, 0.5]).
     """
     corners = [tuple(c) for c in obj.bound_box]
     reach = max(abs(x) for c in corners for x in c)
@@ -412,6 +525,7 @@ def submit_edit(context):
     """Uploads the mask and the edited view and submits the edit job; returns the job object."""
     s = settings(context)
     edited_path, mask_path = prepare_inputs(context)
+    s.report_warnings = ""
     c = make_client(s)
     edited = c.upload(edited_path)["id"]
     mask = c.upload(mask_path)["id"]
@@ -464,6 +578,12 @@ def summarize_report(report):
         rows.append(("Kept", "%s/%s f" % (keep.get("source_faces_kept"),
                                           keep.get("source_faces"))))
     return rows
+
+
+def report_warnings(report):
+    """The report's warnings (sentences: a toy model given a mesh, a camera mismatch)."""
+    warnings = report.get("warnings") if isinstance(report, dict) else None
+    return [w.replace("\n", " ") for w in (warnings or []) if isinstance(w, str) and w]
 
 
 def _vertex_colour_material(name):
@@ -562,6 +682,7 @@ def finish_edit(context, job, glb_path, report):
         text.clear()
         text.write(json.dumps(report, indent=2))
         s.report_text = "\n".join("%s\t%s" % row for row in summarize_report(report))
+        s.report_warnings = "\n".join(report_warnings(report))
     result = import_result(context, glb_path, s.source_object, source_matrix(s))
     s.result_object = result
     return result

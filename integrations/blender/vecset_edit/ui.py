@@ -1,5 +1,7 @@
 """The add-on's settings, operators and the 3D view side panel (tab 'vecset')."""
 
+import textwrap
+
 import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
@@ -16,6 +18,10 @@ class VecsetSettings(bpy.types.PropertyGroup):
     token: StringProperty(name="Token", default="", subtype="PASSWORD",
                           description="Bearer token of a server started with --token")
     server_info: StringProperty(name="Server info", default="")
+    # The model (GET /schema): its camera in one line, its domain and the notice of a toy model.
+    model_camera: StringProperty(name="Model camera", default="")
+    domain: StringProperty(name="Domain", default="")
+    domain_notice: StringProperty(name="Notice", default="")
     use_camera: BoolProperty(name="Use scene camera", default=False,
                              description="Take the scene camera's view direction instead of "
                                          "the viewport's")
@@ -47,6 +53,9 @@ class VecsetSettings(bpy.types.PropertyGroup):
     elevation: FloatProperty(name="Elevation", default=0.0)
     view_image: PointerProperty(name="View", type=bpy.types.Image)
     mask_image: PointerProperty(name="Mask", type=bpy.types.Image)
+    view_camera: StringProperty(name="View camera", default="",
+                                description="Where the server's camera sat for the captured view "
+                                            "(X-Vecset-Camera, JSON in the mesh's glTF frame)")
     # The job.
     job_id: StringProperty(name="Job", default="")
     job_state: StringProperty(name="State", default="")
@@ -57,6 +66,7 @@ class VecsetSettings(bpy.types.PropertyGroup):
     job_fraction: FloatProperty(name="Progress", default=0.0, min=0.0, max=1.0,
                                 subtype="FACTOR")
     report_text: StringProperty(name="Report", default="")
+    report_warnings: StringProperty(name="Warnings", default="")
     result_object: PointerProperty(name="Result", type=bpy.types.Object)
 
 
@@ -84,7 +94,13 @@ class VECSET_OT_check_server(bpy.types.Operator):
         s.server_info = "%s, %s, queue %s/%s" % (h.get("version", "?").split(" (")[0],
                                                  h.get("device", "?"), q.get("length"),
                                                  q.get("capacity"))
+        try:
+            core.refresh_model_info(s)
+        except Exception as e:  # noqa: BLE001 - reported
+            self.report({"WARNING"}, "schema: " + _error_text(e))
         self.report({"INFO"}, s.server_info)
+        if s.domain_notice:
+            self.report({"WARNING"}, s.domain_notice)
         return {"FINISHED"}
 
 
@@ -109,6 +125,28 @@ class VECSET_OT_capture_view(bpy.types.Operator):
                                                                 info["elevation"]))
         if info.get("warning"):
             self.report({"WARNING"}, info["warning"])
+        return {"FINISHED"}
+
+
+class VECSET_OT_look_through(bpy.types.Operator):
+    """Look through the 'vecset view' camera: the captured view as the model gets it"""
+
+    bl_idname = "vecset.look_through"
+    bl_label = "Look through view camera"
+
+    @classmethod
+    def poll(cls, context):
+        cam = bpy.data.objects.get(core.VIEW_CAMERA)
+        space = getattr(context, "space_data", None)
+        return (cam is not None and cam.type == "CAMERA" and space is not None and
+                space.type == "VIEW_3D")
+
+    def execute(self, context):
+        try:
+            core.look_through_view_camera(context)
+        except Exception as e:  # noqa: BLE001 - reported
+            self.report({"ERROR"}, "Look through: " + _error_text(e))
+            return {"CANCELLED"}
         return {"FINISHED"}
 
 
@@ -191,6 +229,10 @@ class VECSET_PT_panel(bpy.types.Panel):
         box.prop(s, "token")
         if s.server_info:
             box.label(text=s.server_info)
+        if s.model_camera:
+            _wrapped(box.column(align=True), context, "Model camera: " + s.model_camera)
+        if s.domain_notice:
+            _notice(layout, context, "Note: " + s.domain_notice, "ERROR")
 
         box = layout.box()
         row = box.row()
@@ -206,6 +248,11 @@ class VECSET_PT_panel(bpy.types.Panel):
         if s.mesh_id:
             _pair(box, "Azimuth", "%.1f\u00b0" % s.azimuth)
             _pair(box, "Elevation", "%.1f\u00b0" % s.elevation)
+            camera = core.view_camera(s)
+            if camera:
+                _wrapped(box.column(align=True), context,
+                         "View camera: " + core.describe_camera(camera))
+                box.operator("vecset.look_through", text="Look through", icon="CAMERA_DATA")
 
         box = layout.box()
         box.prop(s, "mask_image", text="Mask")
@@ -244,6 +291,9 @@ class VECSET_PT_panel(bpy.types.Panel):
             for line in s.report_text.split("\n"):
                 label, _, value = line.partition("\t")
                 _pair(col, label, value)
+        if s.report_warnings and not running:
+            for warning in s.report_warnings.split("\n"):
+                _notice(box, context, warning, "ERROR")
         if s.result_object is not None:
             _pair(box, "Result", s.result_object.name)
 
@@ -254,8 +304,25 @@ def _pair(layout, label, value):
     split.label(text=value)
 
 
-CLASSES = (VecsetSettings, VECSET_OT_check_server, VECSET_OT_capture_view, VECSET_OT_run,
-           VECSET_OT_cancel, VECSET_OT_show_images, VECSET_PT_panel)
+def _wrapped(col, context, text, icon="NONE"):
+    """Labels of a text wrapped to the sidebar's width (labels do not wrap); the icon on the
+    first line, the others indented to match."""
+    region = getattr(context, "region", None)
+    scale = context.preferences.system.ui_scale if context.preferences else 1.0
+    indent = 90 if icon != "NONE" else 70
+    width = max(16, int(((region.width if region else 240) - indent * scale) / (6.0 * scale)))
+    for i, line in enumerate(textwrap.wrap(text, width) or [""]):
+        col.label(text=line, icon=icon if i == 0 or icon == "NONE" else "BLANK1")
+
+
+def _notice(layout, context, text, icon):
+    """A sentence in a box, wrapped to the sidebar's width."""
+    _wrapped(layout.box().column(align=True), context, text, icon)
+
+
+CLASSES = (VecsetSettings, VECSET_OT_check_server, VECSET_OT_capture_view,
+           VECSET_OT_look_through, VECSET_OT_run, VECSET_OT_cancel, VECSET_OT_show_images,
+           VECSET_PT_panel)
 
 
 def register():

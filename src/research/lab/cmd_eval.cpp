@@ -49,6 +49,14 @@ vecset::lab::Registrar reg("eval", [](CLI::App& root) {
   t->add_option("--truth-resolution", a->o.truth_resolution, "mesher grid of the truth meshes");
   t->add_option("--tokens", a->o.num_tokens, "latent tokens (as trained)");
   t->add_option("--surface-points", a->o.surface_points, "VAE encoder input points (as trained)");
+  t->add_option("--max-yaw", a->o.max_yaw_deg,
+                "held-out shapes turned about +Y by up to +-this (degrees; 180: any side, with "
+                "figures per azimuth bucket)")
+      ->check(CLI::Range(0.f, 180.f));
+  t->add_option("--min-tilt", a->o.min_tilt_deg, "tilt about +X from (degrees)")
+      ->check(CLI::Range(-89.f, 89.f));
+  t->add_option("--max-tilt", a->o.max_tilt_deg, "tilt about +X up to (degrees)")
+      ->check(CLI::Range(-89.f, 89.f));
   t->add_flag("--no-generation", a->no_generation, "VAE figures only");
   t->add_flag("--no-sampling", a->no_sampling,
               "no image-to-3D sampling: VAE, token locality and conditioning gaps only (fast)");

@@ -85,6 +85,14 @@ vecset::lab::Registrar reg("train", [](CLI::App& root) {
   d->add_option("--image-size", dopt->image_size, "condition image size (pixels)");
   d->add_option("--shard-size", dopt->shard_size, "shapes per shard file");
   d->add_option("--workers", dopt->workers, "threads")->check(CLI::Range(1, 64));
+  d->add_option("--max-yaw", dopt->max_yaw_deg,
+                "each shape turned about +Y by a yaw uniform in +-this (degrees; 180: any side)")
+      ->check(CLI::Range(0.f, 180.f));
+  d->add_option("--min-tilt", dopt->min_tilt_deg,
+                "then tilted about +X, uniform in [--min-tilt, --max-tilt] (degrees; positive: "
+                "seen from above)")
+      ->check(CLI::Range(-89.f, 89.f));
+  d->add_option("--max-tilt", dopt->max_tilt_deg, "see --min-tilt")->check(CLI::Range(-89.f, 89.f));
   d->callback([dopt, dout] {
     train::write_toy_data(*dout, *dopt);
     std::printf("%lld training shapes in %s\n", static_cast<long long>(dopt->count), dout->c_str());
@@ -123,6 +131,8 @@ vecset::lab::Registrar reg("train", [](CLI::App& root) {
   v->add_option("--kl-weight", vo->kl_weight);
   v->add_option("--stats-shapes", vo->stats_shapes, "shapes for the latent normalisation");
   v->add_option("--export-dtype", vo->export_dtype, "f32 or f16");
+  v->add_option("--init-from", vo->init_from,
+                "start from this model folder's vae/ (fresh optimizer; e.g. models/vecset-tiny)");
   v->callback([vo, vdata, vout, vresume, vsteps] {
     default_threads();
     train::VaeTrainOptions o = *vo;

@@ -401,9 +401,16 @@ Shape build(const FamilyEntry& fam, uint64_t seed, Rng& rng, const WorldOptions&
   b.shape.family = fam.name;
   b.shape.seed = seed;
   fam.make(rng, b);
-  const float yaw = deg(rng.uniformf(-opt.max_yaw_deg, opt.max_yaw_deg));
-  const Mat3 R = rotation_ypr(yaw, 0, 0);
+  const float yaw_deg = rng.uniformf(-opt.max_yaw_deg, opt.max_yaw_deg);
+  float tilt_deg = 0.f;
+  if (opt.max_tilt_deg > opt.min_tilt_deg)
+    tilt_deg = rng.uniformf(opt.min_tilt_deg, opt.max_tilt_deg);
+  Mat3 R = rotation_ypr(deg(yaw_deg), 0, 0);
+  // rotation_ypr(0, pitch, 0) is Rx(pitch): +Y turns towards +Z for a positive pitch.
+  if (tilt_deg != 0.f) R = rotation_ypr(0, deg(tilt_deg), 0) * R;
   for (auto& p : b.shape.parts) p.prim.rotate(R);
+  b.shape.yaw_deg = yaw_deg;
+  b.shape.tilt_deg = tilt_deg;
   fit_to_frame(b.shape, opt.fit_extent);
   return b.shape;
 }

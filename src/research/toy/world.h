@@ -33,6 +33,11 @@ struct Shape {
   std::string family;
   uint64_t seed = 0;
   std::vector<Part> parts;  // parts[0] is the main body
+  // The turn generate_shape gave the whole shape (degrees): Rx(tilt) * Ry(yaw) about the origin,
+  // before fitting. A shape seen from the front after this turn is the object seen from azimuth
+  // -yaw, elevation tilt (geometry::view_to_front). Not serialised; 0 for shapes read from JSON.
+  float yaw_deg = 0.f;
+  float tilt_deg = 0.f;
 
   // Union SDF (negative inside), see union_sdf. part_out: index of the nearest part.
   float sdf(const Vec3& p, int* part_out = nullptr, Vec3* grad = nullptr) const;
@@ -50,6 +55,11 @@ const std::vector<std::string>& families();
 struct WorldOptions {
   std::vector<std::string> families;  // empty: all
   float max_yaw_deg = 34.f;           // random yaw of the whole shape about +Y, uniform in +-this
+  // Random tilt about +X after the yaw, uniform in [min_tilt_deg, max_tilt_deg] (degrees;
+  // positive turns the top towards the front camera, as a view from above does). Drawn only when
+  // the range is not empty, so that shapes of worlds without tilt keep their random streams.
+  float min_tilt_deg = 0.f;
+  float max_tilt_deg = 0.f;
   float fit_extent = kFitExtent;
 };
 

@@ -350,15 +350,6 @@ void make_dit_modules(const DitTrainOptions& o, model::TripoSGDiT* dit,
 
 namespace {
 
-ToyDataOptions options_like(const ToyData& data) {
-  ToyDataOptions d;
-  d.surface_points = static_cast<int>(data.surface.size(1));
-  d.near_points = static_cast<int>(data.near.size(1));
-  d.uniform_points = static_cast<int>(data.uniform.size(1));
-  d.image_size = static_cast<int>(data.images.size(1));
-  return d;
-}
-
 LatentSet cached_latents(const std::string& run_dir, const std::string& vae_weights,
                          model::TripoSGVAEImpl& vae, const ToyData& data,
                          const model::BitImageProcessor& processor, const DitTrainOptions& o) {
@@ -428,8 +419,8 @@ void pretrain_on_occupancy(const std::string& run_dir, const ToyData& data, cons
                               torch::kUInt8);
   log::Progress progress("occupancy targets", S, 5.0);
   for (int64_t i = 0; i < S; ++i) {
-    targets[i].copy_(
-        patch_occupancy(toy::generate_shape(data.seeds[size_t(i)]), grid, eo.rays, eo.depths));
+    targets[i].copy_(patch_occupancy(toy::generate_shape(data.seeds[size_t(i)], data.world), grid,
+                                     eo.rays, eo.depths));
     progress.step(i + 1);
   }
   const auto res = pretrain_encoder(encoder, set.pixels, targets, eo, toy::mix_seed(o.seed, 13));
@@ -452,13 +443,17 @@ void init_from_folder(const std::string& dir, const DitTrainOptions& o, model::T
   VECSET_CHECK(t->config().to_json() == o.dit.to_json(), ErrorCode::kUsage,
                "train dit: --init-from ", dir, " has DiT config ", t->config().to_json().dump(),
                ", the run asks for ", o.dit.to_json().dump());
-  VECSET_CHECK(dinov2_config_json(e->config()) == dinov2_config_json(o.encoder), ErrorCode::kUsage,
-               "train dit: --init-from ", dir, " has image encoder config ",
-               dinov2_config_json(e->config()).dump(), ", the run asks for ",
-               dinov2_config_json(o.encoder).dump());
   copy_module_state(*t, dit);
-  copy_module_state(*e, encoder);
-  log::info("dit: starting from the weights of ", dir);
+  // The encoder is copied only where its shapes allow (another patch grid: a fresh encoder).
+  if (dinov2_config_json(e->config()) == dinov2_config_json(o.encoder)) {
+    copy_module_state(*e, encoder);
+    log::info("dit: starting the DiT and the image encoder from the weights of ", dir);
+  } else {
+    log::warn("dit: --init-from ", dir, ": its image encoder (",
+              dinov2_config_json(e->config()).dump(), ") differs from the run's (",
+              dinov2_config_json(o.encoder).dump(),
+              "); only the DiT starts from the folder, the encoder starts fresh");
+  }
 }
 
 }  // namespace
@@ -544,7 +539,7 @@ TrainSummary train_dit(const std::string& run_dir, const std::string& vae_model_
             " image encoder parameters, ", data.size(), " training shapes, batch ", o.batch, ", ",
             o.steps, " steps");
   ToyData val_data =
-      sample_toy_shapes(toy::kEvalSeedBase + 900000, o.val_shapes, options_like(data));
+      sample_toy_shapes(toy::kEvalSeedBase + 900000, o.val_shapes, data.options_like());
   LatentSet val =
       encode_latent_set(*vae, val_data, processor, 1, o.surface_points, o.num_tokens, o.seed + 1);
   sampling::SchedulerConfig sched;

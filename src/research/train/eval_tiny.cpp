@@ -38,7 +38,11 @@ nlohmann::json TinyEvalOptions::to_json() const {
           {"surface_points", surface_points},
           {"floor_truncation", floor_truncation},
           {"sampling", sampling},
-          {"locality_sigmas", locality_sigmas}};
+          {"locality_sigmas", locality_sigmas},
+          {"max_yaw_deg", max_yaw_deg},
+          {"min_tilt_deg", min_tilt_deg},
+          {"max_tilt_deg", max_tilt_deg},
+          {"azimuth_buckets", azimuth_buckets}};
 }
 
 namespace {
@@ -148,6 +152,18 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
   dopt.near_points = 0;
   dopt.uniform_points = 0;
   dopt.image_size = image_size;
+  dopt.max_yaw_deg = o.max_yaw_deg;
+  dopt.min_tilt_deg = o.min_tilt_deg;
+  dopt.max_tilt_deg = o.max_tilt_deg;
+  const toy::WorldOptions world = dopt.world();
+  // The view azimuth of each shape (the turn Ry(yaw) is the view from azimuth -yaw) in
+  // [0, 360), and its bucket.
+  const int buckets = std::max(1, o.azimuth_buckets);
+  auto view_azimuth = [](const toy::Shape& s) {
+    const double a = std::fmod(-double(s.yaw_deg), 360.0);
+    return a < 0 ? a + 360.0 : a;
+  };
+  std::vector<int> bucket_of(o.count, 0);
 
   nlohmann::json per_shape = nlohmann::json::array();
   std::vector<double> vae_cd, gen_cd, floor_cd;
@@ -167,13 +183,18 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
   log::Progress progress("eval tiny", o.count, 0.0);
   for (int i = 0; i < o.count; ++i) {
     const uint64_t seed = o.seed_base + static_cast<uint64_t>(i);
-    const toy::Shape shape = toy::generate_shape(seed);
+    const toy::Shape shape = toy::generate_shape(seed, world);
     ToyData d = sample_toy_shapes(seed, 1, dopt);
+    bucket_of[i] = std::min(buckets - 1, int(view_azimuth(shape) / (360.0 / buckets)));
     toy::MeshOptions mo;
     mo.resolution = o.truth_resolution;
     const geometry::Mesh truth = toy::mesh_shape(shape, mo);
     truth_b[i] = to_bench(truth);
-    nlohmann::json entry{{"seed", seed}, {"family", shape.family}};
+    nlohmann::json entry{{"seed", seed},
+                         {"family", shape.family},
+                         {"view_azimuth_deg", view_azimuth(shape)},
+                         {"view_elevation_deg", shape.tilt_deg},
+                         {"azimuth_bucket", bucket_of[i]}};
 
     // VAE round trip.
     torch::Tensor qpts;
@@ -343,6 +364,29 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
       bars["image_to_3d_goal_0.02"] = sg.mean <= 0.02;
       bars["image_to_3d_must_0.04"] = sg.mean <= 0.04 && sg.failed == 0;
       bars["image_to_3d_under_half_shuffled"] = sg.mean < 0.5 * ss.mean;
+      if (o.max_yaw_deg >= 90.f && buckets > 1) {
+        // Per view-azimuth bucket: the shapes' image-to-3D and VAE figures.
+        nlohmann::json per = nlohmann::json::array();
+        double worst = 0;
+        for (int b = 0; b < buckets; ++b) {
+          std::vector<double> g, v;
+          for (int i = 0; i < o.count; ++i)
+            if (bucket_of[i] == b) {
+              g.push_back(per_shape[i].value("image_to_3d_chamfer", NAN));
+              v.push_back(vae_cd[i]);
+            }
+          const Summary bg = summarise(g), bv = summarise(v);
+          per.push_back({{"from_deg", b * 360.0 / buckets},
+                         {"to_deg", (b + 1) * 360.0 / buckets},
+                         {"shapes", g.size()},
+                         {"image_to_3d_chamfer", bg.mean},
+                         {"vae_roundtrip_chamfer", bv.mean}});
+          if (!g.empty()) worst = std::max(worst, bg.mean);
+        }
+        out["azimuth_buckets"] = per;
+        out["image_to_3d_worst_bucket"] = worst;
+        bars["image_to_3d_each_bucket_0.04"] = worst <= 0.04;
+      }
     }
     if (o.locality && chance_n > 0) {
       nlohmann::json lj;

@@ -30,6 +30,7 @@
 #include "core/image.h"
 #include "geometry/mesh.h"
 #include "model/vae.h"
+#include "toy/world.h"
 
 namespace vecset::train {
 
@@ -50,6 +51,13 @@ struct TinyEvalOptions {
   std::vector<double> locality_sigmas{0.2, 0.5, 0.8};
   int sheet_count = 16;
   int sheet_cell = 80;
+  // The held-out shapes' turn (toy::WorldOptions): v1-v2.2's front world by default; the world
+  // of v3 (any side) with max_yaw_deg 180 and tilt -10..40. With a turned world the figures are
+  // also given per view-azimuth bucket (azimuth_buckets of 360 / buckets degrees).
+  float max_yaw_deg = 34.f;
+  float min_tilt_deg = 0.f;
+  float max_tilt_deg = 0.f;
+  int azimuth_buckets = 8;
 
   nlohmann::json to_json() const;
 };

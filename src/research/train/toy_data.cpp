@@ -19,7 +19,17 @@ nlohmann::json ToyDataOptions::to_json() const {
   return {{"seed_begin", seed_begin},           {"count", count},
           {"surface_points", surface_points},   {"near_points", near_points},
           {"uniform_points", uniform_points},   {"image_size", image_size},
-          {"mesh_resolution", mesh_resolution}, {"shard_size", shard_size}};
+          {"mesh_resolution", mesh_resolution}, {"shard_size", shard_size},
+          {"max_yaw_deg", max_yaw_deg},         {"min_tilt_deg", min_tilt_deg},
+          {"max_tilt_deg", max_tilt_deg}};
+}
+
+toy::WorldOptions ToyDataOptions::world() const {
+  toy::WorldOptions w;
+  w.max_yaw_deg = max_yaw_deg;
+  w.min_tilt_deg = min_tilt_deg;
+  w.max_tilt_deg = max_tilt_deg;
+  return w;
 }
 
 ToyDataOptions ToyDataOptions::from_json(const nlohmann::json& j, const std::string& what) {
@@ -33,6 +43,10 @@ ToyDataOptions ToyDataOptions::from_json(const nlohmann::json& j, const std::str
     o.image_size = j.at("image_size").get<int>();
     o.mesh_resolution = j.at("mesh_resolution").get<int>();
     o.shard_size = j.at("shard_size").get<int64_t>();
+    // Data written before the turn options existed: v1-v2.2's world.
+    o.max_yaw_deg = j.value("max_yaw_deg", 34.f);
+    o.min_tilt_deg = j.value("min_tilt_deg", 0.f);
+    o.max_tilt_deg = j.value("max_tilt_deg", 0.f);
   } catch (const nlohmann::json::exception& e) {
     fail(ErrorCode::kCorrupt, what, ": bad toy data options (", e.what(), ")");
   }
@@ -49,6 +63,7 @@ ToyData sample_toy_shapes(uint64_t first, int64_t count, const ToyDataOptions& o
   d.images = torch::empty({S, o.image_size, o.image_size, 3}, torch::kUInt8);
   d.seeds.resize(S);
   d.families.resize(S);
+  d.world = o.world();
   toy::SampleOptions so;
   so.surface_points = o.surface_points;
   so.near_points = o.near_points;
@@ -65,7 +80,7 @@ ToyData sample_toy_shapes(uint64_t first, int64_t count, const ToyDataOptions& o
       if (i >= S) return;
       try {
         const uint64_t seed = first + static_cast<uint64_t>(i);
-        toy::TrainingSample s = toy::make_training_sample(seed, 0, so);
+        toy::TrainingSample s = toy::make_training_sample(seed, 0, so, d.world);
         d.seeds[i] = seed;
         d.families[i] = s.family;
         d.surface[i].copy_(s.surface);
@@ -158,9 +173,22 @@ void write_toy_data(const std::string& dir, const ToyDataOptions& o) {
   }
 }
 
+ToyDataOptions ToyData::options_like() const {
+  ToyDataOptions d;
+  d.surface_points = static_cast<int>(surface.size(1));
+  d.near_points = static_cast<int>(near.size(1));
+  d.uniform_points = static_cast<int>(uniform.size(1));
+  d.image_size = static_cast<int>(images.size(1));
+  d.max_yaw_deg = world.max_yaw_deg;
+  d.min_tilt_deg = world.min_tilt_deg;
+  d.max_tilt_deg = world.max_tilt_deg;
+  return d;
+}
+
 ToyData concat(const std::vector<ToyData>& parts) {
   VECSET_CHECK(!parts.empty(), ErrorCode::kUsage, "toy data: nothing to concatenate");
   ToyData d;
+  d.world = parts.front().world;
   std::vector<torch::Tensor> s, n, u, im;
   for (const auto& p : parts) {
     s.push_back(p.surface);
@@ -182,6 +210,7 @@ ToyData read_toy_data(const std::string& dir) {
   auto index = fs::read_json(index_path, "toy data index");
   VECSET_CHECK(index.value("format", "") == kToyDataFormat, ErrorCode::kCorrupt, index_path,
                ": expected format ", kToyDataFormat);
+  const auto options = ToyDataOptions::from_json(index.at("options"), index_path);
   std::vector<ToyData> parts;
   for (const auto& name : index.at("shards")) {
     const std::string path = fs::join(dir, name.get<std::string>());
@@ -192,6 +221,7 @@ ToyData read_toy_data(const std::string& dir) {
     d.near = st.load_raw("near");
     d.uniform = st.load_raw("uniform");
     d.images = st.load_raw("images");
+    d.world = options.world();
     auto seeds = st.load("seeds", torch::kInt64);
     for (int64_t i = 0; i < seeds.numel(); ++i)
       d.seeds.push_back(static_cast<uint64_t>(seeds[i].item<int64_t>()));

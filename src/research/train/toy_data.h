@@ -20,6 +20,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "toy/world.h"
+
 namespace vecset::train {
 
 constexpr const char* kToyDataFormat = "vecset-toy-train/1";
@@ -34,6 +36,13 @@ struct ToyDataOptions {
   int mesh_resolution = 64;
   int workers = 1;
   int64_t shard_size = 256;
+  // The turn of each shape (toy::WorldOptions): yaw uniform in +-max_yaw_deg, tilt uniform in
+  // [min_tilt_deg, max_tilt_deg]. vecset-tiny v1-v2.2: +-34 and no tilt (front views); v3: +-180
+  // and -10..40 (any side, the elevations the editor offers).
+  float max_yaw_deg = 34.f;
+  float min_tilt_deg = 0.f;
+  float max_tilt_deg = 0.f;
+  toy::WorldOptions world() const;
 
   nlohmann::json to_json() const;
   static ToyDataOptions from_json(const nlohmann::json& j, const std::string& what);
@@ -46,7 +55,11 @@ struct ToyData {
   torch::Tensor images;   // [S, H, W, 3] uint8, front view
   std::vector<uint64_t> seeds;
   std::vector<std::string> families;
+  toy::WorldOptions world;  // the options the shapes were generated with
   int64_t size() const { return static_cast<int64_t>(seeds.size()); }
+  // Options that sample more shapes like these (point counts, image size, turn), e.g. the
+  // held-out validation shapes of a run.
+  ToyDataOptions options_like() const;
 };
 
 // Shapes of seeds [first, first + count) (no seed range check: evaluation uses this too).

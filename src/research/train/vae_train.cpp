@@ -8,8 +8,10 @@
 #include "core/fs.h"
 #include "core/log.h"
 #include "io/state_dict.h"
+#include "model/checkpoint.h"
 #include "toy/rng.h"
 #include "toy/world.h"
+#include "train/ema.h"
 #include "train/export.h"
 #include "train/run.h"
 
@@ -38,7 +40,8 @@ nlohmann::json VaeTrainOptions::to_json() const {
           {"log_every", log_every},
           {"val_shapes", val_shapes},
           {"stats_shapes", stats_shapes},
-          {"export_dtype", export_dtype}};
+          {"export_dtype", export_dtype},
+          {"init_from", init_from}};
 }
 
 VaeTrainOptions VaeTrainOptions::from_json(const nlohmann::json& j) {
@@ -65,6 +68,7 @@ VaeTrainOptions VaeTrainOptions::from_json(const nlohmann::json& j) {
     o.val_shapes = j.at("val_shapes");
     o.stats_shapes = j.at("stats_shapes");
     o.export_dtype = j.at("export_dtype");
+    o.init_from = j.value("init_from", std::string());
   } catch (const nlohmann::json::exception& e) {
     fail(ErrorCode::kCorrupt, "vae train options: ", e.what());
   }
@@ -230,15 +234,6 @@ void export_vae(const std::string& run_dir, model::TripoSGVAEImpl& vae, const To
   fs::write_json_atomic(fs::join(run_dir, "latent_stats.json"), stats.to_json());
 }
 
-ToyDataOptions options_like(const ToyData& data) {
-  ToyDataOptions d;
-  d.surface_points = static_cast<int>(data.surface.size(1));
-  d.near_points = static_cast<int>(data.near.size(1));
-  d.uniform_points = static_cast<int>(data.uniform.size(1));
-  d.image_size = static_cast<int>(data.images.size(1));
-  return d;
-}
-
 }  // namespace
 
 TrainSummary train_vae(const std::string& run_dir, const ToyData& data, const VaeTrainOptions& o,
@@ -271,6 +266,14 @@ TrainSummary train_vae(const std::string& run_dir, const ToyData& data, const Va
     step = meta.step;
     seconds_before = meta.seconds;
     log::info("resuming the vae run ", run_dir, " at step ", step);
+  } else if (!o.init_from.empty()) {
+    model::ModelFolder folder(o.init_from);
+    auto from = model::load_vae(folder);
+    VECSET_CHECK(from->config().to_json() == o.config.to_json(), ErrorCode::kUsage,
+                 "train vae: --init-from ", o.init_from, " has VAE config ",
+                 from->config().to_json().dump(), ", the run asks for ", o.config.to_json().dump());
+    copy_module_state(*from, *vae);
+    log::info("vae: starting from the weights of ", o.init_from);
   }
   const std::vector<std::string> cols{"loss",     "l1",        "kl",     "sign_acc",
                                       "near_acc", "grad_norm", "val_l1", "val_near_acc"};
@@ -280,7 +283,7 @@ TrainSummary train_vae(const std::string& run_dir, const ToyData& data, const Va
   log::info("vae: ", io::count_parameters(*vae), " parameters, ", data.size(),
             " training shapes, batch ", o.batch, ", ", o.steps, " steps");
   // Held-out validation shapes (never trained on), fixed query draws.
-  ToyData val = sample_toy_shapes(toy::kEvalSeedBase + 900000, o.val_shapes, options_like(data));
+  ToyData val = sample_toy_shapes(toy::kEvalSeedBase + 900000, o.val_shapes, data.options_like());
   std::vector<int64_t> val_idx;
   for (int64_t i = 0; i < val.size(); ++i) val_idx.push_back(i);
   const VaeBatch val_batch = make_vae_batch(val, o, toy::mix_seed(o.seed, 999), &val_idx);

@@ -53,6 +53,7 @@ struct VaeTrainOptions {
   int64_t val_shapes = 16;  // held-out shapes (seeds kEvalSeedBase + 900000 ...) for val loss
   int64_t stats_shapes = 256;
   std::string export_dtype = "f32";
+  std::string init_from;  // model folder whose vae/ the run starts from (fresh optimizer)
 
   VaeTrainOptions();
   nlohmann::json to_json() const;

@@ -52,6 +52,44 @@ TEST(UnitToyWorld, SameSeedGivesTheSameShape) {
   }
 }
 
+TEST(UnitToyWorld, TurnedWorldsDrawTheirYawAndTiltAndRefitTheShape) {
+  WorldOptions turned;
+  turned.max_yaw_deg = 180.f;
+  turned.min_tilt_deg = -10.f;
+  turned.max_tilt_deg = 40.f;
+  float lo_tilt = 90.f, hi_tilt = -90.f, lo_yaw = 360.f, hi_yaw = -360.f;
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    const Shape a = generate_shape(seed, turned);
+    const Shape front = generate_shape(seed);  // the v2 world: +-34 yaw, no tilt
+    ASSERT_EQ(a.family, front.family);
+    ASSERT_EQ(a.parts.size(), front.parts.size());
+    ASSERT_GE(a.tilt_deg, -10.f);
+    ASSERT_LE(a.tilt_deg, 40.f);
+    ASSERT_LE(std::fabs(a.yaw_deg), 180.f);
+    EXPECT_EQ(front.tilt_deg, 0.f);
+    lo_tilt = std::min(lo_tilt, a.tilt_deg);
+    hi_tilt = std::max(hi_tilt, a.tilt_deg);
+    lo_yaw = std::min(lo_yaw, a.yaw_deg);
+    hi_yaw = std::max(hi_yaw, a.yaw_deg);
+    // Fitted again after the turn: centred, the largest half extent 0.9.
+    Vec3 lo, hi;
+    a.bounds(&lo, &hi);
+    EXPECT_NEAR(0.5f * (hi - lo).maxCoeff(), kFitExtent, 1e-4f) << seed;
+    EXPECT_LT((0.5f * (lo + hi)).norm(), 1e-4f) << seed;
+  }
+  // The draws cover their ranges.
+  EXPECT_LT(lo_tilt, 0.f);
+  EXPECT_GT(hi_tilt, 30.f);
+  EXPECT_LT(lo_yaw, -150.f);
+  EXPECT_GT(hi_yaw, 150.f);
+  // The same yaw without tilt is the v2 world's turn: a world with max_yaw 34 and an empty tilt
+  // range draws the v2 shapes exactly (their random streams are untouched).
+  WorldOptions v2;
+  v2.min_tilt_deg = v2.max_tilt_deg = 5.f;  // empty range: no draw
+  for (uint64_t seed : {3ull, 77ull})
+    EXPECT_EQ(to_json(generate_shape(seed, v2)).dump(), to_json(generate_shape(seed)).dump());
+}
+
 TEST(UnitToyWorld, DifferentSeedsGiveDifferentShapes) {
   std::set<std::string> dumps;
   std::set<std::string> fams;

@@ -124,6 +124,51 @@ TEST(UnitToyData, ShapesComeFromTheTrainingRangeAndCacheRoundTrips) {
   EXPECT_EQ(back.families[1], d.families[1]);
 }
 
+TEST(UnitToyData, TheTurnIsPartOfTheDataAndItsValidationShapes) {
+  ToyDataOptions o;
+  o.seed_begin = 200;
+  o.count = 2;
+  o.surface_points = 256;
+  o.near_points = 96;
+  o.uniform_points = 64;
+  o.image_size = 32;
+  o.mesh_resolution = 32;
+  o.shard_size = 2;
+  o.max_yaw_deg = 180.f;
+  o.min_tilt_deg = -10.f;
+  o.max_tilt_deg = 40.f;
+  const std::string dir = tmp_dir("turned");
+  write_toy_data(dir, o);
+  const ToyData d = read_toy_data(dir);
+  EXPECT_EQ(d.world.max_yaw_deg, 180.f);
+  EXPECT_EQ(d.world.max_tilt_deg, 40.f);
+  const ToyDataOptions like = d.options_like();
+  EXPECT_EQ(like.min_tilt_deg, -10.f);
+  EXPECT_EQ(like.surface_points, 256);
+  // The surface points are those of the turned shape (its analytic SDF is zero there).
+  const toy::Shape shape = toy::generate_shape(200, d.world);
+  auto s = d.surface[0].to(torch::kFloat32).contiguous();
+  const float* p = s.data_ptr<float>();
+  double worst = 0;
+  for (int i = 0; i < 256; ++i)
+    worst = std::max<double>(worst,
+                             std::fabs(shape.sdf(toy::Vec3(p[6 * i], p[6 * i + 1], p[6 * i + 2]))));
+  EXPECT_LT(worst, 2e-3);  // float16 storage
+  // Another turn in the same folder is refused; an index written before the turn options existed
+  // reads as the front world of v1-v2.2.
+  ToyDataOptions other = o;
+  other.max_yaw_deg = 34.f;
+  vecset::testing::expect_error([&] { write_toy_data(dir, other); }, ErrorCode::kUsage,
+                                "other options");
+  auto j = o.to_json();
+  j.erase("max_yaw_deg");
+  j.erase("min_tilt_deg");
+  j.erase("max_tilt_deg");
+  const ToyDataOptions old = ToyDataOptions::from_json(j, "old index");
+  EXPECT_EQ(old.max_yaw_deg, 34.f);
+  EXPECT_EQ(old.max_tilt_deg, 0.f);
+}
+
 TEST(UnitVaeTrain, BatchTargetsAreTheTruncatedFieldPositiveInside) {
   auto o = micro_vae();
   auto b = make_vae_batch(micro_data(), o, 5);
@@ -413,6 +458,20 @@ TEST(UnitDitTrain, InitFromStartsAtTheFoldersWeights) {
     io::SafeTensors ta(fs::join(a, std::string("model/") + file)),
         tb(fs::join(b, std::string("model/") + file));
     for (const auto& n : ta.names()) EXPECT_TRUE(torch::equal(ta.load(n), tb.load(n))) << n;
+  }
+  // Another patch grid: the DiT still starts from the folder, the encoder starts fresh.
+  auto finer = from;
+  finer.encoder.patch_size = o.encoder.patch_size / 2;
+  const std::string c2 = tmp_dir("dit_init_patch");
+  train_dit(c2, micro_vae_model(), micro_data(), finer, false);
+  {
+    io::SafeTensors ta(fs::join(a, "model/transformer/diffusion_pytorch_model.safetensors")),
+        tb(fs::join(c2, "model/transformer/diffusion_pytorch_model.safetensors"));
+    for (const auto& n : ta.names()) EXPECT_TRUE(torch::equal(ta.load(n), tb.load(n))) << n;
+    io::SafeTensors ea(fs::join(a, "model/image_encoder_dinov2/model.safetensors")),
+        eb(fs::join(c2, "model/image_encoder_dinov2/model.safetensors"));
+    EXPECT_NE(ea.info("embeddings.position_embeddings").shape,
+              eb.info("embeddings.position_embeddings").shape);
   }
   // A folder of another architecture is refused.
   auto wide = from;
