@@ -83,12 +83,27 @@ std::string material(const std::string& texture) {
   return "newmtl m\nKd 1 1 1\nmap_Kd " + texture + "\n";
 }
 
+// Time bounds are for a reader that blocks (a FIFO, /dev/stdin) or reads without end
+// (/dev/zero), not for speed: under the sanitizers, on a busy machine, assimp's first read alone
+// takes seconds, so there they are widened.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kTimeScale = 30;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr double kTimeScale = 30;
+#else
+constexpr double kTimeScale = 1;
+#endif
+#else
+constexpr double kTimeScale = 1;
+#endif
+
 // Runs `read` first in a child whose memory may grow by 256 MB and which is killed after 5 s, so
 // that a reader that reads /dev/zero or waits on a FIFO fails the test instead of the machine.
 bool ends_safely(const std::function<void()>& read) {
   const auto r = vecset::testing::run_with_bounded_memory(
       [&] {
-        ::alarm(5);
+        ::alarm(static_cast<unsigned>(5 * kTimeScale));
         read();
       },
       256);
@@ -116,7 +131,7 @@ std::vector<Mesh> read_each(const std::string& path, const io::MeshReadOptions& 
     out.push_back(reader == 0 ? d::read_obj_native(path, "obj", refs)
                               : d::read_assimp_file(path, "obj", refs));
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    EXPECT_LT(s, 1.0) << path << (reader == 0 ? " (our reader)" : " (assimp)");
+    EXPECT_LT(s, 1.0 * kTimeScale) << path << (reader == 0 ? " (our reader)" : " (assimp)");
   }
   return out;
 }
@@ -198,7 +213,8 @@ TEST(UnitMeshReferences, AMeshThatIsNotARegularFileIsRefusedAtOnce) {
       EXPECT_NE(std::string(e.what()).find("only regular files are read"), std::string::npos)
           << e.what();
     }
-    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              1.0 * kTimeScale);
   }
 }
 
@@ -249,10 +265,12 @@ Mesh read_timed(const std::string& path, const io::MeshReadOptions& o = {}) {
   try {
     m = io::read_mesh(path, "--mesh", o);
   } catch (...) {
-    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              1.0 * kTimeScale);
     throw;
   }
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+            1.0 * kTimeScale);
   return m;
 }
 
