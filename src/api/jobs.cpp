@@ -132,18 +132,22 @@ RenderSettings::RenderSettings() {
 }
 
 namespace {
-render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSettings& s) {
-  VECSET_CHECK(s.size > 0 && s.size <= 16384, ErrorCode::kUsage, "--size ", s.size,
-               " must be in 1..16384");
-  render::Camera cam;
+// The camera of a render of `mesh` at size x size: a benchmark view, or the settings' camera (the
+// model's placed about the mesh, or an explicit one).
+render::Camera settings_camera(const geometry::Mesh& mesh, const RenderSettings& s, int size) {
   if (s.benchmark_view >= 0) {
     VECSET_CHECK(s.benchmark_view < 16, ErrorCode::kUsage, "--view ", s.benchmark_view,
                  " must be in 0..15");
-    cam = render::benchmark_views(s.size)[s.benchmark_view];
-  } else {
-    cam = api::to_camera(s.camera, mesh, api::to_model_camera(s.model),
-                         sampling::parse_frame_mode(s.frame), s.size, s.size);
+    return render::benchmark_views(size)[s.benchmark_view];
   }
+  return api::to_camera(s.camera, mesh, api::to_model_camera(s.model),
+                        sampling::parse_frame_mode(s.frame), size, size);
+}
+
+render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSettings& s) {
+  VECSET_CHECK(s.size > 0 && s.size <= 16384, ErrorCode::kUsage, "--size ", s.size,
+               " must be in 1..16384");
+  const render::Camera cam = settings_camera(mesh, s, s.size);
   render::RenderOptions opt;
   opt.supersample = s.supersample;
   opt.shading = !s.unlit;
@@ -160,9 +164,7 @@ ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& s) try {
     VECSET_CHECK(s.benchmark_view < 0, ErrorCode::kUsage,
                  "the view pass takes the edit's camera, not a benchmark view");
     const geometry::Mesh m = api::to_mesh(mesh, "mesh");
-    return api::to_buffer(edit::render_shaded(
-        m, api::to_camera(s.camera, m, api::to_model_camera(s.model),
-                          sampling::parse_frame_mode(s.frame), s.size, s.size)));
+    return api::to_buffer(edit::render_shaded(m, settings_camera(m, s, s.size)));
   }
   const render::Pass pass = render::parse_pass(s.pass);
   return api::to_buffer(render_mesh(api::to_mesh(mesh, "mesh"), s).pass_image(pass));
@@ -180,11 +182,7 @@ std::string PlacedCamera::to_json() const {
 }
 
 PlacedCamera place_camera(const MeshBuffer& mesh, const RenderSettings& s) try {
-  const geometry::Mesh m = api::to_mesh(mesh, "mesh");
-  const render::Camera cam = s.benchmark_view >= 0
-                                 ? render::benchmark_views(16)[std::clamp(s.benchmark_view, 0, 15)]
-                                 : api::to_camera(s.camera, m, api::to_model_camera(s.model),
-                                                  sampling::parse_frame_mode(s.frame), 16, 16);
+  const render::Camera cam = settings_camera(api::to_mesh(mesh, "mesh"), s, 16);
   PlacedCamera p;
   const auto up = cam.true_up();
   for (int k = 0; k < 3; ++k) {
