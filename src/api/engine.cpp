@@ -121,7 +121,7 @@ struct Engine::Impl {
     if (!w.is_array()) w = nlohmann::json::array();
     if (domain.is_toy()) w.push_back(domain.notice);
     const auto& in = job.inputs;
-    if (!in.camera_is_model) {
+    if (!in.model_camera) {
       edit::EditInputs placed = in;
       edit::place_model_camera(placed, job.mesh, api::to_model_camera(camera), frame_mode(s.frame));
       const auto a = edit::view_camera(in, 64, 64), b = edit::view_camera(placed, 64, 64);

@@ -202,7 +202,7 @@ void place_model_camera(EditInputs& in, const geometry::Mesh& mesh,
   in.orthographic = camera.orthographic;
   in.fov_deg = camera.fov_deg;
   in.ortho_half = camera.ortho_half / s;
-  in.camera_is_model = true;
+  in.model_camera = camera;
 }
 
 render::Camera model_view_camera(const geometry::Mesh& mesh, float azimuth_deg, float elevation_deg,
@@ -329,7 +329,7 @@ std::vector<std::string> camera_warnings(const EditJob& job) {
     const double iou = either > 0 ? double(both) / double(either) : 1.0;
     if (iou < 0.8)
       out.push_back(str("the source view's object outline differs from the mesh rendered with the ",
-                        in.camera_is_model ? "model's" : "given", " camera (silhouette IoU ",
+                        in.model_camera ? "model's" : "given", " camera (silhouette IoU ",
                         std::lround(iou * 100),
                         "%): the views were probably rendered with "
                         "another camera or from another side; the edit reads them as this "
@@ -541,7 +541,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
         {"orthographic", in.orthographic},
         {"ortho_half", in.ortho_half},
         {"target", {in.target.x(), in.target.y(), in.target.z()}},
-        {"camera", in.camera_is_model ? "model" : "explicit"}}},
+        {"camera", in.model_camera ? "model" : "explicit"}}},
       {"frame", frame.to_json()},
       {"mask_patches", pm.count()},
       {"mask_mapping",

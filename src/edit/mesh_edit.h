@@ -41,10 +41,9 @@ struct EditInputs {
   float ortho_half = 0.5f;
   geometry::Vec3 target{0, 0, 0};
   // When set, the views come from the model's camera: make_edit_job replaces distance, fov,
-  // ortho_half and target by model_view_inputs(mesh, ...) with this frame mode (the edit's).
+  // ortho_half and target by place_model_camera(mesh, ...) with this frame mode (the edit's).
   std::optional<render::ModelCamera> model_camera;
   sampling::FrameMode frame = sampling::FrameMode::kAuto;
-  bool camera_is_model = false;  // set by make_edit_job once the model's camera was placed
 };
 
 // The camera of the views in the user's frame, of a scene scaled by `scale` about the origin.
@@ -58,7 +57,8 @@ render::Camera view_camera(const EditInputs& in, int width, int height, float sc
 render::Camera model_view_camera(const geometry::Mesh& mesh, float azimuth_deg, float elevation_deg,
                                  const render::ModelCamera& camera, sampling::FrameMode mode,
                                  int width, int height);
-// The same placement written into `in` (distance, fov or ortho_half, target), for the mesh.
+// The same placement written into `in` (distance, fov or ortho_half, target, and model_camera),
+// for the mesh.
 void place_model_camera(EditInputs& in, const geometry::Mesh& mesh,
                         const render::ModelCamera& camera, sampling::FrameMode mode);
 

@@ -66,7 +66,7 @@ TEST(UnitModelCamera, BenchMeshWithTripoSGsCameraIsTheBenchmarkCamera) {
   in.azimuth_deg = 30.f;
   in.elevation_deg = 15.f;
   edit::place_model_camera(in, mesh, render::ModelCamera{}, sampling::FrameMode::kAuto);
-  EXPECT_TRUE(in.camera_is_model);
+  EXPECT_TRUE(in.model_camera.has_value());
   EXPECT_FALSE(in.orthographic);
   EXPECT_NEAR(in.distance, 1.8f, 1e-6f);
   EXPECT_NEAR(in.fov_deg, 49.13f, 1e-6f);
@@ -149,7 +149,7 @@ TEST(UnitModelCamera, AViewFromAnotherCameraIsNamedInTheWarnings) {
       edit::model_view_camera(mesh, 20.f, 10.f, ortho, sampling::FrameMode::kAuto, W, H);
   const Image good = view_with(own);
   const auto job = edit::make_edit_job(in, mesh, good, good, mask);
-  EXPECT_TRUE(job.inputs.camera_is_model);
+  EXPECT_TRUE(job.inputs.model_camera.has_value());
   EXPECT_TRUE(edit::camera_warnings(job).empty());
   // The same view through the Edit3D-Bench perspective camera: another outline.
   const Image other = view_with(render::benchmark_camera(20.f, 10.f, W));
