@@ -148,7 +148,15 @@ export const api = {
   viewCamera: async ({ mesh, azimuth, elevation }) =>
     (await renderWithCamera({ mesh, azimuth, elevation, size: 16, pass: 'mask' })).camera,
 
-  jobs: () => request('GET', '/api/v1/jobs'),
+  // A page of the job list, newest first: { jobs, next } (next: the `after` of the next page, or
+  // null on the last one).
+  jobs({ limit, after } = {}) {
+    const q = new URLSearchParams();
+    if (limit !== undefined) q.set('limit', String(limit));
+    if (after) q.set('after', after);
+    const query = q.toString();
+    return request('GET', `/api/v1/jobs${query ? `?${query}` : ''}`);
+  },
   job: (id) => request('GET', `/api/v1/jobs/${id}`),
   submit: (body) => request('POST', '/api/v1/jobs', { json: body }),
   cancel: (id) => request('POST', `/api/v1/jobs/${id}/cancel`),

@@ -21,8 +21,14 @@ const state = {
   resultFor: null, // id of the job whose result is in the 3-D view
   distance: null,
   schemaParams: {},
+  editParams: [], // { spec, input } of each GET /schema edit_parameters entry (the advanced panel)
+  limits: {}, // GET /schema limits
   modelCamera: null, // GET /schema camera: the model's own camera (model frame)
   domain: null, // GET /schema domain: { domain, notice }
+  activePainter: 'mask', // the painting that undo, redo and [ / ] act on: 'mask' or 'edited'
+  hoverPainter: null, // the painting under the pointer, which they act on first
+  historyPage: 50, // jobs per page of GET /jobs
+  historyNext: null, // the `next` of the last page shown (null: the last page)
 };
 
 // ---------------------------------------------------------------- messages and formatting
@@ -44,6 +50,37 @@ function hideMessage() {
 
 function reportError(context, e) {
   showMessage(`${context}: ${errorText(e)}`);
+}
+
+// Asks a question in a modal dialog; resolves true for the `ok` button, false for the other one
+// (or Escape).
+function confirmDialog(text, { ok = 'OK', cancel = 'Cancel' } = {}) {
+  const dialog = $('confirm');
+  $('confirm-text').textContent = text;
+  $('confirm-ok').textContent = ok;
+  $('confirm-cancel').textContent = cancel;
+  return new Promise((resolve) => {
+    dialog.returnValue = '';
+    dialog.addEventListener('close', () => resolve(dialog.returnValue === 'ok'), { once: true });
+    dialog.showModal();
+    $('confirm-cancel').focus();
+  });
+}
+
+// Whether the mask or the edited view holds painting that a new picture would drop.
+function hasPainting() {
+  return Boolean(state.picture) && (!mask.isEmpty() || edited.edited);
+}
+
+// Before `what` (a sentence's subject: "Opening x.glb") drops the painted mask and edited view:
+// true when nothing is painted or the artist agrees.
+async function confirmDropPainting(what, ok) {
+  if (!hasPainting()) return true;
+  return confirmDialog(
+    `${what} starts a new mask and edited view: the ones painted now are dropped, and cannot be ` +
+      'brought back with Undo.',
+    { ok, cancel: 'Keep painting' },
+  );
 }
 
 // Runs an action from a button: the button is disabled meanwhile and errors are shown.
@@ -135,8 +172,9 @@ function showView(azimuth, elevation) {
       if (!state.mesh || state.mesh.id !== mesh) return;
       viewer.setCamera(camera);
     })
-    .catch(() => {
+    .catch((e) => {
       // The turned camera stays; a render shows the exact one.
+      if (ticket === cameraTicket) reportError('placing the camera of the view', e);
     });
 }
 
@@ -190,9 +228,68 @@ const mask = new MaskPainter($('mask-canvas'), {
     $('mask-coverage').textContent = `${(coverage * 100).toFixed(1)} %`;
     if (edited) edited.redrawOverlay();
   },
+  onHistory: () => updateUndoButtons(),
 });
-const edited = new ColorPainter($('edited-canvas'), $('edited-overlay'));
+const edited = new ColorPainter($('edited-canvas'), $('edited-overlay'), {
+  onHistory: () => updateUndoButtons(),
+});
 edited.setGuide($('show-mask').checked ? () => mask.tintCanvas() : null);
+window.vecsetEditor.mask = mask;
+window.vecsetEditor.edited = edited;
+
+const painters = {
+  mask: { painter: mask, box: () => $('mask-canvas').parentElement, size: 'brush-size' },
+  edited: { painter: edited, box: () => $('edited-canvas').parentElement, size: 'edited-size' },
+};
+
+// The painting that undo, redo and [ / ] act on: the one under the pointer, else the last one
+// painted on or used.
+function targetPainter() {
+  return painters[state.hoverPainter || state.activePainter];
+}
+
+function setActivePainter(name) {
+  if (!painters[name]) return;
+  state.activePainter = name;
+  for (const [n, p] of Object.entries(painters)) p.box().classList.toggle('current', n === name);
+}
+
+function updateUndoButtons() {
+  const hasPicture = Boolean(state.picture);
+  for (const [name, { painter }] of Object.entries(painters)) {
+    $(`${name}-undo`).disabled = !hasPicture || !painter.history.canUndo;
+    $(`${name}-redo`).disabled = !hasPicture || !painter.history.canRedo;
+  }
+}
+
+function undoPainting(name = null) {
+  const p = name ? painters[name] : targetPainter();
+  if (!state.picture || !p.painter.undo()) return false;
+  updateUndoButtons();
+  return true;
+}
+
+function redoPainting(name = null) {
+  const p = name ? painters[name] : targetPainter();
+  if (!state.picture || !p.painter.redo()) return false;
+  updateUndoButtons();
+  return true;
+}
+
+function setBrushSize(name, size) {
+  const input = $(painters[name].size);
+  const [lo, hi] = inputRange(input);
+  input.value = String(Math.round(Math.max(lo, Math.min(hi, size))));
+  input.dispatchEvent(new Event('input', { bubbles: true }));
+}
+
+// [ and ]: the brush a step smaller or larger (a step grows with the size).
+function stepBrushSize(direction) {
+  const name = state.hoverPainter || state.activePainter;
+  const size = Number($(painters[name].size).value);
+  const step = Math.max(2, Math.round(size * 0.15));
+  setBrushSize(name, size + direction * step);
+}
 
 function setTool(tool) {
   mask.setTool(tool);
@@ -262,6 +359,7 @@ function setViewInputs(azimuth, elevation) {
 async function loadDemo() {
   const demo = state.demos[Number($('demo-select').value)];
   if (!demo) throw new Error('no demo object to load');
+  if (!(await confirmDropPainting(`Loading the ${demo.name} demo`, 'Load it'))) return;
   await loadMeshAsset(demo.mesh, demo.name);
   setViewInputs(demo.azimuth ?? 0, demo.elevation ?? 0);
   showView(...viewInputs());
@@ -275,14 +373,44 @@ async function useDemoInputs() {
   const demo = state.demo;
   if (!demo) return;
   setViewInputs(demo.azimuth ?? 0, demo.elevation ?? 0);
-  await renderView();
+  if (!(await renderView())) return;
   if (demo.mask) mask.loadMask(await createImageBitmap(await api.assetBlob(demo.mask)));
   if (demo.edited_view) edited.loadImage(await createImageBitmap(await api.assetBlob(demo.edited_view)));
 }
 
+const MESH_EXTENSIONS = ['glb', 'obj', 'ply'];
+const IMAGE_EXTENSIONS = ['png', 'jpg', 'jpeg'];
+
+// 'mesh', 'image' or null, from the file's name (and its type when the name has no extension).
+function fileKind(file) {
+  const ext = (file.name.match(/\.([^.]+)$/) || [])[1];
+  if (ext) {
+    const e = ext.toLowerCase();
+    if (MESH_EXTENSIONS.includes(e)) return 'mesh';
+    if (IMAGE_EXTENSIONS.includes(e)) return 'image';
+    return null;
+  }
+  if (file.type === 'model/gltf-binary') return 'mesh';
+  if (file.type === 'image/png' || file.type === 'image/jpeg') return 'image';
+  return null;
+}
+
+// The server's upload limit (GET /schema limits), checked before sending the file.
+function checkUploadSize(file) {
+  const max = Number(state.limits.max_upload_bytes);
+  if (Number.isFinite(max) && max > 0 && file.size > max)
+    throw new Error(
+      `${file.name} is ${formatBytes(file.size)}: the server takes at most ${formatBytes(max)}`,
+    );
+}
+
 async function openFile(file) {
+  if (fileKind(file) !== 'mesh') throw new Error(`${file.name} is not a mesh: open a GLB, OBJ or PLY file`);
+  checkUploadSize(file);
+  // Uploaded (and so checked by the server) before asking to drop the painting for it.
   const info = await api.uploadAsset(file, file.name);
   if (info.kind !== 'mesh') throw new Error(`${file.name} is an ${info.kind}, not a mesh`);
+  if (!(await confirmDropPainting(`Opening ${file.name}`, 'Open it'))) return;
   const bytes = await file.arrayBuffer();
   await showSource({ id: info.id, format: info.format, name: file.name, info }, bytes);
   state.demo = null;
@@ -313,7 +441,8 @@ function noteViewChange() {
   if (!state.view) return;
   const [az, el] = viewInputs();
   const same = az === state.view.azimuth && el === state.view.elevation;
-  $('view-label').textContent = viewLabel() + (same ? '' : ' · render again for the new view');
+  const note = hasPainting() ? ' (a new mask and edited view)' : '';
+  $('view-label').textContent = viewLabel() + (same ? '' : ` · render again for the new view${note}`);
 }
 
 function viewLabel() {
@@ -332,12 +461,40 @@ function describeModelCamera(c) {
   return `${ortho ? 'orthographic' : `perspective ${formatNumber(c.fov_deg)}°`}, ${c.image_size} px`;
 }
 
-async function renderView() {
+// Renders the view of the inputs. The same view again (the same object, angles, camera and size)
+// keeps the mask and the edited view with their undo steps; another one starts them anew, once
+// the artist agrees when something is painted (`confirmed`: already asked). Resolves false when
+// the artist keeps the painting instead.
+async function renderView({ confirmed = false } = {}) {
   if (!state.mesh) throw new Error('load an object first (step 1)');
   const [azimuth, elevation] = viewInputs();
+  const sameView = Boolean(
+    state.view && state.view.azimuth === azimuth && state.view.elevation === elevation,
+  );
+  if (
+    !sameView &&
+    !confirmed &&
+    !(await confirmDropPainting(
+      `Rendering the view at azimuth ${azimuth}°, elevation ${elevation}°`,
+      'Render the new view',
+    ))
+  )
+    return false;
+  const painted = hasPainting();
   cameraTicket += 1; // a view's camera still on its way is older than this picture
   const blob = await api.render({ mesh: state.mesh.id, azimuth, elevation, size: 512, pass: 'color' });
   const picture = await createImageBitmap(blob);
+  const keep =
+    sameView &&
+    Boolean(state.picture) &&
+    picture.width === state.picture.width &&
+    picture.height === state.picture.height &&
+    (!state.camera || !blob.camera || sameCamera(state.camera, blob.camera));
+  if (painted && sameView && !keep)
+    showMessage(
+      'The server placed another camera for this view: the mask and the edited view start again.',
+      'info',
+    );
   if (state.pictureUrl) URL.revokeObjectURL(state.pictureUrl);
   state.picture = picture;
   state.pictureBlob = blob;
@@ -345,12 +502,151 @@ async function renderView() {
   state.view = { azimuth, elevation };
   state.camera = blob.camera;
   $('view-overlay').src = state.pictureUrl;
-  mask.setPicture(picture);
-  edited.setPicture(picture);
+  mask.setPicture(picture, { keep });
+  edited.setPicture(picture, { keep });
   $('view-label').textContent = viewLabel();
   $('view-label').classList.remove('muted');
   showPictureView();
   updateOverlay();
+  return true;
+}
+
+// ---------------------------------------------------------------- step 5: the parameters
+
+function formatParam(v) {
+  return String(Number(v.toPrecision(6)));
+}
+
+// "0 to 1", "≥ 0" (a bound of 1e8 or more is none) of a schema parameter.
+function rangeText(spec) {
+  const lo = Number.isFinite(spec.min) && spec.min > -1e8 ? formatParam(spec.min) : null;
+  const hi = Number.isFinite(spec.max) && spec.max < 1e8 ? formatParam(spec.max) : null;
+  if (lo !== null && hi !== null) return `${lo} to ${hi}`;
+  if (lo !== null) return `≥ ${lo}`;
+  if (hi !== null) return `≤ ${hi}`;
+  return '';
+}
+
+// The number in `input`, checked against the schema's `spec` (type, min, max) as the server
+// checks it; otherwise the input is marked and the error names `name`.
+function checkedNumber(input, name, spec) {
+  const fail = (why) => {
+    input.classList.add('invalid');
+    throw new Error(`${name}: ${why}`);
+  };
+  const text = input.value.trim();
+  if (input.validity.badInput || text === '' || !Number.isFinite(Number(text)))
+    fail(`expected a number, got "${text}"`);
+  const v = Number(text);
+  if (spec.type === 'integer' && !Number.isInteger(v)) fail(`expected a whole number, got ${text}`);
+  if ((Number.isFinite(spec.min) && v < spec.min) || (Number.isFinite(spec.max) && v > spec.max))
+    fail(`${text} is out of range (${rangeText(spec)})`);
+  return v;
+}
+
+// The preset's value of an edit parameter (GET /schema edit_parameters[].defaults), or null.
+function presetDefault(spec) {
+  const d = spec.defaults && spec.defaults[$('preset').value];
+  return typeof d === 'number' && Number.isFinite(d) ? d : null;
+}
+
+// The advanced panel: one field per edit parameter of the schema, empty for the preset's value
+// (its placeholder), a checkbox for a switch.
+function buildAdvanced(list) {
+  const box = $('advanced-params');
+  box.replaceChildren();
+  state.editParams = [];
+  for (const spec of Array.isArray(list) ? list : []) {
+    if (!spec || typeof spec.name !== 'string' || !/^[A-Za-z0-9_-]+$/.test(spec.name)) continue;
+    const input = document.createElement('input');
+    input.id = `edit-${spec.name}`;
+    input.dataset.param = spec.name;
+    if (spec.type === 'switch') {
+      input.type = 'checkbox';
+    } else {
+      input.type = 'number';
+      input.step = spec.type === 'integer' ? '1' : 'any';
+      if (Number.isFinite(spec.min) && spec.min > -1e8) input.min = String(spec.min);
+      if (Number.isFinite(spec.max) && spec.max < 1e8) input.max = String(spec.max);
+    }
+    const label = document.createElement('label');
+    label.htmlFor = input.id;
+    label.textContent = spec.name;
+    const range = spec.type === 'switch' ? '' : rangeText(spec);
+    const help = document.createElement('span');
+    help.className = 'muted small';
+    help.textContent = [spec.help, range && `(${range})`].filter(Boolean).join(' ');
+    label.title = help.textContent;
+    input.title = help.textContent;
+    const touched = () => {
+      input.dataset.touched = '1';
+      updateAdvancedCount();
+    };
+    input.addEventListener('input', touched);
+    input.addEventListener('change', touched);
+    box.append(label, input, help);
+    state.editParams.push({ spec, input });
+  }
+  $('advanced').hidden = !state.editParams.length;
+  showPresetDefaults();
+}
+
+// The preset's values as the fields' placeholders, and switches not set by hand.
+function showPresetDefaults() {
+  for (const { spec, input } of state.editParams) {
+    const d = presetDefault(spec);
+    if (spec.type === 'switch') {
+      if (!input.dataset.touched) input.checked = Boolean(d);
+    } else {
+      input.placeholder = d === null ? '' : formatParam(d);
+    }
+  }
+  updateAdvancedCount();
+}
+
+// params.edit of the job: the fields set (switches turned on that the preset leaves off).
+function advancedParams() {
+  const out = {};
+  for (const { spec, input } of state.editParams) {
+    if (spec.type === 'switch') {
+      if (input.checked && !presetDefault(spec)) out[spec.name] = true;
+      continue;
+    }
+    if (input.value.trim() === '' && !input.validity.badInput) continue;
+    try {
+      out[spec.name] = checkedNumber(input, spec.name, spec);
+    } catch (e) {
+      $('advanced').open = true;
+      throw e;
+    }
+  }
+  return out;
+}
+
+function updateAdvancedCount() {
+  let n = 0;
+  for (const { spec, input } of state.editParams) {
+    if (spec.type === 'switch') n += input.checked !== Boolean(presetDefault(spec)) ? 1 : 0;
+    else n += input.value.trim() !== '' || input.validity.badInput ? 1 : 0;
+  }
+  $('advanced-count').textContent = n ? `· ${n} set` : '';
+}
+
+// The fields as a job's params.edit left them (or empty: the preset's values).
+function fillAdvanced(edit = {}) {
+  for (const { spec, input } of state.editParams) {
+    const v = edit[spec.name];
+    input.classList.remove('invalid');
+    if (spec.type === 'switch') {
+      input.checked = v === undefined ? Boolean(presetDefault(spec)) : Boolean(v);
+      if (v === undefined) delete input.dataset.touched;
+      else input.dataset.touched = '1';
+    } else {
+      input.value = typeof v === 'number' ? String(v) : '';
+      delete input.dataset.touched;
+    }
+  }
+  showPresetDefaults();
 }
 
 // ---------------------------------------------------------------- step 5: the job
@@ -440,9 +736,8 @@ async function runEdit() {
   if (!state.mesh) throw new Error('load an object first (step 1)');
   if (!state.picture || !state.view) throw new Error('render the edit view first (step 2)');
   if (mask.coverage() === 0) throw new Error('the mask is empty: paint the part to change (step 3)');
-  const seed = Number($('seed').value);
-  if (!Number.isInteger(seed) || seed < 0)
-    throw new Error(`seed: expected a whole number >= 0, got "${$('seed').value}"`);
+  const seed = checkedNumber($('seed'), 'seed', state.schemaParams.seed || { type: 'integer', min: 0 });
+  const edit = advancedParams();
   $('state').textContent = 'uploading';
   $('job-error').hidden = true;
   try {
@@ -459,6 +754,7 @@ async function runEdit() {
         seed,
         texture: $('texture').checked,
         diagnostics: true,
+        edit,
       },
     };
     const job = await api.submit(body);
@@ -548,11 +844,16 @@ function showDiagnostics(job) {
     a.href = api.jobFileUrl(job.id, name);
     a.target = '_blank';
     const img = document.createElement('img');
-    img.src = a.href;
     img.alt = name;
     a.appendChild(img);
     const cap = document.createElement('figcaption');
     cap.textContent = `${captions[name]} (${name})`;
+    img.addEventListener('error', () => {
+      cap.textContent = `${captions[name]} (${name}): the server did not send it`;
+      cap.classList.add('error');
+      reportError(`loading ${name} of job ${job.id}`, new Error('the picture did not load'));
+    });
+    img.src = a.href;
     fig.append(a, cap);
     box.appendChild(fig);
   }
@@ -643,23 +944,51 @@ function markCurrentInHistory() {
 
 let historyRequest = 0;
 
+function historyShown() {
+  return $('history').querySelectorAll('li[data-id]').length;
+}
+
+// The first pages of the job list again, as many jobs as are shown (at least a page).
 async function refreshHistory() {
   const ticket = ++historyRequest;
-  let jobs;
+  const want = Math.max(state.historyPage, historyShown());
+  const jobs = [];
+  let next = null;
   try {
-    jobs = (await api.jobs()).jobs || [];
+    do {
+      const page = await api.jobs({ limit: Math.min(500, want - jobs.length), after: next || undefined });
+      jobs.push(...(page.jobs || []));
+      next = page.next || null;
+    } while (next && jobs.length < want);
   } catch (e) {
     if (ticket === historyRequest) reportError('loading the job list', e);
     return;
   }
   if (ticket !== historyRequest) return; // a newer list is on its way
+  $('history').replaceChildren();
+  showHistory(jobs, next);
+}
+
+// The next page of the job list, after the jobs shown.
+async function moreHistory() {
+  if (!state.historyNext) return;
+  const ticket = ++historyRequest;
+  const page = await api.jobs({ limit: state.historyPage, after: state.historyNext });
+  if (ticket !== historyRequest) return; // a refresh is on its way
+  showHistory(page.jobs || [], page.next || null);
+}
+
+// Adds the jobs to the list; `next`: the cursor of the page after them (null: none).
+function showHistory(jobs, next) {
   const list = $('history');
-  list.replaceChildren();
-  if (!jobs.length) {
+  state.historyNext = next;
+  $('history-more').hidden = !next;
+  if (!jobs.length && !historyShown()) {
     const li = document.createElement('li');
     li.className = 'empty';
     li.textContent = 'No jobs yet.';
-    list.appendChild(li);
+    list.replaceChildren(li);
+    $('history-count').textContent = '';
     return;
   }
   for (const job of jobs) {
@@ -680,6 +1009,8 @@ async function refreshHistory() {
     li.addEventListener('click', () => action(null, `loading job ${job.id}`, () => loadJob(job.id)));
     list.appendChild(li);
   }
+  const shown = historyShown();
+  $('history-count').textContent = next ? `the newest ${shown}` : `${shown} job${shown === 1 ? '' : 's'}`;
   markCurrentInHistory();
 }
 
@@ -689,17 +1020,23 @@ async function loadJob(id) {
   const inputs = req.inputs || {};
   const params = req.params || {};
   if (job.kind === 'edit' && inputs.mesh) {
-    if (!state.mesh || state.mesh.id !== inputs.mesh) {
+    const newMesh = !state.mesh || state.mesh.id !== inputs.mesh;
+    const az = snappedAngle($('azimuth'), Number(params.azimuth ?? 0));
+    const el = snappedAngle($('elevation'), Number(params.elevation ?? 0));
+    const newView = newMesh || !state.view || state.view.azimuth !== az || state.view.elevation !== el;
+    if (newView && !(await confirmDropPainting(`Loading job ${job.id}`, 'Load it'))) return;
+    if (newMesh) {
       await loadMeshAsset(inputs.mesh, `job ${job.id}'s source`);
     } else {
       clearResult();
     }
-    setViewInputs(params.azimuth ?? 0, params.elevation ?? 0);
+    setViewInputs(az, el);
     if (params.preset && [...$('preset').options].some((o) => o.value === params.preset))
       $('preset').value = params.preset;
     if (Number.isInteger(params.seed)) $('seed').value = params.seed;
     if (typeof params.texture === 'boolean') $('texture').checked = params.texture;
-    await renderView();
+    fillAdvanced(params.edit && typeof params.edit === 'object' ? params.edit : {});
+    await renderView({ confirmed: true });
     if (inputs.mask) mask.loadMask(await createImageBitmap(await api.assetBlob(inputs.mask)));
     if (inputs.edited_view)
       edited.loadImage(await createImageBitmap(await api.assetBlob(inputs.edited_view)));
@@ -734,6 +1071,7 @@ function updateControls() {
   $('toggle-compare').disabled = !result;
   $('distance-colors').disabled = !state.distance;
   $('copy-command').disabled = !(state.job && state.job.command);
+  updateUndoButtons();
 }
 
 async function loadSchema() {
@@ -747,6 +1085,7 @@ async function loadSchema() {
   const presets = schema.presets && schema.presets.length ? schema.presets : ['official', 'paper'];
   const params = (schema.kinds && schema.kinds.edit && schema.kinds.edit.params) || {};
   state.schemaParams = params;
+  state.limits = schema.limits || {};
   const select = $('preset');
   select.replaceChildren(...presets.map((p) => new Option(p, p)));
   const def = (name) => params[name] && params[name].default;
@@ -765,7 +1104,8 @@ async function loadSchema() {
     const step = name === 'seed' ? 0 : 15;
     if (Number.isFinite(p.min)) input.min = step ? Math.ceil(p.min / step) * step : p.min;
     if (Number.isFinite(p.max)) input.max = step ? Math.floor(p.max / step) * step : p.max;
-    if (p.help) input.title = step ? `${p.help}; the server takes ${p.min} to ${p.max}` : p.help;
+    if (p.help)
+      input.title = step ? `${p.help}; the server takes ${p.min} to ${p.max}` : `${p.help} (${rangeText(p)})`;
   }
   for (const [name, el] of [
     ['preset', select],
@@ -773,6 +1113,7 @@ async function loadSchema() {
   ]) {
     if (params[name] && params[name].help) el.title = params[name].help;
   }
+  buildAdvanced(schema.edit_parameters);
   showModelInfo(schema.camera, schema.domain);
 }
 
@@ -858,6 +1199,8 @@ function bind() {
   $('tool-fill').addEventListener('click', () => mask.fill());
   $('tool-clear').addEventListener('click', () => mask.clear());
   $('tool-invert').addEventListener('click', () => mask.invert());
+  $('mask-undo').addEventListener('click', () => undoPainting('mask'));
+  $('mask-redo').addEventListener('click', () => redoPainting('mask'));
   $('brush-size').addEventListener('input', () => {
     const v = Number($('brush-size').value);
     mask.setSize(v);
@@ -877,18 +1220,38 @@ function bind() {
     $('color-picker').value = '#ffffff';
     edited.setColor('#ffffff');
   });
-  $('edited-size').addEventListener('input', () => edited.setSize(Number($('edited-size').value)));
+  $('edited-size').addEventListener('input', () => {
+    const v = Number($('edited-size').value);
+    edited.setSize(v);
+    $('edited-size-value').textContent = `${v} px`;
+  });
   $('edited-upload').addEventListener('change', (e) => {
     const input = e.currentTarget;
     const file = input.files && input.files[0];
     if (!file) return;
-    action(null, `reading ${file.name}`, async () => edited.loadImage(await createImageBitmap(file))).finally(
+    action(null, `reading ${file.name}`, async () => edited.loadImage(await readPicture(file))).finally(
       () => {
         input.value = '';
       },
     );
   });
   $('edited-reset').addEventListener('click', () => edited.reset());
+  $('edited-undo').addEventListener('click', () => undoPainting('edited'));
+  $('edited-redo').addEventListener('click', () => redoPainting('edited'));
+  for (const name of Object.keys(painters)) {
+    // The painting whose tools were used last is the one that the keys act on.
+    const section = $(name === 'mask' ? 'step-mask' : 'step-edited');
+    section.addEventListener('pointerdown', () => setActivePainter(name));
+    section.addEventListener('focusin', () => setActivePainter(name));
+    const canvas = $(name === 'mask' ? 'mask-canvas' : 'edited-canvas');
+    canvas.addEventListener('pointerenter', () => {
+      state.hoverPainter = name;
+    });
+    canvas.addEventListener('pointerleave', () => {
+      if (state.hoverPainter === name) state.hoverPainter = null;
+    });
+  }
+  setActivePainter(state.activePainter);
   $('show-mask').addEventListener('change', () =>
     edited.setGuide($('show-mask').checked ? () => mask.tintCanvas() : null),
   );
@@ -904,6 +1267,15 @@ function bind() {
     action(e.currentTarget, 'copying the command', copyCommand),
   );
   $('refresh-history').addEventListener('click', () => refreshHistory());
+  $('history-more').addEventListener('click', (e) =>
+    action(e.currentTarget, 'loading older jobs', moreHistory),
+  );
+  $('preset').addEventListener('change', showPresetDefaults);
+  $('advanced-reset').addEventListener('click', () => fillAdvanced({}));
+  // A field marked for a refused value is unmarked once it is changed.
+  document.addEventListener('input', (e) => {
+    if (e.target && e.target.classList) e.target.classList.remove('invalid');
+  });
 
   $('mode-source').addEventListener('click', () => setMode('source'));
   $('mode-result').addEventListener('click', () => setMode('result'));
@@ -920,12 +1292,119 @@ function bind() {
   });
 
   document.addEventListener('keydown', (e) => {
-    const t = e.target;
+    if ($('confirm').open || isTextField(e.target)) return;
+    const key = e.key.length === 1 ? e.key.toLowerCase() : e.key;
+    if ((e.ctrlKey || e.metaKey) && !e.altKey && (key === 'z' || key === 'y')) {
+      // Ctrl+Z undoes, Ctrl+Shift+Z and Ctrl+Y redo, on the painting the keys act on.
+      e.preventDefault();
+      if (key === 'y' || e.shiftKey) redoPainting();
+      else undoPainting();
+      return;
+    }
     if (e.ctrlKey || e.metaKey || e.altKey) return;
-    if (t && (t.tagName === 'INPUT' || t.tagName === 'SELECT' || t.tagName === 'TEXTAREA')) return;
-    if (e.key === 'b') setTool('brush');
-    else if (e.key === 'e') setTool('eraser');
-    else if (e.key === 't' && hasResult()) toggleCompare();
+    if (e.key === '[' || e.key === ']') {
+      e.preventDefault();
+      stepBrushSize(e.key === ']' ? 1 : -1);
+    } else if (key === 'b') setTool('brush');
+    else if (key === 'e') setTool('eraser');
+    else if (key === 't' && hasResult()) toggleCompare();
+  });
+
+  bindDrop();
+}
+
+// Whether keys typed in the element are its own (text, numbers), not the editor's shortcuts.
+function isTextField(t) {
+  if (!t || !t.tagName) return false;
+  if (t.isContentEditable || t.tagName === 'TEXTAREA' || t.tagName === 'SELECT') return true;
+  const own = ['range', 'checkbox', 'radio', 'button', 'submit', 'reset', 'color', 'file'];
+  return t.tagName === 'INPUT' && !own.includes(t.type);
+}
+
+// ---------------------------------------------------------------- drag and drop
+
+async function readPicture(file) {
+  try {
+    return await createImageBitmap(file);
+  } catch {
+    throw new Error(`${file.name} cannot be read as a picture (PNG or JPEG)`);
+  }
+}
+
+// Where a dropped file goes: 'mask' or 'edited' over their canvases, else by its kind.
+function dropTarget(element) {
+  if (!element || !element.closest) return null;
+  if (element.closest('#step-mask .canvas-box')) return 'mask';
+  if (element.closest('#step-edited .canvas-box')) return 'edited';
+  return null;
+}
+
+// A mesh opens as the object; a picture becomes the edited view, or the mask when dropped on it.
+async function dropFile(file, target) {
+  const kind = fileKind(file);
+  if (!kind) throw new Error(`${file.name} is neither a mesh (GLB, OBJ, PLY) nor a picture (PNG, JPEG)`);
+  if (kind === 'mesh') {
+    await openFile(file);
+    return;
+  }
+  if (!state.picture) throw new Error(`render the edit view first (step 2): ${file.name} is painted on it`);
+  const picture = await readPicture(file);
+  if (target === 'mask') {
+    mask.loadMask(picture);
+    setActivePainter('mask');
+  } else {
+    edited.loadImage(picture);
+    setActivePainter('edited');
+  }
+}
+
+function bindDrop() {
+  const zone = $('drop-zone');
+  let depth = 0;
+  let highlighted = null;
+  const highlight = (box) => {
+    if (highlighted === box) return;
+    if (highlighted) highlighted.classList.remove('drop-here');
+    highlighted = box;
+    if (box) box.classList.add('drop-here');
+  };
+  const hasFiles = (e) => e.dataTransfer && [...e.dataTransfer.types].includes('Files');
+  const done = () => {
+    depth = 0;
+    zone.hidden = true;
+    highlight(null);
+  };
+  document.addEventListener('dragenter', (e) => {
+    if (!hasFiles(e)) return;
+    e.preventDefault();
+    depth += 1;
+    zone.hidden = false;
+  });
+  document.addEventListener('dragover', (e) => {
+    if (!hasFiles(e)) return;
+    e.preventDefault();
+    e.dataTransfer.dropEffect = 'copy';
+    zone.hidden = false;
+    const target = dropTarget(e.target);
+    highlight(target ? painters[target].box() : null);
+  });
+  document.addEventListener('dragleave', (e) => {
+    if (!hasFiles(e)) return;
+    depth = Math.max(0, depth - 1);
+    if (depth === 0) done();
+  });
+  document.addEventListener('drop', (e) => {
+    if (!hasFiles(e)) return;
+    e.preventDefault();
+    const target = dropTarget(e.target);
+    done();
+    const files = [...e.dataTransfer.files];
+    if (!files.length) return;
+    if (files.length > 1) {
+      showMessage(`drop one file at a time (${files.length} were dropped)`);
+      return;
+    }
+    action(null, `opening ${files[0].name}`, () => dropFile(files[0], target));
   });
 }
 

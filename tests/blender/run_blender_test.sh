@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Blender add-on test: starts `vecset serve` on a free port with a fresh data folder, runs
 # tests/blender/test_addon.py in background Blender against it (the add-on installed from a zip
-# into a temporary user scripts folder) and exits with Blender's status. Figures, silhouettes and
+# into a temporary user scripts folder, or extensions folder on Blender 4.2+) and exits with
+# Blender's status. Figures, silhouettes and
 # logs go to the artefact folder.
 # Usage: bash tests/blender/run_blender_test.sh <vecset-binary> <model-dir> <artefact-dir>
 # Needs: bash scripts/setup-blender.sh (Debian's blender and python3-numpy).
@@ -32,10 +33,10 @@ trap 'exit 143' TERM
 start_server "$BIN" "$MODEL" "$DATA"
 
 # A user folder of its own: the add-on is installed there, the real one is left alone.
-mkdir -p "$TMP/scripts" "$TMP/config"
+mkdir -p "$TMP/scripts" "$TMP/config" "$TMP/extensions"
 status=0
 VECSET_URL=$URL BLENDER_USER_SCRIPTS="$TMP/scripts" BLENDER_USER_CONFIG="$TMP/config" \
-  "$BLENDER" -b --factory-startup --python-exit-code 1 \
+  BLENDER_USER_EXTENSIONS="$TMP/extensions" "$BLENDER" -b --factory-startup --python-exit-code 1 \
   --python "$REPO/tests/blender/test_addon.py" -- "$BIN" "$MODEL" "$ART" \
   >"$ART/blender.log" 2>&1 &
 BLENDER_PID=$!

@@ -8,8 +8,9 @@ Starts `vecset serve` (stopped at the end), enables the add-on from the reposito
 demo object, opens the 3D view's sidebar on the 'vecset' tab (Ctrl+Wheel over the sidebar, as a
 user would, through simulated events), splits off an Image Editor, captures the viewport's view,
 loads a mask over the hat and an edited view with the hat painted white, runs the edit in the
-background (the panel's Run) and saves a screenshot once the result is in. Blender quits when
-done; a failure quits with status 1.
+background (the panel's Run) and saves a screenshot once the result is in. Then it undoes the
+edit (Ctrl+Z's operator in the window) and checks that the result is gone and the original
+shown. Blender quits when done; a failure quits with status 1.
 """
 
 import math
@@ -96,7 +97,7 @@ def setup():
     bpy.context.view_layer.objects.active = obj
     obj.select_set(True)
     STATE["server"] = test_client.Server()
-    scene.vecset.server_url = STATE["server"].url
+    core.set_server(STATE["server"].url)
     scene.vecset.render_size = 384
     scene.vecset.seed = 7
     log("server at %s" % STATE["server"].url)
@@ -167,10 +168,25 @@ def capture():
     win, views = areas("VIEW_3D")
     view = views[0]
     with bpy.context.temp_override(window=win, area=view, region=region(view, "UI")):
-        r = bpy.ops.vecset.capture_view()
+        r = bpy.ops.vecset.capture_view("INVOKE_DEFAULT", True)
+    log("capture %s: %s" % (r, core.running().describe() if core.running() else None))
+    bpy.app.timers.register(captured, first_interval=0.5)
+
+
+@guarded
+def captured():
+    """Once the capture's task has been applied: the inputs, then Run."""
+    if core.running() is not None:
+        if time.monotonic() - STATE["t0"] > 300:
+            raise RuntimeError("the capture did not end within 300 s")
+        return 0.25
+    win, views = areas("VIEW_3D")
+    view = views[0]
     s = bpy.context.scene.vecset
-    log("capture %s: azimuth %.1f, elevation %.1f" % (r, s.azimuth, s.elevation))
-    c = core.make_client(s)
+    if not s.mesh_id:
+        raise RuntimeError("the capture failed: %s" % (core.message(),))
+    log("captured: azimuth %.1f, elevation %.1f" % (s.azimuth, s.elevation))
+    c = core.make_client()
     mask_png, edited_png = test_client.top_fifth_inputs(c, s.mesh_id, s.azimuth, s.elevation,
                                                         s.render_size)
     folder = core.work_dir()
@@ -188,9 +204,10 @@ def capture():
     for a, img in zip(editors, (s.view_image, s.mask_image)):
         a.spaces.active.image = img
     with bpy.context.temp_override(window=win, area=view, region=region(view, "UI")):
-        r = bpy.ops.vecset.run()
-    log("run %s: job %s" % (r, s.job_id))
+        r = bpy.ops.vecset.run("INVOKE_DEFAULT", True)
+    log("run %s: %s" % (r, core.running().describe() if core.running() else None))
     bpy.app.timers.register(wait_result, first_interval=1.0)
+    return None
 
 
 @guarded
@@ -224,6 +241,21 @@ def shoot():
     with bpy.context.temp_override(window=win, screen=win.screen, area=win.screen.areas[0]):
         bpy.ops.screen.screenshot(filepath=OUTPUT)
     log("saved %s" % OUTPUT)
+    s = bpy.context.scene.vecset
+    STATE["names"] = (s.source_object.name, s.result_object.name)
+    with bpy.context.temp_override(window=win, screen=win.screen, area=win.screen.areas[0]):
+        r = bpy.ops.ed.undo()
+    log("undo %s" % r)
+    bpy.app.timers.register(undone, first_interval=0.5)
+
+
+@guarded
+def undone():
+    source_name, result_name = STATE["names"]
+    source = bpy.data.objects.get(source_name)
+    if result_name in bpy.data.objects or source is None or source.hide_get():
+        raise RuntimeError("the undo left %r (or hid %r)" % (result_name, source_name))
+    log("undone: no %r, %r shown" % (result_name, source_name))
     quit_blender(0)
 
 

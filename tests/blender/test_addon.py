@@ -6,10 +6,15 @@
 tests/blender/run_blender_test.sh starts the server and passes its URL in $VECSET_URL; without it
 this script starts one itself. With $BLENDER_USER_SCRIPTS set (the wrapper points it at a
 temporary folder) the add-on is installed from a zip of integrations/blender/vecset_edit through
-Preferences' installer, else it is enabled from the repository folder.
+Preferences' installer (on Blender 4.2+ as an extension, into $BLENDER_USER_EXTENSIONS), else it
+is enabled from the repository folder.
 
-Checks: Check server reads the model's camera and, for a toy model, its notice; the capture
-(operator with the scene camera, function with a direction) gives the expected azimuth/elevation
+Checks: blender_manifest.toml validates (`blender --command extension validate` on 4.2+, and
+the schema check of tests/blender/manifest_check.py everywhere); the server URL and token are
+the add-on's preferences, and a server started with --token answers Check server with the
+token and refuses a wrong one; Check server reads the model's camera and, for a toy model, its
+notice; the capture (the operator with the scene camera, its upload and render on a worker
+thread and applied by the poll; the function with a direction) gives the expected azimuth/elevation
 for a transformed object, exports it in its own frame and makes the camera 'vecset view' where
 the server's camera sat (the render's X-Vecset-Camera: the model's projection and size, carried
 by the object's matrix_world); the server's silhouette of a view and Blender's render of the
@@ -19,14 +24,22 @@ perspective camera, while a mirrored azimuth does not; <artefact-dir>/iou.json a
 silhouettes as PNG); a background job can be cancelled; a whole edit (mask over the top fifth,
 the view painted white there) comes back as a new object at the original's matrix_world, the
 original hidden, changed inside the masked region and the same outside, with the report's
-warnings in the panel. <artefact-dir>/addon_test.json has every figure.
+warnings in the panel, run by the Run operator (the uploads, the job and the download on a
+worker thread, the import by the poll); bpy.ops.ed.undo() takes the result away and shows the
+original again, bpy.ops.ed.redo() brings it back; the saved .blend does not hold the token, and
+a server URL and token that an older version saved in a file are dropped when it is opened.
+<artefact-dir>/addon_test.json has every figure.
 """
 
+import importlib
 import json
 import math
 import os
+import subprocess
 import sys
+import threading
 import time
+import uuid
 import zipfile
 
 import addon_utils
@@ -44,6 +57,8 @@ IOU_VIEWS = [(30.0, 15.0), (0.0, 0.0), (-120.0, 35.0), (90.0, -20.0)]
 EXPLICIT_VIEW = (30.0, 15.0)  # also with the explicit perspective camera (projection perspective)
 EDIT_VIEW = (30.0, 15.0)
 SIZE = 256
+# A token in the preferences the whole run (the main server ignores it; a second one needs it).
+TOKEN = "vecset-test-token-" + uuid.uuid4().hex
 
 FAILURES = []
 FIGURES = {}
@@ -66,28 +81,139 @@ def script_args():
     return os.path.abspath(argv[0]), os.path.abspath(argv[1]), os.path.abspath(argv[2])
 
 
+def addon_zip(art):
+    """integrations/blender/vecset_edit as a zip (the .py files and the manifest in a folder)."""
+    zip_path = os.path.join(art, "vecset_edit.zip")
+    with zipfile.ZipFile(zip_path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(os.listdir(ADDON_DIR)):
+            if name.endswith(".py") or name == "blender_manifest.toml":
+                z.write(os.path.join(ADDON_DIR, name), "vecset_edit/" + name)
+    return zip_path
+
+
+def validate_manifest():
+    """The manifest: Blender's own validator where it has one (4.2+), the schema check always."""
+    sys.path.insert(0, HERE)
+    import manifest_check
+    problems = manifest_check.check_manifest(ADDON_DIR)
+    FIGURES["manifest"] = {"schema_check": problems}
+    check(not problems, "blender_manifest.toml passes the schema check%s" % (
+        (": %s" % problems) if problems else ""))
+    if bpy.app.version >= (4, 2, 0):
+        r = subprocess.run([bpy.app.binary_path, "--factory-startup", "--command", "extension",
+                            "validate", ADDON_DIR], capture_output=True, text=True, timeout=300)
+        FIGURES["manifest"]["blender_validate"] = {"exit": r.returncode,
+                                                   "output": (r.stdout + r.stderr)[-2000:]}
+        check(r.returncode == 0, "blender --command extension validate: exit %d %s" % (
+            r.returncode, (r.stdout + r.stderr).strip()[-400:]))
+    else:
+        print("[addon-test] Blender %s has no `--command extension validate` (4.2+): the schema "
+              "check stands for it" % bpy.app.version_string, flush=True)
+
+
 def install_addon(art):
-    """Installs the add-on from a zip (Preferences' installer) or enables it from the repo."""
+    """Installs the add-on from a zip (as an extension on 4.2+, else with Preferences' add-on
+    installer) or enables it from the repo; returns its package."""
     if os.environ.get("BLENDER_USER_SCRIPTS"):
-        zip_path = os.path.join(art, "vecset_edit.zip")
-        with zipfile.ZipFile(zip_path, "w", zipfile.ZIP_DEFLATED) as z:
-            for name in sorted(os.listdir(ADDON_DIR)):
-                if name.endswith(".py"):
-                    z.write(os.path.join(ADDON_DIR, name), "vecset_edit/" + name)
-        bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
-        bpy.ops.preferences.addon_enable(module="vecset_edit")
-        how = "installed from " + zip_path
+        zip_path = addon_zip(art)
+        if bpy.app.version >= (4, 2, 0):
+            bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
+                                                     enable_on_install=True)
+            name = "bl_ext.user_default.vecset_edit"
+            expected = os.environ.get("BLENDER_USER_EXTENSIONS") or os.environ[
+                "BLENDER_USER_SCRIPTS"]
+            how = "installed as an extension from " + zip_path
+        else:
+            bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
+            bpy.ops.preferences.addon_enable(module="vecset_edit")
+            name = "vecset_edit"
+            expected = os.environ["BLENDER_USER_SCRIPTS"]
+            how = "installed from " + zip_path
     else:
         sys.path.insert(0, os.path.dirname(ADDON_DIR))
         addon_utils.enable("vecset_edit", default_set=True, handle_error=None)
+        name, expected = "vecset_edit", ADDON_DIR
         how = "enabled from " + ADDON_DIR
-    import vecset_edit
-    where = os.path.dirname(os.path.abspath(vecset_edit.__file__))
-    expected = os.path.abspath(os.environ.get("BLENDER_USER_SCRIPTS") or ADDON_DIR)
-    check(hasattr(bpy.types.Scene, "vecset") and where.startswith(expected),
+    package = importlib.import_module(name)
+    where = os.path.dirname(os.path.abspath(package.__file__))
+    check(hasattr(bpy.types.Scene, "vecset") and where.startswith(os.path.abspath(expected)),
           "add-on registered (%s; loaded from %s)" % (how, where))
     check(hasattr(bpy.types, "VECSET_PT_panel"), "the panel is registered")
-    return vecset_edit
+    prefs = bpy.context.preferences.addons.get(name)
+    check(prefs is not None and hasattr(prefs.preferences, "server_url") and
+          hasattr(prefs.preferences, "token"), "the server URL and token are add-on preferences")
+    for key in ("server_url", "token"):
+        check(key not in bpy.types.Scene.bl_rna.properties["vecset"].fixed_type.properties,
+              "%s is not a scene setting" % key)
+    return package
+
+
+def check_token(core, test_client):
+    """A server started with --token: Check server passes with the preferences' token and is
+    refused with a wrong one."""
+    server = test_client.Server(token=TOKEN)
+    try:
+        s = bpy.context.scene.vecset
+        core.set_server(server.url, TOKEN)
+        check(bpy.ops.vecset.check_server() == {"FINISHED"} and
+              not s.server_info.startswith("unreachable"),
+              "a --token server: Check server with the preferences' token: " + s.server_info)
+        core.set_server(token="wrong-" + TOKEN)
+        try:
+            r = bpy.ops.vecset.check_server()
+        except RuntimeError:  # its ERROR report, raised when called from Python
+            r = {"CANCELLED"}
+        check(r == {"CANCELLED"} and "token" in s.server_info,
+              "a --token server refuses a wrong token: " + s.server_info)
+    finally:
+        server.stop()
+        s = bpy.context.scene.vecset
+        s.server_info = ""
+
+
+def check_undo(source_name, result_name):
+    """bpy.ops.ed.undo() takes the result away and shows the original; redo brings it back."""
+    check(bpy.ops.ed.undo() == {"FINISHED"}, "bpy.ops.ed.undo()")
+    # Undo reads the scene anew: every Python reference to its data is looked up again.
+    s = bpy.context.scene.vecset
+    source = bpy.data.objects.get(source_name)
+    check(result_name not in bpy.data.objects and source is not None and
+          not source.hide_get() and not source.hide_render and s.result_object is None,
+          "undo: no %r, %r shown again (hidden %s, render hidden %s), no result in the panel" % (
+              result_name, source_name, source.hide_get() if source else None,
+              source.hide_render if source else None))
+    check(bpy.ops.ed.redo() == {"FINISHED"}, "bpy.ops.ed.redo()")
+    s = bpy.context.scene.vecset
+    source = bpy.data.objects.get(source_name)
+    result = bpy.data.objects.get(result_name)
+    check(result is not None and source is not None and source.hide_get() and
+          s.result_object == result, "redo: %r is back, %r hidden" % (result_name, source_name))
+    FIGURES["undo"] = {"source": source_name, "result": result_name}
+
+
+def check_stale_settings(core, art, url):
+    """A file whose scene holds a server URL and token (as older versions saved them) loses
+    them when it is opened, and the preferences stay as they were."""
+    old_token = "old-file-token-" + uuid.uuid4().hex
+    s = bpy.context.scene.vecset
+    s["server_url"] = "http://203.0.113.9:8080"
+    s["token"] = old_token
+    path = os.path.join(art, "stale.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, compress=False, copy=True)
+    with open(path, "rb") as f:
+        check(old_token.encode() in f.read(), "a file with a token in its scene (as before)")
+    bpy.ops.wm.open_mainfile(filepath=path)
+    group = bpy.context.scene.get("vecset")
+    check(group is not None and "token" not in group and "server_url" not in group,
+          "opening it drops the scene's server URL and token (left: %s)" % (
+              list(group.keys()) if group is not None else None,))
+    resaved = os.path.join(art, "stale-resaved.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=resaved, check_existing=False, compress=False, copy=True)
+    with open(resaved, "rb") as f:
+        check(old_token.encode() not in f.read(), "saved again, the file holds no token")
+    prefs = core.preferences()
+    check(prefs.server_url == url and prefs.token == TOKEN,
+          "the preferences are not taken from the file (%s)" % prefs.server_url)
 
 
 def matrix_rows(m):
@@ -225,6 +351,7 @@ def main():
     binary, model, art = script_args()
     os.makedirs(art, exist_ok=True)
     t0 = time.monotonic()
+    validate_manifest()
     addon = install_addon(art)  # before test_client, which imports the repository's copy
     sys.path.insert(0, HERE)
     import test_client  # the server helper and the top-fifth inputs
@@ -250,7 +377,8 @@ def main():
 
 
 def run(url, art, test_client, addon):
-    from vecset_edit import convention, core, glb, png
+    convention, core, glb, png = (importlib.import_module(addon.__name__ + "." + name)
+                                  for name in ("convention", "core", "glb", "png"))
 
     context = bpy.context
     scene = context.scene
@@ -274,10 +402,12 @@ def run(url, art, test_client, addon):
     src_vertices = [v.co.copy() for v in obj.data.vertices]
 
     s = scene.vecset
-    s.server_url = url
     s.render_size = SIZE
     s.seed = 7
-    c = core.make_client(s)
+    check_token(core, test_client)
+    prefs = core.set_server(url, TOKEN)
+    c = core.make_client()
+    check((c.url, c.token) == (url, TOKEN), "the client takes the preferences' URL and token")
     check(bpy.ops.vecset.check_server() == {"FINISHED"}, "Check server: " + s.server_info)
     schema = c.schema()
     model_camera = schema["camera"]
@@ -300,7 +430,20 @@ def run(url, art, test_client, addon):
     place_camera(cam, M, convention, -60.0, 20.0)
     context.view_layer.update()
     s.use_camera = True
-    check(bpy.ops.vecset.capture_view() == {"FINISHED"}, "Capture view operator (scene camera)")
+    before = s.mesh_id
+    # 'EXEC_DEFAULT', True: with the undo step that the operator makes when called from the UI.
+    check(bpy.ops.vecset.capture_view("EXEC_DEFAULT", True) == {"FINISHED"},
+          "Capture view operator (scene camera)")
+    task = core.running()
+    check(task is not None and task.kind == "capture" and s.mesh_id == before,
+          "the operator returns at once and leaves the upload and the render to a task (%s)" % (
+              task.describe() if task else None,))
+    core.wait(timeout=300)
+    check(task.failure is None and task.thread_id not in (None, threading.main_thread().ident),
+          "the capture ran on a worker thread and the poll applied it (%s)" % (task.failure,))
+    check(core.running() is None and bool(s.mesh_id) and s.view_image is not None,
+          "the capture is in the scene: mesh %s, view %s" % (
+              s.mesh_id, s.view_image.name if s.view_image else None))
     check(abs(s.azimuth + 60.0) < 1e-3 and abs(s.elevation - 20.0) < 1e-3,
           "camera view -> azimuth %.4f, elevation %.4f (expected -60, 20)" % (
               s.azimuth, s.elevation))
@@ -438,32 +581,46 @@ def run(url, art, test_client, addon):
     core.use_mask_file(context, mask_path)
     core.use_edited_file(context, edited_path)
 
-    # The background path: submit, follow in the thread, cancel (timers do not fire under -b:
-    # the poll is called here).
-    job = core.start_edit(context)
-    check(core.running() is not None and job["state"] in ("queued", "running"),
-          "Run in the background: job %s %s" % (job["id"], job["state"]))
+    # The background path: the uploads, the job and the download on a thread; the poll (timers
+    # do not fire under -b: core.wait runs it here) shows the job. Cancelled at once, before or
+    # just after its submission, then once it runs.
+    main_thread = threading.main_thread().ident
+    task = core.start_edit(context)
+    check(bpy.ops.vecset.cancel() == {"FINISHED"}, "Cancel operator at once (%s)" % (
+        task.describe(),))
+    core.wait(timeout=300)
+    check(s.job_state == "cancelled" and task.failure is None,
+          "a job cancelled before it ran: %s (%s)" % (s.job_state, s.job_text))
+    task = core.start_edit(context)
     start = time.monotonic()
-    while core.running() is not None and core.running().job.get("state") != "running":
+    while core.running() is task and task.job.get("state") != "running":
         core._poll()
         time.sleep(0.1)
         if time.monotonic() - start > 120:
             break
+    check(core.running() is task and task.job.get("state") == "running" and
+          task.thread_id not in (None, main_thread),
+          "Run in the background: job %s %s on a worker thread" % (
+              task.job.get("id"), task.job.get("state")))
     check(bpy.ops.vecset.cancel() == {"FINISHED"}, "Cancel operator")
-    while core.running() is not None and time.monotonic() - start < 300:
-        core._poll()
-        time.sleep(0.1)
+    core.wait(timeout=300)
     check(core.running() is None and s.job_state in ("cancelled", "done"),
           "the background job ended: %s (%s)" % (s.job_state, s.job_text))
-    bpy.app.timers.is_registered(core._poll) and bpy.app.timers.unregister(core._poll)
     check(obj.name in bpy.data.objects and not obj.hide_get(),
           "a cancelled job leaves the original as it was")
 
-    # The whole edit, waited for.
-    progress = []
+    # The whole edit: the Run operator ('EXEC_DEFAULT', True: with its undo step, as from the
+    # UI), its task applied by the poll, which records the result's undo step.
     start = time.monotonic()
-    new = core.run_edit(context, timeout=1200, on_progress=progress.append)
+    check(bpy.ops.vecset.run("EXEC_DEFAULT", True) == {"FINISHED"}, "Run operator")
+    task = core.running()
+    check(task is not None and task.kind == "edit", "the edit runs in the background")
+    core.wait(timeout=1200)
     seconds = time.monotonic() - start
+    progress = task.updates
+    check(task.failure is None and task.thread_id not in (None, main_thread),
+          "the edit's uploads, job and download ran on a worker thread (%s)" % (task.failure,))
+    new = s.result_object
     FIGURES["edit"] = {"seconds": round(seconds, 1), "progress_updates": len(progress),
                        "job": s.job_id, "report": s.report_text.split("\n")}
     print("[addon-test] edit in %.1f s, %d progress updates; %s" % (
@@ -529,8 +686,15 @@ def run(url, art, test_client, addon):
           "outside, the source's vertices are all kept (p99 %.2g, max %.2g)" % (
               geo["low_source_to_result_p99"], geo["low_source_to_result_max"]))
     out_path = os.path.join(art, "scene.blend")
-    bpy.ops.wm.save_as_mainfile(filepath=out_path, check_existing=False)
+    bpy.ops.wm.save_as_mainfile(filepath=out_path, check_existing=False, compress=False)
     print("[addon-test] scene saved to " + out_path, flush=True)
+    with open(out_path, "rb") as f:
+        saved = f.read()
+    check(core.preferences().token == TOKEN and TOKEN.encode() not in saved,
+          "the saved .blend (%d bytes) does not hold the token of the preferences" % len(saved))
+
+    check_undo(obj.name, new.name)
+    check_stale_settings(core, art, url)
 
 
 if __name__ == "__main__":

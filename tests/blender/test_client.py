@@ -8,6 +8,7 @@ is stopped at the end. The convention and PNG tests need no server.
 """
 
 import hashlib
+import http.server
 import json
 import math
 import os
@@ -18,13 +19,20 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import unittest
+import urllib.parse
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(REPO, "integrations", "blender"))
 
 from vecset_edit import client, convention, glb, png  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import manifest_check  # noqa: E402
+
+ADDON_DIR = os.path.join(REPO, "integrations", "blender", "vecset_edit")
 
 DEMO = os.path.join(REPO, "web", "demos", "snowman.glb")
 BINARY = os.environ.get("VECSET_BINARY") or os.path.join(REPO, "build", "vecset")
@@ -276,6 +284,107 @@ class PngTest(unittest.TestCase):
         self.assertAlmostEqual(hi[1], 0.45, places=5)
 
 
+class ManifestTest(unittest.TestCase):
+    """blender_manifest.toml: the schema check (tests/blender/manifest_check.py) passes, and
+    catches what Blender's validator refuses."""
+
+    def test_manifest_is_valid(self):
+        self.assertEqual(manifest_check.check_manifest(ADDON_DIR), [])
+
+    def test_the_check_refuses_bad_manifests(self):
+        with open(os.path.join(ADDON_DIR, "blender_manifest.toml"), encoding="utf-8") as f:
+            good = f.read()
+        bad = {
+            "missing id": re_sub(r'(?m)^id = .*$', "", good),
+            "long tagline": re_sub(r'(?m)^tagline = .*$', 'tagline = "%s"' % ("x" * 65), good),
+            "tagline ending in a full stop": re_sub(r'(?m)^tagline = "(.*)"$', r'tagline = "\1."',
+                                                    good),
+            "old Blender": good.replace('blender_version_min = "4.2.0"',
+                                        'blender_version_min = "4.1.0"'),
+            "unknown permission": good.replace("[permissions]", '[permissions]\nweb = "Web"'),
+            "license not a list": re_sub(r'(?m)^license = .*$', 'license = "GPL"', good),
+            "not bl_info's version": good.replace('version = "0.1.0"', 'version = "0.2.0"'),
+        }
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = os.path.join(tmp, "vecset_edit")
+            os.mkdir(folder)
+            shutil.copy(os.path.join(ADDON_DIR, "__init__.py"), folder)
+            for what, text in bad.items():
+                with open(os.path.join(folder, "blender_manifest.toml"), "w") as f:
+                    f.write(text)
+                self.assertNotEqual(manifest_check.check_manifest(folder), [], what)
+
+
+def re_sub(pattern, repl, text):
+    import re
+    out = re.sub(pattern, repl, text)
+    assert out != text, pattern
+    return out
+
+
+class FakeJobsServer:
+    """A server of GET /api/v1/jobs pages (limit, after, next) over n jobs, newest first."""
+
+    def __init__(self, n):
+        ids = ["%012d" % i for i in range(n, 0, -1)]
+        self.requests = []
+        outer = self
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_GET(self):  # noqa: N802 - the http.server name
+                url = urllib.parse.urlsplit(self.path)
+                q = dict(urllib.parse.parse_qsl(url.query))
+                outer.requests.append((url.path, q))
+                limit = int(q.get("limit", 50))
+                start = ids.index(q["after"]) + 1 if "after" in q else 0
+                page = ids[start:start + limit]
+                nxt = page[-1] if start + limit < len(ids) else None
+                body = json.dumps({"jobs": [{"id": i, "state": "done"} for i in page],
+                                   "next": nxt}).encode()
+                self.send_response(200)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *args):
+                pass
+
+        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = "http://127.0.0.1:%d" % self.httpd.server_address[1]
+        self.ids = ids
+        self.thread = threading.Thread(target=self.httpd.serve_forever, daemon=True)
+        self.thread.start()
+
+    def stop(self):
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+class JobPagesTest(unittest.TestCase):
+    """Client.jobs follows the pages of GET /jobs (limit, after -> next)."""
+
+    def test_every_page_is_followed(self):
+        server = FakeJobsServer(7)
+        try:
+            c = client.Client(server.url)
+            jobs = c.jobs(page_size=3)
+            self.assertEqual([j["id"] for j in jobs], server.ids)
+            self.assertEqual(server.requests, [
+                ("/api/v1/jobs", {"limit": "3"}),
+                ("/api/v1/jobs", {"limit": "3", "after": server.ids[2]}),
+                ("/api/v1/jobs", {"limit": "3", "after": server.ids[5]})])
+            del server.requests[:]
+            self.assertEqual([j["id"] for j in c.jobs()], server.ids)  # the server's 50
+            self.assertEqual(server.requests, [("/api/v1/jobs", {})])
+            self.assertEqual([j["id"] for j in c.jobs(page_size=2, max_jobs=3)],
+                             server.ids[:3])
+            page, nxt = c.jobs_page(limit=4)
+            self.assertEqual(([j["id"] for j in page], nxt), (server.ids[:4], server.ids[3]))
+        finally:
+            server.stop()
+
+
 class ClientTest(unittest.TestCase):
     """client.py against a running server."""
 
@@ -438,6 +547,30 @@ class ClientTest(unittest.TestCase):
         with self.assertRaises(client.VecsetError) as e:
             self.c.cancel(job["id"])
         self.assertEqual(e.exception.status, 409)
+
+    def test_jobs_follow_the_pages(self):
+        # At least three jobs, whichever tests ran before.
+        mask, edited = top_fifth_inputs(self.c, self.mesh, 0, 0, 64)
+        mask_id = self.c.upload(mask, "mask.png")["id"]
+        edited_id = self.c.upload(edited, "edited.png")["id"]
+        while len(self.c.jobs_page(limit=3)[0]) < 3:
+            job = self.c.submit_edit(self.mesh, edited_id, mask_id, 0, 0, seed=3)
+            try:
+                self.c.cancel(job["id"])
+            except client.VecsetError as e:
+                if e.status != 409:
+                    raise
+        every = [j["id"] for j in self.c.jobs()]
+        by_one = [j["id"] for j in self.c.jobs(page_size=1)]
+        self.assertEqual(by_one, every)
+        self.assertGreaterEqual(len(every), 3)
+        self.assertEqual(every, sorted(every, reverse=True))  # newest first
+        page, nxt = self.c.jobs_page(limit=1)
+        self.assertEqual(([j["id"] for j in page], nxt), (every[:1], every[0]))
+        with self.assertRaises(client.VecsetError) as e:
+            self.c.jobs_page(limit=0)
+        self.assertEqual(e.exception.status, 400)
+        self.assertIn("limit", e.exception.message)
 
     def test_cancel_queued_and_running(self):
         mask, edited = top_fifth_inputs(self.c, self.mesh, 90, 10, 128)

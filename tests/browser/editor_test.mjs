@@ -2,8 +2,14 @@
 // load the snowman demo, render the front view (the 3-D view's camera must be the one the server
 // placed for it, its X-Vecset-Camera header, and the picture laid over the 3-D view must line up
 // with it), paint a mask over the top of the object and paint that area white in the edited
-// view, run the edit, wait for it, and check the 3-D view, the result download, the report (its
-// warnings shown), the model's camera and toy-model notice, and the console.
+// view; undo and redo (buttons, Ctrl+Z, Ctrl+Shift+Z) after Clear, Invert and Reset, [ and ] for
+// the brush size, the mask kept when the same view is rendered again and a question before a new
+// view drops it; an advanced parameter (from the schema's edit parameters) refused out of its
+// range and then set, run the edit, wait for it, and check that the parameter reached the job,
+// the 3-D view, the result download, the report (its warnings shown), the model's camera and
+// toy-model notice, the job history a page at a time, files dropped on the page (a broken mesh
+// refused with its error shown, a GLB opened, a picture as the mask), the 50 undo steps, and the
+// console.
 // Usage: node tests/browser/editor_test.mjs <server-url> <artefact-dir>
 // (tests/browser/run.sh starts the server and runs this.) CHROMIUM: the browser's path.
 import fs from 'node:fs';
@@ -30,6 +36,9 @@ const failures = [];
 const consoleErrors = [];
 const logLines = [];
 const renderCameras = []; // { body, camera, status } of every POST /api/v1/render, in order
+const jobPosts = []; // the status of every POST /api/v1/jobs, in order
+// Paths whose 4xx answers a step asks for (Chromium logs each as a console error).
+const refusalsExpected = new Set();
 const EYE_TOLERANCE = 1e-3;
 
 function log(msg) {
@@ -158,9 +167,7 @@ async function visible(page, selector) {
   return page.$eval(selector, (e) => {
     const r = e.getBoundingClientRect();
     const style = getComputedStyle(e);
-    return (
-      !e.hidden && r.width > 0 && r.height > 0 && style.visibility !== 'hidden' && style.opacity !== '0'
-    );
+    return !e.hidden && r.width > 0 && r.height > 0 && style.visibility !== 'hidden' && style.opacity !== '0';
   });
 }
 
@@ -274,6 +281,102 @@ function offCentreObj() {
 
 async function text(page, selector) {
   return page.$eval(selector, (e) => e.textContent.trim());
+}
+
+// The error or note shown at the top of the panel ('' when none).
+async function shownMessage(page) {
+  return page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
+}
+
+// A fingerprint of the mask (its pixels in the mask) or of the edited view (all its pixels).
+async function signature(page, which) {
+  return page.evaluate((w) => {
+    const ed = window.vecsetEditor;
+    const ctx = w === 'mask' ? ed.mask.maskCtx : ed.edited.ctx;
+    const d = ctx.getImageData(0, 0, ctx.canvas.width, ctx.canvas.height).data;
+    let n = 0;
+    let h = 2166136261;
+    for (let i = 0; i < d.length; i += 4) {
+      if (w === 'mask') {
+        if (d[i + 3] < 128) continue;
+        n += 1;
+        h = Math.imul(h ^ (i >> 2), 16777619) >>> 0;
+      } else {
+        h = Math.imul(h ^ ((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]), 16777619) >>> 0;
+      }
+    }
+    return `${n}:${h}`;
+  }, which);
+}
+
+async function keyWith(page, modifiers, key) {
+  for (const m of modifiers) await page.keyboard.down(m);
+  await page.keyboard.press(key);
+  for (const m of [...modifiers].reverse()) await page.keyboard.up(m);
+}
+
+// Sets an input's value as typed and sends its input and change events.
+async function setValue(page, selector, value) {
+  await page.$eval(
+    selector,
+    (e, v) => {
+      e.value = v;
+      e.dispatchEvent(new Event('input', { bubbles: true }));
+      e.dispatchEvent(new Event('change', { bubbles: true }));
+    },
+    value,
+  );
+}
+
+// Drops a file (bytes as base64) on the element, as a drag from the desktop would: dragenter,
+// dragover and drop with a DataTransfer holding it. `events`: the ones to send.
+async function dropFile(page, selector, name, type, base64, events = ['dragenter', 'dragover', 'drop']) {
+  await page.$eval(
+    selector,
+    (el, n, t, b64, kinds) => {
+      const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+      const dt = new DataTransfer();
+      dt.items.add(new File([bytes], n, { type: t }));
+      const r = el.getBoundingClientRect();
+      const at = { clientX: r.left + r.width / 2, clientY: r.top + r.height / 2 };
+      for (const kind of kinds)
+        el.dispatchEvent(new DragEvent(kind, { bubbles: true, cancelable: true, dataTransfer: dt, ...at }));
+    },
+    name,
+    type,
+    base64,
+    events,
+  );
+}
+
+// Waits for the question before painting is dropped and answers it (ok: the confirm button).
+async function answerConfirm(page, ok) {
+  await page.waitForSelector('#confirm[open]', { timeout: STEP_TIMEOUT_MS });
+  const question = await text(page, '#confirm-text');
+  log(
+    `asked: "${question}"; answering ${ok ? await text(page, '#confirm-ok') : await text(page, '#confirm-cancel')}`,
+  );
+  await page.click(ok ? '#confirm-ok' : '#confirm-cancel');
+  await page.waitForFunction(() => !document.querySelector('#confirm').open, { timeout: STEP_TIMEOUT_MS });
+  return question;
+}
+
+function colourRenders() {
+  return renderCameras.filter((r) => r.body && r.body.pass === 'color').length;
+}
+
+// Clicks "Render view" and waits for the colour render it asks for and the button back.
+async function renderAgain(page) {
+  const before = colourRenders();
+  await page.click('#render-view');
+  const deadline = Date.now() + STEP_TIMEOUT_MS;
+  while (colourRenders() === before) {
+    if (Date.now() > deadline) throw new Error('no colour render after "Render view"');
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  await page.waitForFunction(() => !document.querySelector('#render-view').disabled, {
+    timeout: STEP_TIMEOUT_MS,
+  });
 }
 
 async function shot(page, name, element) {
@@ -413,7 +516,14 @@ async function main() {
     page.on('console', (m) => {
       const line = `console.${m.type()}: ${m.text()}`;
       logLines.push(line);
-      if (m.type() === 'error') {
+      const refused = /^Failed to load resource: the server responded with a status of 4\d\d/.test(m.text());
+      if (
+        m.type() === 'error' &&
+        refused &&
+        refusalsExpected.has(new URL(m.location().url || url).pathname)
+      ) {
+        log(`${line} (expected)`);
+      } else if (m.type() === 'error') {
         const loc = m.location();
         consoleErrors.push(`${m.text()}${loc && loc.url ? ` (${loc.url})` : ''}`);
         log(line);
@@ -425,6 +535,8 @@ async function main() {
     });
     page.on('response', (r) => {
       if (r.status() >= 400) logLines.push(`HTTP ${r.status()} ${r.request().method()} ${r.url()}`);
+      if (r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/v1/jobs')
+        jobPosts.push(r.status());
       if (r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/v1/render') {
         let body = null;
         let camera = null;
@@ -466,6 +578,24 @@ async function main() {
       check(
         line.includes(`${s.camera.image_size} px`),
         `the model camera line "${line}" lacks the image size`,
+      );
+      const elev = s.kinds.edit.params.elevation;
+      const range = await page.$eval('#elevation', (e) => [Number(e.min), Number(e.max)]);
+      log(`elevation: the server takes ${elev.min} to ${elev.max}, the field ${range[0]} to ${range[1]}`);
+      check(
+        range[0] >= elev.min && range[1] <= elev.max,
+        `the elevation field takes ${range} beyond the server's ${elev.min} to ${elev.max}`,
+      );
+      await setValue(page, '#elevation', '90');
+      const clamped = Number(await page.$eval('#elevation', (e) => e.value));
+      check(clamped <= elev.max, `elevation 90 typed stays ${clamped}, beyond ${elev.max}`);
+      await setValue(page, '#elevation', '0');
+      const fields = await page.$$eval('#advanced-params input', (is) => is.map((i) => i.dataset.param));
+      const names = s.edit_parameters.map((p) => p.name);
+      log(`advanced fields: ${fields.join(', ')}`);
+      check(
+        JSON.stringify(fields) === JSON.stringify(names),
+        `the advanced fields ${fields} are not the schema's edit parameters ${names}`,
       );
       const toy = s.domain.domain !== 'general';
       log(`domain ${s.domain.domain}; notice: "${s.domain.notice}"`);
@@ -528,7 +658,10 @@ async function main() {
       const dist = Math.hypot(...moved.eye.map((v, k) => v - before.eye[k]));
       log(`orbit: the eye moved by ${dist.toFixed(3)} (${moved.projection})`);
       check(dist > 0.05, `the orbit controls did not move the camera (${dist})`);
-      check(moved.projection === before.projection, `the orbit changed the projection to ${moved.projection}`);
+      check(
+        moved.projection === before.projection,
+        `the orbit changed the projection to ${moved.projection}`,
+      );
       await page.click('#reset-camera');
       await checkViewerCamera(page, schema);
     });
@@ -571,6 +704,135 @@ async function main() {
       );
       await shot(page, 'masked.png', '#step-mask');
       await shot(page, 'edited.png', '#step-edited');
+    });
+
+    const painted = { mask: await signature(page, 'mask'), edited: await signature(page, 'edited') };
+
+    await step('undo restores the mask after Clear (Ctrl+Z), redo clears it again', async () => {
+      const coverage = await text(page, '#mask-coverage');
+      await page.click('#tool-clear');
+      check((await text(page, '#mask-coverage')) === '0.0 %', 'Clear left a mask');
+      check(!(await page.$eval('#mask-undo', (b) => b.disabled)), 'the Undo button is disabled after Clear');
+      await keyWith(page, ['Control'], 'KeyZ');
+      check((await signature(page, 'mask')) === painted.mask, 'Ctrl+Z after Clear did not restore the mask');
+      check((await text(page, '#mask-coverage')) === coverage, `the coverage is not ${coverage} again`);
+      await keyWith(page, ['Control', 'Shift'], 'KeyZ');
+      check((await text(page, '#mask-coverage')) === '0.0 %', 'Ctrl+Shift+Z did not clear the mask again');
+      await keyWith(page, ['Control'], 'KeyZ');
+      await page.click('#tool-invert');
+      check((await signature(page, 'mask')) !== painted.mask, 'Invert changed nothing');
+      await page.click('#mask-undo');
+      check((await signature(page, 'mask')) === painted.mask, 'the Undo button did not undo Invert');
+      await page.click('#mask-redo');
+      check((await signature(page, 'mask')) !== painted.mask, 'the Redo button did not redo Invert');
+      await page.click('#mask-undo');
+      check((await signature(page, 'mask')) === painted.mask, 'the mask is not back after Invert, undone');
+      check((await signature(page, 'edited')) === painted.edited, "the mask's undo changed the edited view");
+    });
+
+    await step('undo in the edited view: Reset, Ctrl+Z', async () => {
+      await page.click('#edited-reset');
+      check((await signature(page, 'edited')) !== painted.edited, 'Reset changed nothing');
+      await keyWith(page, ['Control'], 'KeyZ');
+      check(
+        (await signature(page, 'edited')) === painted.edited,
+        'Ctrl+Z after Reset did not bring the painting back',
+      );
+      check((await signature(page, 'mask')) === painted.mask, "the edited view's undo changed the mask");
+    });
+
+    await step('[ and ] change the size of the brush under the pointer', async () => {
+      const box = await page.$eval('#mask-canvas', (c) => {
+        const r = c.getBoundingClientRect();
+        return { x: r.left + r.width * 0.9, y: r.top + r.height * 0.9 };
+      });
+      await page.mouse.move(box.x, box.y);
+      const size = () => page.$eval('#brush-size', (e) => Number(e.value));
+      const before = await size();
+      await page.keyboard.press('BracketRight');
+      const larger = await size();
+      await page.keyboard.press('BracketLeft');
+      await page.keyboard.press('BracketLeft');
+      const smaller = await size();
+      const label = await text(page, '#brush-size-value');
+      log(`brush size ${before} -> ] ${larger} -> [ [ ${smaller} (label "${label}")`);
+      check(larger > before && smaller < larger, `] and [ gave ${before}, ${larger}, ${smaller}`);
+      check(label === `${smaller} px`, `the size label says "${label}", not ${smaller} px`);
+      await setValue(page, '#brush-size', String(before));
+      await page.mouse.move(5, 5);
+      check((await signature(page, 'mask')) === painted.mask, 'the size keys changed the mask');
+    });
+
+    await step('the mask survives a re-render of the same view', async () => {
+      await renderAgain(page);
+      const shown = await shownMessage(page);
+      check(!shown, `message shown: ${shown}`);
+      check((await signature(page, 'mask')) === painted.mask, 'rendering the same view again lost the mask');
+      check(
+        (await signature(page, 'edited')) === painted.edited,
+        'rendering the same view again lost the edited view',
+      );
+      await page.click('#mask-undo');
+      const undone = await signature(page, 'mask');
+      await page.click('#mask-redo');
+      check(
+        undone !== painted.mask && (await signature(page, 'mask')) === painted.mask,
+        'the undo steps did not survive the re-render',
+      );
+    });
+
+    await step('a new view asks before it drops the mask (kept on "Keep painting")', async () => {
+      await setValue(page, '#azimuth', '15');
+      const renders = colourRenders();
+      await page.click('#render-view');
+      await page.waitForSelector('#confirm[open]', { timeout: STEP_TIMEOUT_MS });
+      await shot(page, 'confirm.png');
+      const question = await answerConfirm(page, false);
+      check(/mask/.test(question), `the question does not name the mask: "${question}"`);
+      await page.waitForFunction(() => !document.querySelector('#render-view').disabled, {
+        timeout: STEP_TIMEOUT_MS,
+      });
+      check(colourRenders() === renders, 'the new view was rendered although the painting was kept');
+      check((await signature(page, 'mask')) === painted.mask, 'keeping the painting lost the mask');
+      const label = await text(page, '#view-label');
+      check(/azimuth 0°/.test(label), `the view label says "${label}"`);
+      await setValue(page, '#azimuth', '0');
+      await page.click('#reset-camera');
+    });
+
+    const ADVANCED_STEPS = 12;
+    await step('advanced parameters: a value out of range is refused, steps set', async () => {
+      await page.click('#advanced summary');
+      await page.waitForFunction(() => document.querySelector('#advanced').open, { timeout: 5000 });
+      const spec = schema.edit_parameters.find((p) => p.name === 'steps');
+      const preset = await page.$eval('#preset', (e) => e.value);
+      const placeholder = await page.$eval('#edit-steps', (e) => e.placeholder);
+      log(`steps: the ${preset} preset's ${spec.defaults[preset]}, placeholder "${placeholder}"`);
+      check(
+        Number(placeholder) === spec.defaults[preset],
+        `the steps field's placeholder is "${placeholder}"`,
+      );
+      const strength = schema.edit_parameters.find((p) => p.name === 'strength');
+      await page.type('#edit-strength', String(strength.max + 1));
+      const submitted = jobPosts.length;
+      await page.click('#run');
+      await page.waitForFunction(() => !document.querySelector('#message').hidden, { timeout: 5000 });
+      const shown = await shownMessage(page);
+      log(`refused: "${shown}"`);
+      check(/strength/.test(shown), `the error does not name strength: "${shown}"`);
+      check(
+        await page.$eval('#edit-strength', (e) => e.classList.contains('invalid') || !e.checkValidity()),
+        'the strength field is not marked',
+      );
+      check((await text(page, '#state')) === 'idle', `the state is ${await text(page, '#state')}`);
+      check(jobPosts.length === submitted, 'a job was sent');
+      await shot(page, 'advanced_refused.png', '#step-run');
+      await setValue(page, '#edit-strength', '');
+      await page.click('#message-close');
+      await page.type('#edit-steps', String(ADVANCED_STEPS));
+      const count = await text(page, '#advanced-count');
+      check(/1 set/.test(count), `the advanced panel says "${count}"`);
+      await shot(page, 'advanced.png', '#step-run');
     });
 
     const jobId = await step('run the edit until it is done', async () => {
@@ -617,6 +879,15 @@ async function main() {
       }
       await page.waitForSelector('#results[data-loaded]', { timeout: STEP_TIMEOUT_MS });
       return page.$eval('#results', (e) => e.dataset.loaded);
+    });
+
+    await step("the advanced parameter reached the job's request", async () => {
+      const job = await page.evaluate(async (id) => (await fetch(`/api/v1/jobs/${id}`)).json(), jobId);
+      const edit = job.request && job.request.params && job.request.params.edit;
+      log(`job ${jobId}: params.edit ${JSON.stringify(edit)}, steps ${job.steps}; ${job.command}`);
+      check(edit && edit.steps === ADVANCED_STEPS, `params.edit is ${JSON.stringify(edit)}`);
+      check(Object.keys(edit).length === 1, `params.edit has more than steps: ${JSON.stringify(edit)}`);
+      check(/--steps 12\b/.test(job.command || ''), `the command lacks --steps 12: ${job.command}`);
     });
 
     await step('check the result in the 3-D view', async () => {
@@ -713,12 +984,10 @@ async function main() {
       check(Array.isArray(report.warnings), 'the report has no warnings array');
       if (schema.domain.domain !== 'general')
         check(warnings.includes(schema.domain.notice), "the report's warnings lack the toy-model notice");
-      const shownWarnings = await page.$$eval('#job-warnings li', (lis) =>
-        lis.map((li) => li.textContent),
-      );
+      const shownWarnings = await page.$$eval('#job-warnings li', (lis) => lis.map((li) => li.textContent));
       const boxShown = await visible(page, '#job-warnings-box');
       check(
-        boxShown === (warnings.length > 0),
+        boxShown === warnings.length > 0,
         `the warnings box is ${boxShown ? 'shown' : 'hidden'} with ${warnings.length} warning(s)`,
       );
       check(
@@ -749,6 +1018,117 @@ async function main() {
       await shot(page, 'report.png');
     });
 
+    await step('the job history a page at a time ("Load older jobs")', async () => {
+      // Two more jobs (cancelled at once) and pages of one job.
+      const more = await page.evaluate(async (id) => {
+        const job = await (await fetch(`/api/v1/jobs/${id}`)).json();
+        const ids = [];
+        for (let k = 0; k < 2; k += 1) {
+          const body = {
+            kind: 'edit',
+            inputs: job.request.inputs,
+            params: { ...job.request.params, edit: { steps: 1 } },
+          };
+          const r = await fetch('/api/v1/jobs', {
+            method: 'POST',
+            headers: { 'Content-Type': 'application/json' },
+            body: JSON.stringify(body),
+          });
+          const j = await r.json();
+          ids.push(j.id);
+          await fetch(`/api/v1/jobs/${j.id}/cancel`, { method: 'POST' });
+        }
+        return ids;
+      }, jobId);
+      log(`two more jobs: ${more.join(', ')}`);
+      await page.evaluate(() => {
+        window.vecsetEditor.state.historyPage = 1;
+      });
+      const ids = () => page.$$eval('#history li[data-id]', (lis) => lis.map((li) => li.dataset.id));
+      await page.click('#refresh-history');
+      await page.waitForFunction(
+        () =>
+          document.querySelectorAll('#history li[data-id]').length === 1 &&
+          !document.querySelector('#history-more').hidden,
+        { timeout: STEP_TIMEOUT_MS },
+      );
+      const seen = [];
+      for (let k = 0; k < 5 && !(await page.$eval('#history-more', (b) => b.hidden)); k += 1) {
+        seen.push((await ids()).length);
+        await page.click('#history-more');
+        await page.waitForFunction(
+          (n) => document.querySelectorAll('#history li[data-id]').length > n,
+          { timeout: STEP_TIMEOUT_MS },
+          seen[seen.length - 1],
+        );
+      }
+      const all = await ids();
+      log(
+        `history pages: ${seen.join(' -> ')} -> ${all.length} jobs (${all.join(', ')}); "${await text(page, '#history-count')}"`,
+      );
+      const expected = [...more].reverse().concat([jobId]);
+      check(JSON.stringify(all) === JSON.stringify(expected), `the history lists ${all}, not ${expected}`);
+      check(
+        await page.$eval('#history-more', (b) => b.hidden),
+        '"Load older jobs" is still shown on the last page',
+      );
+      await page.click('#refresh-history');
+      await page.waitForFunction(() => document.querySelector('#history-count').textContent !== '', {
+        timeout: STEP_TIMEOUT_MS,
+      });
+      check(
+        (await ids()).length === 3,
+        `a refresh shows ${(await ids()).length} jobs, not the 3 shown before`,
+      );
+      await page.evaluate(() => {
+        window.vecsetEditor.state.historyPage = 50;
+      });
+      await shot(page, 'history.png', '#step-history');
+    });
+
+    await step('files dropped on the page: a broken mesh refused, a GLB opened', async () => {
+      const broken = Buffer.from('glTF this is not a mesh').toString('base64');
+      await dropFile(page, '#mask-canvas', 'broken.glb', 'model/gltf-binary', broken, [
+        'dragenter',
+        'dragover',
+      ]);
+      check(await visible(page, '#drop-zone'), 'no drop hint while a file is dragged over the page');
+      check(
+        await page.$eval('#step-mask .canvas-box', (e) => e.classList.contains('drop-here')),
+        'the mask is not marked as the drop target under the pointer',
+      );
+      await shot(page, 'dragging.png');
+      await dropFile(page, '#mask-canvas', 'broken.glb', 'model/gltf-binary', broken, ['dragleave']);
+      check(!(await visible(page, '#drop-zone')), 'the drop hint stays after the drag left');
+      refusalsExpected.add('/api/v1/assets');
+      await dropFile(page, '#viewport', 'broken.glb', 'model/gltf-binary', broken);
+      await page.waitForFunction(() => !document.querySelector('#message').hidden, {
+        timeout: STEP_TIMEOUT_MS,
+      });
+      const refused = await shownMessage(page);
+      log(`broken.glb: "${refused}"`);
+      check(/broken\.glb/.test(refused) && /HTTP 4\d\d/.test(refused), `the refusal shown: "${refused}"`);
+      check((await signature(page, 'mask')) === painted.mask, 'a refused upload dropped the mask');
+      check(!(await page.$eval('#confirm', (d) => d.open)), 'a refused upload asked to drop the painting');
+      await shot(page, 'refused.png');
+      const glb = fs
+        .readFileSync(path.join(here, '..', '..', 'web', 'demos', 'mushroom.glb'))
+        .toString('base64');
+      await dropFile(page, '#viewport', 'dropped_mushroom.glb', '', glb);
+      await answerConfirm(page, true);
+      await page.waitForFunction(
+        () => /dropped_mushroom\.glb/.test(document.querySelector('#mesh-info').textContent),
+        { timeout: STEP_TIMEOUT_MS },
+      );
+      refusalsExpected.delete('/api/v1/assets');
+      const shown = await shownMessage(page);
+      check(!shown, `message shown: ${shown}`);
+      const cov = await viewportCoverage(page);
+      check(cov.share > 0.005, `the 3-D view looks blank after the drop (${(cov.share * 100).toFixed(2)} %)`);
+      check((await text(page, '#mask-coverage')) === '0.0 %', 'the mask of the old object is still there');
+      await shot(page, 'dropped.png');
+    });
+
     await step('an off-centre mesh: camera and overlay at azimuth 30, elevation 15', async () => {
       const file = path.join(artefacts, 'off_centre.obj');
       fs.writeFileSync(file, offCentreObj());
@@ -765,6 +1145,45 @@ async function main() {
       log(`the camera looks at ${target.map((x) => x.toFixed(3))}`);
       check(Math.hypot(...target) > 0.1, `the camera of the off-centre mesh looks at ${target}`);
       await checkOverlay(page, 'overlay_off_centre.png');
+    });
+
+    await step('a picture dropped on the mask becomes the mask', async () => {
+      const png = await page.evaluate(async () => {
+        const c = document.createElement('canvas');
+        c.width = 64;
+        c.height = 64;
+        const ctx = c.getContext('2d');
+        ctx.fillStyle = '#000';
+        ctx.fillRect(0, 0, 64, 64);
+        ctx.fillStyle = '#fff';
+        ctx.fillRect(0, 0, 32, 64);
+        const blob = await new Promise((r) => c.toBlob(r, 'image/png'));
+        const bytes = new Uint8Array(await blob.arrayBuffer());
+        return btoa(String.fromCharCode(...bytes));
+      });
+      await dropFile(page, '#mask-canvas', 'half.png', 'image/png', png);
+      await page.waitForFunction(() => document.querySelector('#mask-coverage').textContent === '50.0 %', {
+        timeout: STEP_TIMEOUT_MS,
+      });
+      await keyWith(page, ['Control'], 'KeyZ');
+      const after = await text(page, '#mask-coverage');
+      check(after === '0.0 %', `Ctrl+Z after the dropped mask leaves ${after}`);
+    });
+
+    await step('50 undo steps', async () => {
+      const r = await page.evaluate(() => {
+        const { mask } = window.vecsetEditor;
+        mask.clear();
+        for (let k = 0; k < 55; k += 1) mask.invert();
+        const kept = mask.history.undoSteps.length;
+        let undone = 0;
+        while (mask.undo()) undone += 1;
+        return { kept, undone, coverage: mask.coverage() };
+      });
+      log(`after 56 changes: ${r.kept} steps kept, ${r.undone} undone, coverage ${r.coverage}`);
+      check(r.kept === 50 && r.undone === 50, `${r.kept} steps kept, ${r.undone} undone (not 50)`);
+      // 56 changes (Clear and 55 inverts), 50 undone: back after the 6th, an odd number of inverts.
+      check(r.coverage === 1, `the mask 50 steps back covers ${r.coverage}, not all of the picture`);
     });
 
     await step('console', async () => {

@@ -1,7 +1,9 @@
 """VecSet-Edit for Blender: edit a mesh from one painted view through a `vecset serve` server.
 
-The bpy layer lives in core.py (functions, usable from scripts) and ui.py (panel, operators);
-client.py, convention.py, png.py and glb.py need no Blender and can be imported anywhere.
+The bpy layer lives in core.py (functions, usable from scripts) and ui.py (preferences, panel,
+operators); client.py, convention.py, png.py and glb.py need no Blender and can be imported
+anywhere. Blender 4.2 and later install the add-on as an extension from blender_manifest.toml;
+earlier versions read bl_info below (keep the two's name and version the same).
 """
 
 bl_info = {

@@ -233,9 +233,40 @@ class Client:
         """GET /jobs/{id}."""
         return self._json("GET", "/jobs/%s" % job_id)
 
-    def jobs(self):
-        """GET /jobs: newest first."""
-        return self._json("GET", "/jobs")["jobs"]
+    def jobs_page(self, limit=None, after=None):
+        """GET /jobs?limit=&after=: one page of jobs, newest first, as (jobs, next).
+
+        limit: 1 to 500 (the server's 50 when None); after: the previous page's next. next is
+        the id to pass as after for the following page, None on the last one.
+        """
+        query = {}
+        if limit is not None:
+            query["limit"] = str(int(limit))
+        if after:
+            query["after"] = str(after)
+        path = "/jobs" + ("?" + urllib.parse.urlencode(query) if query else "")
+        data = self._json("GET", path) or {}
+        return list(data.get("jobs") or []), data.get("next") or None
+
+    def jobs(self, page_size=None, max_jobs=None):
+        """Every job of the server, newest first, following GET /jobs page by page.
+
+        page_size: the jobs asked for per request (the server's default when None); max_jobs:
+        stop once that many are listed (None: all of them).
+        """
+        out, seen, asked, after = [], set(), set(), None
+        while True:
+            asked.add(after)
+            page, after = self.jobs_page(page_size, after)
+            new = [job for job in page if job.get("id") not in seen]
+            seen.update(job.get("id") for job in new)
+            out.extend(new)
+            if max_jobs is not None and len(out) >= max_jobs:
+                return out[:max_jobs]
+            # The last page; or a page with nothing new or a next already asked for, which
+            # would go round for ever.
+            if not after or not new or after in asked:
+                return out
 
     def cancel(self, job_id):
         """POST /jobs/{id}/cancel -> the job object (VecsetError 409 when it has ended)."""

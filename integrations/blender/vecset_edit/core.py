@@ -3,10 +3,16 @@
 Scripts and tests can call these without the panel:
 
     from vecset_edit import core
+    core.set_server("http://127.0.0.1:8080", token=None)    # the add-on's preferences
     info = core.capture_view(bpy.context, obj, direction=Vector((0, 1, 0)))   # world direction
     # the camera object 'vecset view' now sees what the model gets: info["camera"]
     core.use_mask_file(bpy.context, "mask.png"); core.use_edited_file(bpy.context, "edited.png")
     new_obj = core.run_edit(bpy.context)                                       # waits
+
+The panel's operators do the same in the background (core.start_capture, core.start_edit): the
+HTTP requests run on a thread that touches no bpy data, and a bpy.app.timers poll applies what
+they bring on the main thread, then records an undo step. core.wait() runs that poll in a
+script (background Blender runs no timers).
 """
 
 import json
@@ -14,6 +20,7 @@ import os
 import tempfile
 import threading
 import time
+import urllib.parse
 from array import array
 
 import bpy
@@ -28,14 +35,61 @@ REPORT_TEXT = "vecset report.json"
 VIEW_CAMERA = "vecset view"  # the camera object (and its data) of the captured view
 
 
+# The add-on's module: "vecset_edit" as a legacy add-on, "bl_ext.<repository>.vecset_edit" as an
+# extension (Blender 4.2+); its preferences are found under that name.
+PACKAGE = __package__
+
+
 def settings(context=None):
-    """The scene's add-on settings (Scene.vecset)."""
+    """The scene's add-on settings (Scene.vecset): the view, the edit's parameters, the state."""
     return (context or bpy.context).scene.vecset
 
 
-def make_client(s):
-    """A Client for the settings' server URL and token."""
-    return vclient.Client(s.server_url, s.token or None)
+def preferences(context=None):
+    """The add-on's preferences: the server URL and token, kept in Blender's preferences (never
+    in a .blend file)."""
+    context = context if hasattr(context, "preferences") else bpy.context
+    addon = context.preferences.addons.get(PACKAGE) if context.preferences else None
+    if addon is None or addon.preferences is None:
+        raise RuntimeError("the VecSet-Edit add-on is not enabled (Preferences > Add-ons)")
+    return addon.preferences
+
+
+def set_server(url=None, token=None, context=None):
+    """Sets the server URL and/or token in the add-on's preferences (None: left as it is)."""
+    prefs = preferences(context)
+    if url is not None:
+        prefs.server_url = url
+    if token is not None:
+        prefs.token = token
+    return prefs
+
+
+def is_loopback(url):
+    """Whether a server URL names this machine (127.x, localhost, ::1)."""
+    url = url.strip()
+    if "://" not in url:
+        url = "http://" + url
+    try:
+        host = (urllib.parse.urlsplit(url).hostname or "").lower()
+    except ValueError:
+        return False
+    return host == "localhost" or host == "::1" or host.startswith("127.")
+
+
+def make_client(context=None, timeout=60.0):
+    """A Client for the server URL and token of the add-on's preferences.
+
+    With Blender's online access turned off (4.2+: Preferences > System > Network), only a
+    server on this machine is reached.
+    """
+    prefs = preferences(context)
+    url = prefs.server_url
+    if not getattr(bpy.app, "online_access", True) and not is_loopback(url):
+        raise RuntimeError("Blender's online access is off (Preferences > System > Network): "
+                           "only a server on this machine (127.0.0.1, localhost) is reached, "
+                           "not %s" % url)
+    return vclient.Client(url, prefs.token or None, timeout=timeout)
 
 
 def work_dir():
@@ -85,13 +139,18 @@ def describe_camera(camera):
     return text
 
 
-def refresh_model_info(s, c=None):
-    """Reads the server's schema into the settings: the model's camera and domain notice."""
-    schema = (c or make_client(s)).schema()
+def apply_schema(s, schema):
+    """Copies a schema's model camera and domain notice into the settings."""
     domain = schema.get("domain") or {}
     s.domain = domain.get("domain", "") or ""
     s.domain_notice = (domain.get("notice", "") or "") if s.domain != "general" else ""
     s.model_camera = describe_camera(schema.get("camera"))
+
+
+def refresh_model_info(s, c=None):
+    """Reads the server's schema into the settings: the model's camera and domain notice."""
+    schema = (c or make_client()).schema()
+    apply_schema(s, schema)
     return schema
 
 
@@ -298,14 +357,31 @@ def show_images(context, view, mask):
     return len(editors)
 
 
-def image_bytes(img, channels):
-    """(width, height, top-down 8-bit pixels) of a Blender image: 1 = grey (max of RGB), 3 = RGB."""
+def image_pixels(img):
+    """(width, height, channels, bottom-up float pixels) of a Blender image (bpy: main thread)."""
     w, h = img.size
     c = img.channels
     if w == 0 or h == 0:
         raise RuntimeError("%s: the image has no pixels" % img.name)
     buf = array("f", bytes(4 * w * h * c))
     img.pixels.foreach_get(buf)
+    return w, h, c, buf
+
+
+def pixels_max(pixels):
+    """The largest colour value (of R, G, B) of image_pixels' answer."""
+    _, _, c, buf = pixels
+    return max(max(buf[k::c]) for k in range(min(3, c)))
+
+
+def image_bytes(img, channels):
+    """(width, height, top-down 8-bit pixels) of a Blender image: 1 = grey (max of RGB), 3 = RGB."""
+    return pixels_bytes(image_pixels(img), channels)
+
+
+def pixels_bytes(pixels, channels):
+    """image_bytes of image_pixels' answer (no bpy: any thread)."""
+    w, h, c, buf = pixels
     vals = bytes(min(255, max(0, int(v * 255.0 + 0.5))) for v in buf)
     rgb = bytearray(3 * w * h)
     for k in range(3):
@@ -342,8 +418,27 @@ def capture_view(context, obj=None, direction=None, angles=None, use_camera=None
     The view: angles=(azimuth, elevation) as given, or a world-space view direction (a 3-vector
     from the eye into the scene), or the scene camera's (use_camera) or the viewport's direction,
     turned into obj's frame and snapped by the settings. The render becomes the 'vecset view'
-    image and a black 'vecset mask' of the same size is made to paint on.
+    image and a black 'vecset mask' of the same size is made to paint on. This waits for the
+    server; start_capture does the same in the background.
     """
+    task = _capture_task(context, obj, direction, angles, use_camera)
+    task.run_here()
+    return _finish(task)
+
+
+def start_capture(context, obj=None, direction=None, angles=None, use_camera=None,
+                  undo_step=False):
+    """capture_view in the background: the export here, the upload and the render on a thread,
+    the images and the view camera by the timer's poll (then an undo step when undo_step);
+    returns the Task."""
+    return _start(_capture_task(context, obj, direction, angles, use_camera,
+                                "VecSet-Edit: capture view" if undo_step else None))
+
+
+def _capture_task(context, obj, direction, angles, use_camera, undo=None):
+    """The capture as a Task: what needs bpy (the view's angles, the export) is done here."""
+    if _TASK is not None:
+        raise RuntimeError("%s is still running" % _TASK.describe())
     s = settings(context)
     obj = obj or context.active_object
     if obj is None:
@@ -358,21 +453,47 @@ def capture_view(context, obj=None, direction=None, angles=None, use_camera=None
                          else viewport_direction(context))
         azimuth, elevation = convention.angles_from_world_view(
             _matrix_list(matrix), tuple(direction), s.snap if s.use_snap else 0.0)
-    c = make_client(s)
-    try:
-        refresh_model_info(s, c)
-    except vclient.VecsetError as e:
-        if e.status == 0:
-            raise
+    c = make_client(context)
     folder = work_dir()
     mesh_path = export_object(context, obj, os.path.join(folder, "source"))
-    asset = c.upload(mesh_path)
-    png_bytes, camera = c.render_with_camera(asset["id"], azimuth, elevation, s.render_size,
-                                             "color")
-    view_path = os.path.join(folder, "view-%s.png" % asset["id"][:12])
-    with open(view_path, "wb") as f:
-        f.write(png_bytes)
-    view = load_view_image(view_path)
+    size = s.render_size
+
+    def work(task):
+        task.status = "reading the server's schema"
+        schema = None
+        try:
+            schema = c.schema()
+        except vclient.VecsetError as e:
+            if e.status == 0:
+                raise
+        task.status = "uploading %s" % os.path.basename(mesh_path)
+        asset = c.upload(mesh_path)
+        task.status = "rendering the view"
+        png_bytes, camera = c.render_with_camera(asset["id"], azimuth, elevation, size, "color")
+        view_path = os.path.join(folder, "view-%s.png" % asset["id"][:12])
+        with open(view_path, "wb") as f:
+            f.write(png_bytes)
+        return {"schema": schema, "asset": asset, "camera": camera, "view": view_path}
+
+    obj_name = obj.name
+
+    def apply(ctx, got):
+        return _capture_apply(ctx, obj_name, matrix, azimuth, elevation, mesh_path, got)
+
+    return Task("capture", context.scene.name, work, apply, undo,
+                "capture of %s" % obj_name)
+
+
+def _capture_apply(context, obj_name, matrix, azimuth, elevation, mesh_path, got):
+    """Puts a capture's render in the scene: the images, the settings, the view camera."""
+    s = settings(context)
+    obj = bpy.data.objects.get(obj_name)
+    if obj is None:
+        raise RuntimeError("the object %r is gone" % obj_name)
+    if got["schema"] is not None:
+        apply_schema(s, got["schema"])
+    asset, camera = got["asset"], got["camera"]
+    view = load_view_image(got["view"])
     mask = new_mask_image(view.size[0], view.size[1])
     s.source_object = obj
     s.source_matrix = [matrix[r][c_] for c_ in range(4) for r in range(4)]
@@ -390,10 +511,14 @@ def capture_view(context, obj=None, direction=None, angles=None, use_camera=None
     # Match view camera: a Blender camera where the server's camera sat, around the object.
     cam = match_view_camera(context, camera, matrix, view) if camera else None
     show_images(context, view, mask)
+    warning = framing_warning(obj) if camera is None else ""
+    say("INFO", "view at azimuth %.1f, elevation %.1f: paint 'vecset mask' white where the mesh "
+                "should change" % (azimuth, elevation))
+    if warning:
+        say("WARNING", warning)
     return {"mesh": asset, "azimuth": azimuth, "elevation": elevation, "export": mesh_path,
-            "view": view_path, "size": tuple(view.size), "camera": camera,
-            "camera_object": cam,
-            "warning": framing_warning(obj) if camera is None else ""}
+            "view": got["view"], "size": tuple(view.size), "camera": camera,
+            "camera_object": cam, "warning": warning}
 
 
 def view_camera(s):
@@ -495,44 +620,76 @@ def source_matrix(s):
 
 # -- the edit -----------------------------------------------------------------------------------
 
-def prepare_inputs(context):
-    """Writes the mask and the edited view as PNG files; returns (edited path, mask path)."""
+def _edit_plan(context):
+    """What the edit needs from bpy, read here: the pixels of the mask and of the painted view
+    (or the edited view's file), the capture and the parameters; checks them."""
     s = settings(context)
     if not s.mesh_id or s.source_object is None:
         raise RuntimeError("capture a view first")
     if s.mask_image is None:
         raise RuntimeError("no mask image: capture a view or load a mask")
-    folder = work_dir()
-    w, h, grey = image_bytes(s.mask_image, 1)
-    if max(grey) < 128:
+    mask = image_pixels(s.mask_image)
+    if pixels_max(mask) < 127.5 / 255.0:
         raise RuntimeError("the mask is empty: paint it white where the mesh should change")
-    mask_path = os.path.join(folder, "mask.png")
-    png.write(mask_path, w, h, 1, grey)
+    plan = {"folder": work_dir(), "mask": mask, "edited_path": None, "edited": None,
+            "mesh": s.mesh_id, "azimuth": s.azimuth, "elevation": s.elevation,
+            "params": {"preset": s.preset, "seed": s.seed, "texture": s.texture,
+                       "diagnostics": False}}
+    if s.steps > 0:
+        plan["params"]["edit"] = {"steps": s.steps}
     if s.edited_source == "FILE":
         edited_path = bpy.path.abspath(s.edited_path)
         if not edited_path or not os.path.isfile(edited_path):
             raise RuntimeError("edited view: no file at %r" % (s.edited_path,))
+        plan["edited_path"] = edited_path
     else:
         if s.view_image is None:
             raise RuntimeError("no view image: capture a view first")
-        w, h, rgb = image_bytes(s.view_image, 3)
-        edited_path = os.path.join(folder, "edited.png")
+        plan["edited"] = image_pixels(s.view_image)
+    return plan
+
+
+def _write_inputs(plan):
+    """Writes the plan's mask and painted view as PNG files (no bpy); returns (edited, mask)."""
+    w, h, grey = pixels_bytes(plan["mask"], 1)
+    mask_path = os.path.join(plan["folder"], "mask.png")
+    png.write(mask_path, w, h, 1, grey)
+    edited_path = plan["edited_path"]
+    if edited_path is None:
+        w, h, rgb = pixels_bytes(plan["edited"], 3)
+        edited_path = os.path.join(plan["folder"], "edited.png")
         png.write(edited_path, w, h, 3, rgb)
     return edited_path, mask_path
+
+
+def prepare_inputs(context):
+    """Writes the mask and the edited view as PNG files; returns (edited path, mask path)."""
+    return _write_inputs(_edit_plan(context))
+
+
+def _upload_and_submit(c, plan, task=None):
+    """Writes and uploads the inputs and submits the edit job (no bpy); returns the job."""
+    if task:
+        task.status = "writing the inputs"
+    edited_path, mask_path = _write_inputs(plan)
+    if task:
+        task.status = "uploading the edited view"
+    edited = c.upload(edited_path)["id"]
+    if task:
+        task.status = "uploading the mask"
+    mask = c.upload(mask_path)["id"]
+    if task:
+        task.status = "submitting the edit"
+    return c.submit_edit(plan["mesh"], edited, mask, plan["azimuth"], plan["elevation"],
+                         **plan["params"])
 
 
 def submit_edit(context):
     """Uploads the mask and the edited view and submits the edit job; returns the job object."""
     s = settings(context)
-    edited_path, mask_path = prepare_inputs(context)
+    plan = _edit_plan(context)
     s.report_warnings = ""
-    c = make_client(s)
-    edited = c.upload(edited_path)["id"]
-    mask = c.upload(mask_path)["id"]
-    params = {"preset": s.preset, "seed": s.seed, "texture": s.texture, "diagnostics": False}
-    if s.steps > 0:
-        params["edit"] = {"steps": s.steps}
-    job = c.submit_edit(s.mesh_id, edited, mask, s.azimuth, s.elevation, **params)
+    job = _upload_and_submit(make_client(context), plan)
     s.job_id = job["id"]
     update_job(s, job)
     return job
@@ -698,66 +855,210 @@ def _download(c, job, folder):
 
 
 def run_edit(context, timeout=None, on_progress=None):
-    """Submits the edit and waits for it (blocking); returns the new object."""
-    s = settings(context)
-    job = submit_edit(context)
-    c = make_client(s)
+    """Submits the edit and waits for it (blocking); returns the new object.
 
-    def progress(j):
-        update_job(s, j)
-        if on_progress:
-            on_progress(j)
-
-    job = c.follow(job["id"], on_progress=progress, timeout=timeout)
-    if job.get("state") != "done":
-        update_job(s, job)
+    on_progress(job) is called on every update of the job; timeout: seconds (None: no limit).
+    start_edit does the same in the background.
+    """
+    task = _edit_task(context, timeout=timeout, on_progress=on_progress)
+    task.run_here()
+    new = _finish(task)
+    if new is None:
+        job = task.job or {}
         err = job.get("error") or {}
         raise vclient.VecsetError(0, err.get("code"), "job %s %s: %s" % (
-            job["id"], job.get("state"), err.get("message", "")))
-    path, report = _download(c, job, work_dir())
-    return finish_edit(context, job, path, report)
+            job.get("id"), job.get("state"), err.get("message", "")))
+    return new
 
 
-# -- the edit in the background (the panel's Run) -----------------------------------------------
+def start_edit(context, undo_step=False):
+    """Submits the edit and follows it in the background; returns the Task.
 
-class Runner:
-    """Follows one job in a thread; a bpy.app.timers callback shows its progress and imports."""
+    Here: the mask's and the painted view's pixels are read. On a thread: the PNG files are
+    written, uploaded and the job submitted and followed (its object in Task.job as it comes,
+    the panel showing it), the result downloaded. The timer's poll then imports the result (and
+    records an undo step when undo_step).
+    """
+    return _start(_edit_task(context, undo="VecSet-Edit: edit result" if undo_step else None))
 
-    def __init__(self, context, job):
-        s = settings(context)
-        self.scene = context.scene.name
-        self.client = make_client(s)
-        self.job_id = job["id"]
-        self.job = job
-        self.result = None  # (glb path, report) once downloaded
-        self.error = None
+
+def _edit_task(context, timeout=None, on_progress=None, undo=None):
+    if _TASK is not None:
+        raise RuntimeError("%s is still running" % _TASK.describe())
+    s = settings(context)
+    plan = _edit_plan(context)
+    c = make_client(context)
+    s.report_text = ""
+    s.report_warnings = ""
+    s.job_id = ""
+    s.job_state = ""
+    s.job_text = "starting"
+
+    def work(task):
+        job = _upload_and_submit(c, plan, task)
+        task.status = "following job %s" % job["id"]
+        with task.lock:
+            task.job, task.job_id = job, job["id"]
+            cancel = task.cancel_requested
+        task.updates.append(job)
+        if on_progress:
+            on_progress(job)
+        if cancel:
+            try:
+                task.job = c.cancel(job["id"])
+            except vclient.VecsetError as e:
+                if e.status != 409:  # 409: it has ended already
+                    raise
+
+        def progress(j):
+            task.job = j
+            task.updates.append(j)
+            if on_progress:
+                on_progress(j)
+
+        job = c.follow(job["id"], on_progress=progress, should_stop=lambda: task.stop,
+                       timeout=timeout)
+        task.job = job
+        if job.get("state") == "done" and not task.stop:
+            task.status = "downloading the result of job %s" % job["id"]
+            return job, _download(c, job, plan["folder"])
+        return job, None
+
+    def apply(ctx, got):
+        job, files = got
+        s = settings(ctx)
+        s.job_id = job.get("id", "")
+        if files is not None:
+            result = finish_edit(ctx, job, files[0], files[1])
+            say("INFO", "job %s done: %s" % (job.get("id"), result.name))
+            return result
+        update_job(s, job)
+        if job.get("state") == "failed":
+            s.job_text = "failed: %s" % ((job.get("error") or {}).get("message", ""),)
+            say("ERROR", "job %s %s" % (job.get("id"), s.job_text))
+        return None
+
+    return Task("edit", context.scene.name, work, apply, undo, "the edit of %s" % (
+        s.source_object.name,))
+
+
+# -- work in the background ---------------------------------------------------------------------
+
+_TASK = None
+_MESSAGE = None
+
+
+class Task:
+    """Work on a thread (HTTP and files, never bpy data) whose result is applied on the main
+    thread, by the bpy.app.timers poll (or at once by run_here, for the blocking functions).
+
+    work(task) -> result runs on the thread; apply(context, result) -> value in the scene, on
+    the main thread, then an undo step named `undo` is recorded (None: none). The thread writes
+    status (a sentence) and, for an edit, job (the job object as it comes) and updates.
+    """
+
+    def __init__(self, kind, scene, work, apply, undo, title):
+        self.kind = kind  # "capture" or "edit"
+        self.scene = scene  # the scene's name
+        self.work = work
+        self.apply = apply
+        self.undo = undo
+        self.title = title
+        self.status = "starting"
+        self.job = {}
+        self.job_id = None
+        self.updates = []
+        self.lock = threading.Lock()
+        self.cancel_requested = False  # an edit cancelled before its job was submitted
+        self.stop = False  # abandoned: the thread stops following, nothing is applied
         self.finished = False
-        self.stop = False
+        self.result = None
+        self.error = None  # the thread's exception
+        self.value = None  # what apply gave
+        self.failure = None  # the thread's or apply's exception, once applied
         self.started = time.monotonic()
-        self.thread = threading.Thread(target=self._run, name="vecset-job", daemon=True)
+        self.thread = None
+        self.thread_id = None  # the thread the work ran on
 
-    def _progress(self, job):
-        self.job = job
+    def describe(self):
+        """A line for the status bar and the panel."""
+        if self.kind == "edit" and self.job:
+            return "job %s %s" % (self.job.get("id"), vclient.describe_progress(self.job))
+        return "%s: %s" % (self.title, self.status)
 
     def _run(self):
+        self.thread_id = threading.get_ident()
         try:
-            job = self.client.follow(self.job_id, on_progress=self._progress,
-                                     should_stop=lambda: self.stop)
-            self.job = job
-            if job.get("state") == "done" and not self.stop:
-                self.result = _download(self.client, job, work_dir())
-        except Exception as e:  # noqa: BLE001 - shown in the panel
+            self.result = self.work(self)
+        except Exception as e:  # noqa: BLE001 - applied as the task's failure
             self.error = e
         finally:
             self.finished = True
 
+    def start(self):
+        self.thread = threading.Thread(target=self._run, name="vecset-" + self.kind,
+                                       daemon=True)
+        self.thread.start()
 
-_RUNNER = None
+    def run_here(self):
+        """Runs the work on this thread (the blocking functions)."""
+        self._run()
 
 
 def running():
-    """The Runner of the job in progress, or None."""
-    return _RUNNER
+    """The Task in progress in the background (capture or edit), or None."""
+    return _TASK
+
+
+def message():
+    """(level, text) of the last background task's message: "INFO", "WARNING" or "ERROR"."""
+    return _MESSAGE
+
+
+def error_text(e):
+    """An exception as a sentence (an API error's message and exit code)."""
+    if isinstance(e, vclient.VecsetError):
+        return e.message if e.code is None else "%s (code %s)" % (e.message, e.code)
+    return str(e) or type(e).__name__
+
+
+def say(level, text):
+    """Keeps a message for the panel (and prints it)."""
+    global _MESSAGE
+    _MESSAGE = (level, text)
+    print("vecset: %s: %s" % (level.lower(), text))
+
+
+def _start(task):
+    global _TASK, _MESSAGE
+    _MESSAGE = None
+    _TASK = task
+    task.start()
+    if not bpy.app.timers.is_registered(_poll):
+        bpy.app.timers.register(_poll, first_interval=0.25)
+    return task
+
+
+def _finish(task, scene=None):
+    """Applies a finished task in its scene and records its undo step; returns apply's value
+    (raises the thread's or apply's exception)."""
+    scene = scene or bpy.data.scenes.get(task.scene)
+    if scene is None:
+        raise RuntimeError("the scene %r is gone" % task.scene)
+    if task.error is not None:
+        raise task.error
+    with _scene_context(scene) as ctx:
+        task.value = task.apply(ctx, task.result)
+        if task.undo and task.value is not None:
+            _undo_push(task.undo)
+    return task.value
+
+
+def _undo_push(name):
+    try:
+        bpy.ops.ed.undo_push(message=name)
+    except RuntimeError as e:  # no window to record it in
+        print("vecset: no undo step for %s: %s" % (name, e))
 
 
 def _status(text):
@@ -782,37 +1083,59 @@ def _redraw():
 
 
 def _poll():
-    global _RUNNER
-    r = _RUNNER
-    if r is None:
+    """The timer: shows the task's progress; once it has finished, applies it."""
+    global _TASK
+    t = _TASK
+    if t is None:
         return None
-    scene = bpy.data.scenes.get(r.scene)
+    scene = bpy.data.scenes.get(t.scene)
     if scene is None:
-        r.stop = True
-        _RUNNER = None
+        t.stop = True
+        _TASK = None
         _status(None)
         return None
     s = scene.vecset
-    if r.job:
-        update_job(s, r.job)
-    if not r.finished:
-        _status("vecset: job %s %s" % (r.job_id, s.job_text))
+    job = t.job
+    if job and job is not getattr(t, "shown", None):
+        t.shown = job
+        s.job_id = job.get("id", "")
+        update_job(s, job)
+    if not t.finished:
+        if t.kind == "edit" and not job and s.job_detail != t.status:
+            s.job_text = s.job_detail = t.status
+        _status("vecset: " + t.describe())
         _redraw()
         return 0.25
-    _RUNNER = None
+    _TASK = None
     _status(None)
     try:
-        if r.error is not None:
-            s.job_text = "error: %s" % (r.error,)
-        elif r.result is not None:
-            with _scene_context(scene) as ctx:
-                finish_edit(ctx, r.job, r.result[0], r.result[1])
-        elif r.job and r.job.get("state") == "failed":
-            s.job_text = "failed: %s" % ((r.job.get("error") or {}).get("message", ""),)
+        _finish(t, scene)
     except Exception as e:  # noqa: BLE001 - shown in the panel
-        s.job_text = "import failed: %s" % (e,)
+        t.failure = e
+        text = error_text(e)
+        say("ERROR", "%s: %s" % (t.title, text))
+        if t.kind == "edit":
+            s = scene.vecset
+            s.job_text = ("import failed: %s" if t.error is None else "error: %s") % (text,)
     _redraw()
     return None
+
+
+def wait(timeout=None, interval=0.1):
+    """Runs the timer's poll here until the background task has been applied, for scripts and
+    background Blender (which runs no timers); returns the Task (its value and failure), or
+    None when there was none."""
+    t = _TASK
+    start = time.monotonic()
+    while _TASK is t and t is not None:
+        if _poll() is None:
+            break
+        if timeout is not None and time.monotonic() - start > timeout:
+            raise TimeoutError("%s: not done within %g s" % (t.describe(), timeout))
+        time.sleep(interval)
+    if _TASK is None and bpy.app.timers.is_registered(_poll):
+        bpy.app.timers.unregister(_poll)
+    return t
 
 
 class _scene_context:
@@ -836,37 +1159,72 @@ class _scene_context:
         return False
 
 
-def start_edit(context):
-    """Submits the edit and follows it in the background; returns the job object."""
-    global _RUNNER
-    if _RUNNER is not None:
-        raise RuntimeError("job %s is still running" % _RUNNER.job_id)
-    s = settings(context)
-    s.report_text = ""
-    job = submit_edit(context)
-    _RUNNER = Runner(context, job)
-    _RUNNER.thread.start()
-    if not bpy.app.timers.is_registered(_poll):
-        bpy.app.timers.register(_poll, first_interval=0.25)
-    return job
-
-
 def cancel_edit(context):
-    """Asks the server to cancel the job in progress (or the panel's last job)."""
+    """Cancels the background task: an edit's job on the server (the panel's last job when none
+    runs here), or abandons a capture. Returns the job object (None for a capture or a job not
+    submitted yet, which is cancelled once it is)."""
+    global _TASK
     s = settings(context)
-    job_id = _RUNNER.job_id if _RUNNER is not None else s.job_id
+    t = _TASK
+    if t is not None and t.kind == "capture":
+        t.stop = True
+        _TASK = None
+        _status(None)
+        say("WARNING", "%s cancelled" % t.title)
+        return None
+    if t is not None:
+        with t.lock:
+            job_id = t.job_id
+            if job_id is None:
+                t.cancel_requested = True
+        if job_id is None:
+            s.job_text = "cancelling (once submitted)"
+            return None
+    else:
+        job_id = s.job_id
     if not job_id:
         raise RuntimeError("no job to cancel")
-    job = make_client(s).cancel(job_id)
+    job = make_client(context).cancel(job_id)
     update_job(s, job)
     return job
 
 
 def stop_polling():
-    """Stops following the job (unregister); the server's job goes on."""
-    global _RUNNER
-    if _RUNNER is not None:
-        _RUNNER.stop = True
-        _RUNNER = None
+    """Stops following the background task (unregister); the server's job goes on."""
+    global _TASK
+    if _TASK is not None:
+        _TASK.stop = True
+        _TASK = None
     if bpy.app.timers.is_registered(_poll):
         bpy.app.timers.unregister(_poll)
+
+
+@bpy.app.handlers.persistent
+def abandon_on_load(*_args):
+    """Stops following the background task when another file is opened (load_pre): its result
+    belongs to the scene it was started in. The server's job goes on."""
+    t = _TASK
+    if t is not None:
+        stop_polling()
+        _status(None)
+        say("WARNING", "%s is no longer followed: another file was opened (the server's job "
+                       "goes on)" % t.title)
+
+
+# -- settings that older versions kept in the scene ---------------------------------------------
+
+STALE_KEYS = ("server_url", "token")
+
+
+@bpy.app.handlers.persistent
+def forget_stale_settings(*_args):
+    """Removes the server URL and token that older versions of the add-on saved in the scene
+    (load_post): they now live in the add-on's preferences, and a file's are not taken over,
+    so that opening a .blend never changes which server the add-on talks to."""
+    for scene in bpy.data.scenes:
+        group = scene.get("vecset")
+        if group is None:
+            continue
+        for key in STALE_KEYS:
+            if key in group:
+                del group[key]

@@ -1,4 +1,10 @@
-"""The add-on's settings, operators and the 3D view side panel (tab 'vecset')."""
+"""The add-on's preferences and settings, its operators and the 3D view side panel (tab 'vecset').
+
+The server URL and token are the add-on's preferences (Blender's user preferences), so a token
+never goes into a .blend file; the rest (the view, the edit's parameters, the last capture and
+job) is the scene's (Scene.vecset). Capture view and Run record undo steps: the one of the
+operator, then the one of the capture or the result once the timer has brought it in.
+"""
 
 import textwrap
 
@@ -6,17 +12,35 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 
-from . import client as vclient
 from . import core
 
 
-class VecsetSettings(bpy.types.PropertyGroup):
-    """Server, view, edit parameters and the state of the last capture and job."""
+class VecsetPreferences(bpy.types.AddonPreferences):
+    """The server: kept in Blender's preferences, not in the .blend file."""
+
+    bl_idname = core.PACKAGE
 
     server_url: StringProperty(name="Server", default="http://127.0.0.1:8080",
                                description="URL of vecset serve")
     token: StringProperty(name="Token", default="", subtype="PASSWORD",
-                          description="Bearer token of a server started with --token")
+                          description="Bearer token of a server started with --token (kept in "
+                                      "Blender's preferences, never in the .blend file)")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(self, "server_url")
+        layout.prop(self, "token")
+        col = layout.column(align=True)
+        col.label(text="Both are Blender preferences (saved with them), not part of .blend "
+                       "files.", icon="INFO")
+        if not getattr(bpy.app, "online_access", True):
+            col.label(text="Online access is off: only a server on this machine is reached.",
+                      icon="ERROR")
+
+
+class VecsetSettings(bpy.types.PropertyGroup):
+    """View, edit parameters and the state of the last capture and job."""
+
     server_info: StringProperty(name="Server info", default="")
     # The model (GET /schema): its camera in one line, its domain and the notice of a toy model.
     model_camera: StringProperty(name="Model camera", default="")
@@ -70,10 +94,7 @@ class VecsetSettings(bpy.types.PropertyGroup):
     result_object: PointerProperty(name="Result", type=bpy.types.Object)
 
 
-def _error_text(e):
-    if isinstance(e, vclient.VecsetError):
-        return e.message if e.code is None else "%s (code %s)" % (e.message, e.code)
-    return str(e)
+_error_text = core.error_text
 
 
 class VECSET_OT_check_server(bpy.types.Operator):
@@ -81,13 +102,17 @@ class VECSET_OT_check_server(bpy.types.Operator):
 
     bl_idname = "vecset.check_server"
     bl_label = "Check server"
+    bl_options = {"REGISTER"}
 
     def execute(self, context):
         s = core.settings(context)
         try:
-            h = core.make_client(s).health()
+            c = core.make_client(context, timeout=10.0)
+            h = c.health()
         except Exception as e:  # noqa: BLE001 - reported
-            s.server_info = "unreachable: " + _error_text(e)
+            status = getattr(e, "status", 0)
+            s.server_info = ("refused (HTTP %d): " % status if status else "unreachable: ") + (
+                _error_text(e))
             self.report({"ERROR"}, s.server_info)
             return {"CANCELLED"}
         q = h.get("queue", {})
@@ -95,7 +120,7 @@ class VECSET_OT_check_server(bpy.types.Operator):
                                                  h.get("device", "?"), q.get("length"),
                                                  q.get("capacity"))
         try:
-            core.refresh_model_info(s)
+            core.refresh_model_info(s, c)
         except Exception as e:  # noqa: BLE001 - reported
             self.report({"WARNING"}, "schema: " + _error_text(e))
         self.report({"INFO"}, s.server_info)
@@ -109,6 +134,7 @@ class VECSET_OT_capture_view(bpy.types.Operator):
 
     bl_idname = "vecset.capture_view"
     bl_label = "Capture view"
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -116,15 +142,11 @@ class VECSET_OT_capture_view(bpy.types.Operator):
 
     def execute(self, context):
         try:
-            info = core.capture_view(context, context.active_object)
+            task = core.start_capture(context, context.active_object, undo_step=True)
         except Exception as e:  # noqa: BLE001 - reported
             self.report({"ERROR"}, "Capture view: " + _error_text(e))
             return {"CANCELLED"}
-        self.report({"INFO"}, "view at azimuth %.1f, elevation %.1f: paint 'vecset mask' white "
-                              "where the mesh should change" % (info["azimuth"],
-                                                                info["elevation"]))
-        if info.get("warning"):
-            self.report({"WARNING"}, info["warning"])
+        self.report({"INFO"}, "%s: uploading and rendering in the background" % task.title)
         return {"FINISHED"}
 
 
@@ -133,6 +155,7 @@ class VECSET_OT_look_through(bpy.types.Operator):
 
     bl_idname = "vecset.look_through"
     bl_label = "Look through view camera"
+    bl_options = {"REGISTER"}
 
     @classmethod
     def poll(cls, context):
@@ -155,6 +178,7 @@ class VECSET_OT_run(bpy.types.Operator):
 
     bl_idname = "vecset.run"
     bl_label = "Run"
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -163,11 +187,11 @@ class VECSET_OT_run(bpy.types.Operator):
 
     def execute(self, context):
         try:
-            job = core.start_edit(context)
+            task = core.start_edit(context, undo_step=True)
         except Exception as e:  # noqa: BLE001 - reported
             self.report({"ERROR"}, "Run: " + _error_text(e))
             return {"CANCELLED"}
-        self.report({"INFO"}, "job %s submitted" % job["id"])
+        self.report({"INFO"}, "%s: uploading and submitting in the background" % task.title)
         return {"FINISHED"}
 
 
@@ -176,6 +200,7 @@ class VECSET_OT_cancel(bpy.types.Operator):
 
     bl_idname = "vecset.cancel"
     bl_label = "Cancel"
+    bl_options = {"REGISTER"}
 
     @classmethod
     def poll(cls, context):
@@ -195,6 +220,7 @@ class VECSET_OT_show_images(bpy.types.Operator):
 
     bl_idname = "vecset.show_images"
     bl_label = "Show in Image Editor"
+    bl_options = {"REGISTER"}
 
     @classmethod
     def poll(cls, context):
@@ -220,13 +246,20 @@ class VECSET_PT_panel(bpy.types.Panel):
     def draw(self, context):
         s = core.settings(context)
         layout = self.layout
-        running = core.running() is not None
+        task = core.running()
+        running = task is not None and task.kind == "edit"
 
         box = layout.box()
+        try:
+            prefs = core.preferences(context)
+        except RuntimeError:
+            prefs = None
         row = box.row(align=True)
-        row.prop(s, "server_url", text="", icon="WORLD")
+        if prefs is not None:
+            row.prop(prefs, "server_url", text="", icon="WORLD")
         row.operator("vecset.check_server", text="", icon="FILE_REFRESH")
-        box.prop(s, "token")
+        if prefs is not None:
+            box.prop(prefs, "token")
         if s.server_info:
             box.label(text=s.server_info)
         if s.model_camera:
@@ -238,6 +271,8 @@ class VECSET_PT_panel(bpy.types.Panel):
         row = box.row()
         row.scale_y = 1.2
         row.operator("vecset.capture_view", icon="RESTRICT_RENDER_OFF")
+        if task is not None and task.kind == "capture":
+            _wrapped(box.column(align=True), context, task.describe(), "TIME")
         box.prop(s, "use_camera")
         row = box.row(align=True)
         row.prop(s, "use_snap", text="Snap")
@@ -296,6 +331,9 @@ class VECSET_PT_panel(bpy.types.Panel):
                 _notice(box, context, warning, "ERROR")
         if s.result_object is not None:
             _pair(box, "Result", s.result_object.name)
+        said = core.message()
+        if said is not None and said[0] != "INFO" and task is None:
+            _notice(layout, context, said[1], "ERROR" if said[0] == "ERROR" else "INFO")
 
 
 def _pair(layout, label, value):
@@ -320,21 +358,30 @@ def _notice(layout, context, text, icon):
     _wrapped(layout.box().column(align=True), context, text, icon)
 
 
-CLASSES = (VecsetSettings, VECSET_OT_check_server, VECSET_OT_capture_view,
+CLASSES = (VecsetPreferences, VecsetSettings, VECSET_OT_check_server, VECSET_OT_capture_view,
            VECSET_OT_look_through, VECSET_OT_run, VECSET_OT_cancel, VECSET_OT_show_images,
            VECSET_PT_panel)
 
 
 def register():
-    """Registers the classes and Scene.vecset."""
+    """Registers the classes, Scene.vecset and the handlers: one drops the server settings
+    older versions kept in the scene, one stops following a task when another file opens."""
     for cls in CLASSES:
         bpy.utils.register_class(cls)
     bpy.types.Scene.vecset = PointerProperty(type=VecsetSettings)
+    if core.forget_stale_settings not in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.append(core.forget_stale_settings)
+    if core.abandon_on_load not in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.append(core.abandon_on_load)
 
 
 def unregister():
-    """Stops the poll, removes Scene.vecset and the classes."""
+    """Stops the poll, removes the handlers, Scene.vecset and the classes."""
     core.stop_polling()
+    if core.forget_stale_settings in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(core.forget_stale_settings)
+    if core.abandon_on_load in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(core.abandon_on_load)
     if hasattr(bpy.types.Scene, "vecset"):
         del bpy.types.Scene.vecset
     for cls in reversed(CLASSES):
