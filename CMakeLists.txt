@@ -1,5 +1,12 @@
 cmake_minimum_required(VERSION 3.18)
-project(vecset VERSION 0.1.0 LANGUAGES CXX)
+# The version is stated once, in include/vecset/version.h.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/include/vecset/version.h _vecset_version_lines
+     REGEX "^#define VECSET_VERSION_(MAJOR|MINOR|PATCH) ")
+foreach(_line ${_vecset_version_lines})
+  string(REGEX MATCH "VECSET_VERSION_([A-Z]+) ([0-9]+)" _ ${_line})
+  set(_vecset_${CMAKE_MATCH_1} ${CMAKE_MATCH_2})
+endforeach()
+project(vecset VERSION ${_vecset_MAJOR}.${_vecset_MINOR}.${_vecset_PATCH} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -59,6 +66,7 @@ include(cmake/VecsetTarget.cmake)
 
 add_subdirectory(src)
 add_subdirectory(apps)
+include(cmake/VecsetInstall.cmake)
 if(VECSET_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -37,7 +37,7 @@ set_target_properties(vecset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINAR
 # The library examples (examples/): built with every build so that they keep compiling, from
 # include/ alone.
 add_executable(edit_with_the_library ${PROJECT_SOURCE_DIR}/examples/edit_with_the_library.cpp)
-target_link_libraries(edit_with_the_library PRIVATE vecset_api)
+target_link_libraries(edit_with_the_library PRIVATE vecset_shared)
 target_compile_options(edit_with_the_library PRIVATE -Wall -Wextra)
 add_executable(minimal_edit ${PROJECT_SOURCE_DIR}/examples/minimal_edit.cpp)
-target_link_libraries(minimal_edit PRIVATE vecset_api)
+target_link_libraries(minimal_edit PRIVATE vecset_shared)

@@ -13,14 +13,13 @@ flags=(-std=c++17 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=unde
        -fno-omit-frame-pointer -DVECSET_HAVE_LIBJPEG=1
        -I"$root/src" -I"$root/src/research" -I"$root/include" -isystem /usr/include/eigen3 -isystem /usr/include/stb)
 
-# Sources of src/ linked into every target: errors, files, log, images (stb; JPEG through Debian's
+# Sources of src/ linked into every target: files, log, images (stb; JPEG through Debian's
 # libjpeg-turbo, which is not instrumented), the mesh type and
 # the mesh readers (OBJ/PLY of our own, glTF through tinygltf compiled here; assimp_read.cpp
 # without assimp only refuses), the safetensors header, the model folder's configs, and the toy
 # world with its case files (with the renderer they make views with: our BVH, no Embree). None
 # of them includes LibTorch.
 sources=(
-  core/error.cpp
   core/fs.cpp
   core/log.cpp
   core/image.cpp

@@ -44,14 +44,22 @@ foreach(folder core geometry io render model sampling texture edit research/toy 
   vecset_test_dir(${folder})
 endforeach()
 
-# The public library as a host program sees it: <vecset/...> headers only, vecset_api only (no
+# The public library as a host program sees it: <vecset/...> headers only, libvecset.so only (no
 # precompiled LibTorch header, no src/ include path).
 add_executable(test_api ${CMAKE_CURRENT_SOURCE_DIR}/api/api_test.cpp
                         ${CMAKE_CURRENT_SOURCE_DIR}/api/api_main.cpp)
-target_link_libraries(test_api PRIVATE vecset_api GTest::gtest)
+target_link_libraries(test_api PRIVATE vecset_shared GTest::gtest)
 target_compile_options(test_api PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(test_api PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 vecset_discover(test_api)
+
+# The installed package: cmake --install into a fresh prefix, the exported symbols, and
+# examples/consumer built against it with find_package(vecset).
+add_test(NAME E2EPackage.TheInstalledLibraryBuildsAndRunsAProgramOutsideTheTree
+         COMMAND bash ${PROJECT_SOURCE_DIR}/tests/package/install_test.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(E2EPackage.TheInstalledLibraryBuildsAndRunsAProgramOutsideTheTree
+                     PROPERTIES LABELS e2e TIMEOUT 900)
 
 # The layer graph (scripts/check_layers.py): every include points down it, and the check fails on
 # a tree with deliberate upward includes.

@@ -16,7 +16,8 @@ namespace sfs = std::filesystem;
 
 namespace {
 
-constexpr size_t kMaxIgnoredListed = 64;  // names of ignored references in an asset's info
+constexpr size_t kMaxIgnoredListed = 64;           // names of ignored references in an asset's info
+constexpr const char* kJobInputs = ".job-inputs";  // meshes handed to jobs alone (job_input)
 
 bool starts_with(const std::string& s, std::string_view prefix) {
   return s.size() >= prefix.size() && std::equal(prefix.begin(), prefix.end(), s.begin());
@@ -71,6 +72,8 @@ AssetStore::AssetStore(std::string folder, int mesh_slots, std::chrono::millisec
                       : std::max(2, static_cast<int>(std::thread::hardware_concurrency()))),
       slot_wait_(slot_wait) {
   sfs::create_directories(folder_);
+  std::error_code ec;  // what the jobs of a server that was stopped held
+  sfs::remove_all(folder_ + "/" + kJobInputs, ec);
 }
 
 bool AssetStore::valid_id(const std::string& id) {
@@ -109,7 +112,13 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
       if (!kept) sfs::remove(path, ec);
     }
   } guard{staged};
-  save_text(staged, bytes);  // bytes, not only text: written whole or not at all
+  // Bytes, not only text: written whole or not at all. A full disk is the server's state, not
+  // the file's: 507, and nothing is left of it.
+  try {
+    save_text(staged, bytes);
+  } catch (const Error& e) {
+    throw HttpError(507, ErrorCode::kRuntime, "cannot store the " + what + ": " + e.what());
+  }
   nlohmann::json info = {{"id", id},
                          {"format", format},
                          {"bytes", bytes.size()},
@@ -147,11 +156,21 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
                     e.what());
   }
   std::lock_guard<std::mutex> lock(mutex_);
+  // The same bytes, stored by another upload meanwhile: that one is the asset.
+  if (sfs::exists(info_path)) return {nlohmann::json::parse(read_file(info_path)), false};
+  const std::string stored = folder_ + "/" + id + "." + format;
   std::error_code ec;
-  sfs::rename(staged, folder_ + "/" + id + "." + format, ec);
-  if (ec) throw Error(ErrorCode::kRuntime, "cannot store the " + what + ": " + ec.message());
+  sfs::rename(staged, stored, ec);
+  if (ec)
+    throw HttpError(507, ErrorCode::kRuntime, "cannot store the " + what + ": " + ec.message());
   guard.kept = true;
-  save_text(info_path, info.dump(2) + "\n");
+  try {
+    save_text(info_path, info.dump(2) + "\n");
+  } catch (const Error& e) {
+    // Without its record the file would be no asset, and no quota would ever remove it.
+    sfs::remove(stored, ec);
+    throw HttpError(507, ErrorCode::kRuntime, "cannot store the " + what + ": " + e.what());
+  }
   return {info, true};
 }
 
@@ -181,6 +200,42 @@ nlohmann::json AssetStore::require(const std::string& id, const std::string& kin
 std::string AssetStore::path(const std::string& id, const std::string& field) const {
   const auto i = info(id, field);
   return folder_ + "/" + id + "." + i.value("format", "bin");
+}
+
+AssetStore::JobInput::JobInput(JobInput&& o) noexcept
+    : path(std::move(o.path)), folder(std::move(o.folder)) {
+  o.folder.clear();
+}
+
+AssetStore::JobInput::~JobInput() {
+  std::error_code ec;
+  if (!folder.empty()) sfs::remove_all(folder, ec);
+}
+
+AssetStore::JobInput AssetStore::job_input(const std::string& id, const std::string& field) const {
+  const auto i = info(id, field);
+  JobInput in;
+  in.path = folder_ + "/" + id + "." + i.value("format", "bin");
+  if (i.value("kind", "") != "mesh") return in;
+  // A record of a mesh that names no file; an older record without the list counts as naming
+  // some.
+  const auto names = i.find("external_references_ignored");
+  if (names != i.end() && names->is_array() && names->empty()) return in;
+  static std::atomic<uint64_t> handed{0};
+  in.folder = folder_ + "/" + kJobInputs + "/" + std::to_string(handed++);
+  const std::string alone = in.folder + "/" + sfs::path(in.path).filename().string();
+  std::error_code ec;
+  sfs::remove_all(in.folder, ec);
+  sfs::create_directories(in.folder, ec);
+  if (!ec) {
+    sfs::create_hard_link(in.path, alone, ec);  // the same bytes, no second copy on disk
+    if (ec) sfs::copy_file(in.path, alone, ec);
+  }
+  if (ec)
+    throw Error(ErrorCode::kRuntime, field + ": cannot hand asset " + id + " to the job (" +
+                                         in.folder + "): " + ec.message());
+  in.path = alone;
+  return in;
 }
 
 std::shared_ptr<const MeshBuffer> AssetStore::mesh(const std::string& id,

@@ -49,6 +49,24 @@ class AssetStore {
   nlohmann::json require(const std::string& id, const std::string& kind,
                          const std::string& field) const;
   std::string path(const std::string& id, const std::string& field = "id") const;
+
+  // A file a job reads, for as long as the job holds it (see job_input).
+  struct JobInput {
+    std::string path;
+    std::string folder;  // the folder made for it, removed with it ("" when none)
+    JobInput() = default;
+    JobInput(JobInput&& o) noexcept;
+    JobInput(const JobInput&) = delete;
+    JobInput& operator=(const JobInput&) = delete;
+    JobInput& operator=(JobInput&&) = delete;
+    ~JobInput();
+  };
+  // Where a job reads asset `id` from. The library's file jobs read the files a mesh names from
+  // the mesh's own folder, and the store's folder holds every other asset: so a mesh that names
+  // files (its info lists them) is handed over alone, linked (or copied) into a folder of its own
+  // under .job-inputs/, where nothing it names is found. A job reads it as its upload was read,
+  // without them. Images and meshes that name nothing: the stored file.
+  JobInput job_input(const std::string& id, const std::string& field) const;
   // The mesh of asset `id`, read once and kept (a few recent ones). The pointer holds one of
   // the mesh slots until it is released; 503 (with Retry-After) when none comes free in time.
   std::shared_ptr<const MeshBuffer> mesh(const std::string& id, const std::string& field);

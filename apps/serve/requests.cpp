@@ -29,9 +29,17 @@ struct KindDef {
 
 constexpr double kMaxSeed = 9007199254740991.0;  // 2^53 - 1: exact in JSON numbers
 
+// The ranges and defaults are the library's (camera_limits(), the settings' defaults), not
+// restated here.
 std::vector<ParamDef> camera_params() {
-  return {{"azimuth", "number", -360, 360, 0, "camera azimuth in degrees (0: front, +Z; 90: +X)"},
-          {"elevation", "number", -89.9, 89.9, 0, "camera elevation in degrees (above: positive)"},
+  const CameraLimits l = camera_limits();
+  const ViewCamera d;
+  // The float values as the decimals they were written as (89.9, not 89.90000152).
+  auto n = [](float v) { return std::round(static_cast<double>(v) * 1e6) / 1e6; };
+  return {{"azimuth", "number", -n(l.max_abs_azimuth_deg), n(l.max_abs_azimuth_deg),
+           n(d.azimuth_deg), "camera azimuth in degrees (0: front, +Z; 90: +X)"},
+          {"elevation", "number", -n(l.max_abs_elevation_deg), n(l.max_abs_elevation_deg),
+           n(d.elevation_deg), "camera elevation in degrees (above: positive)"},
           {"projection",
            "string",
            0,
@@ -40,11 +48,13 @@ std::vector<ParamDef> camera_params() {
            "model: the model's own camera (GET /api/v1/schema camera), placed about the object as "
            "the edit frames it; perspective / orthographic: the explicit camera below, in the "
            "mesh's frame, looking at the origin",
-           {"model", "perspective", "orthographic"}},
-          {"distance", "number", 0.01, 1000, 1.8,
+           {to_string(Projection::kModel), to_string(Projection::kPerspective),
+            to_string(Projection::kOrthographic)}},
+          {"distance", "number", n(l.min_distance), n(l.max_distance), n(d.distance),
            "explicit camera: distance from the origin (Edit3D-Bench: 1.8)"},
-          {"fov", "number", 1, 179, 49.13, "explicit perspective camera: vertical field of view"},
-          {"ortho_half", "number", 0.001, 1000, 0.5,
+          {"fov", "number", n(l.min_fov_deg), n(l.max_fov_deg), n(d.fov_deg),
+           "explicit perspective camera: vertical field of view"},
+          {"ortho_half", "number", n(l.min_ortho_half), n(l.max_ortho_half), n(d.ortho_half),
            "explicit orthographic camera: half the view height"}};
 }
 
@@ -63,10 +73,11 @@ const std::vector<KindDef>& kinds() {
                            "string",
                            0,
                            0,
-                           "official",
+                           to_string(EditSettings{}.preset),
                            "parameter preset (docs/edit-presets.md)",
-                           {"official", "paper"}});
-    edit.params.push_back({"seed", "integer", 0, kMaxSeed, 42, "seed of every random draw"});
+                           {to_string(Preset::kOfficial), to_string(Preset::kPaper)}});
+    edit.params.push_back({"seed", "integer", 0, kMaxSeed, static_cast<double>(EditSettings{}.seed),
+                           "seed of every random draw"});
     edit.params.push_back(
         {"texture", "boolean", 0, 1, false,
          "bake the source's colours where unchanged and the edited view's where changed"});
@@ -77,15 +88,18 @@ const std::vector<KindDef>& kinds() {
                 "image to 3D",
                 {{"image", "image", true, "the condition image (RGBA over white)"}},
                 {}};
-    gen.params = {{"seed", "integer", 0, kMaxSeed, 42, "the initial noise"},
-                  {"steps", "integer", 1, 1000, 50, "diffusion steps"},
-                  {"guidance", "number", 0, 100, 7, "classifier-free guidance (<= 1: off)"}};
+    const GenerateSettings g;
+    gen.params = {
+        {"seed", "integer", 0, kMaxSeed, static_cast<double>(g.seed), "the initial noise"},
+        {"steps", "integer", 1, 1000, g.steps, "diffusion steps"},
+        {"guidance", "number", 0, 100, g.guidance, "classifier-free guidance (<= 1: off)"}};
     t.push_back(gen);
     KindDef rt{"roundtrip",
                "encode a mesh and decode it again (the VAE's round trip)",
                {{"mesh", "mesh", true, "the mesh"}},
                {}};
-    rt.params = {{"seed", "integer", 0, kMaxSeed, 42, "surface sampling and token subset"}};
+    rt.params = {{"seed", "integer", 0, kMaxSeed, static_cast<double>(RoundtripSettings{}.seed),
+                  "surface sampling and token subset"}};
     t.push_back(rt);
     KindDef bake{"bake", "colour an edited mesh from the source and the edited view", {}, {}};
     bake.inputs = {{"source", "mesh", true, "the source mesh (with colours or texture)"},
@@ -139,16 +153,6 @@ void no_unknown_keys(const nlohmann::json& obj, const std::vector<std::string>& 
     throw Error(ErrorCode::kUsage,
                 where + "." + it.key().substr(0, 60) + ": unknown key (known: " + list + ")");
   }
-}
-
-std::string quote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of(
-                        "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_./-=:+,") ==
-                        std::string::npos)
-    return s;
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
 }
 
 std::string number_text(double v) {
@@ -221,7 +225,7 @@ nlohmann::json JobKinds::schema() const {
                    {"defaults", e.defaults},
                    {"help", e.help}});
   out["edit_parameters"] = eps;
-  out["presets"] = {"official", "paper"};
+  out["presets"] = {to_string(Preset::kOfficial), to_string(Preset::kPaper)};
   return out;
 }
 
@@ -337,14 +341,14 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
   const auto& p = a["params"];
   const std::string dir = sfs::absolute(folder).lexically_normal().string();
   auto asset = [&](const char* name) {
-    return quote(sfs::absolute(assets_.path(in[name])).lexically_normal().string());
+    return shell_quote(sfs::absolute(assets_.path(in[name])).lexically_normal().string());
   };
   std::string c = "vecset";
   if (kind == "bake") {
     c += " bake --source " + asset("source") + " --edited " + asset("edited") + " --edited-view " +
          asset("edited_view");
   } else {
-    c += " " + kind + " --model " + quote(model_dir_);
+    c += " " + kind + " --model " + shell_quote(model_dir_);
     if (kind == "generate")
       c += " --image " + asset("image");
     else
@@ -363,20 +367,20 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
     else if (projection == "orthographic")
       c += " --projection orthographic --distance " + number_text(p["distance"]) +
            " --ortho-half " + number_text(p["ortho_half"]);
-    if (kind == "bake") c += " --model " + quote(model_dir_);
+    if (kind == "bake") c += " --model " + shell_quote(model_dir_);
   }
   if (kind == "edit") {
     c += " --preset " + p["preset"].get<std::string>();
     if (p["texture"].get<bool>()) c += " --texture";
-    if (p["diagnostics"].get<bool>()) c += " --diagnostics " + quote(dir);
+    if (p["diagnostics"].get<bool>()) c += " --diagnostics " + shell_quote(dir);
     for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
       c += " --" + it.key() + (it.value().is_boolean() ? "" : " " + number_text(it.value()));
   }
   if (kind == "generate")
     c += " --steps " + number_text(p["steps"]) + " --guidance " + number_text(p["guidance"]);
   if (p.contains("seed")) c += " --seed " + number_text(p["seed"]);
-  c += std::string(kind == "edit" ? " --output " : " --out ") + quote(dir + "/result.glb") +
-       " --report " + quote(dir + "/report.json");
+  c += std::string(" --out ") + shell_quote(dir + "/result.glb") + " --report " +
+       shell_quote(dir + "/report.json");
   return c;
 }
 
@@ -386,9 +390,16 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
   const auto& in = a["inputs"];
   const auto& p = a["params"];
   const std::string output = folder + "/result.glb", report = folder + "/report.json";
+  // Meshes as their uploads were read: never with a file of the store that they name.
+  std::vector<AssetStore::JobInput> held;
+  auto mesh = [&](const nlohmann::json& id, const char* field) {
+    held.push_back(assets_.job_input(id, std::string("inputs.") + field));
+    return held.back().path;
+  };
+  held.reserve(2);
   if (kind == "edit") {
     EditFiles f;
-    f.mesh = assets_.path(in["mesh"]);
+    f.mesh = mesh(in["mesh"], "mesh");
     f.edited_view = assets_.path(in["edited_view"]);
     f.mask = assets_.path(in["mask"]);
     if (in.contains("source_view")) f.source_view = assets_.path(in["source_view"]);
@@ -399,7 +410,7 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
       f.settings.diagnostics = true;
     }
     f.camera = camera_of(p);
-    f.settings.preset = p["preset"];
+    f.settings.preset = parse_preset(p["preset"].get<std::string>(), "params.preset");
     f.settings.seed = p["seed"].get<uint64_t>();
     f.settings.texture = p["texture"];
     for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
@@ -416,15 +427,15 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
     engine.generate(f, control);
   } else if (kind == "roundtrip") {
     RoundtripFiles f;
-    f.mesh = assets_.path(in["mesh"]);
+    f.mesh = mesh(in["mesh"], "mesh");
     f.output = output;
     f.report = report;
     f.settings.seed = p["seed"].get<uint64_t>();
     engine.roundtrip(f, control);
   } else {
     BakeFiles f;
-    f.source = assets_.path(in["source"]);
-    f.edited = assets_.path(in["edited"]);
+    f.source = mesh(in["source"], "source");
+    f.edited = mesh(in["edited"], "edited");
     f.edited_view = assets_.path(in["edited_view"]);
     f.output = output;
     f.report = report;

@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include <sys/stat.h>
+
 #include "assets.h"
 #include "http_error.h"
 #include "jobs.h"
@@ -120,15 +122,22 @@ std::string host_form(const std::string& host) {
   return std::count(h.begin(), h.end(), ':') > 1 && h[0] != '[' ? "[" + h + "]" : h;
 }
 
-// The bytes of the regular files below `folder` (links and the rest are not counted).
+// The bytes of the regular files below `folder` (symbolic links and the rest are not counted; a
+// file of several hard links, as a mesh handed to a job is, counts once).
 int64_t folder_bytes(const std::string& folder) {
   int64_t total = 0;
+  std::set<std::pair<dev_t, ino_t>> linked;
   std::error_code ec;
   for (sfs::recursive_directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
     std::error_code fec;
     if (it->symlink_status(fec).type() != sfs::file_type::regular) continue;
     const auto n = it->file_size(fec);
-    if (!fec) total += static_cast<int64_t>(n);
+    if (fec) continue;
+    struct stat st {};
+    if (it->hard_link_count(fec) > 1 && ::lstat(it->path().c_str(), &st) == 0 &&
+        !linked.emplace(st.st_dev, st.st_ino).second)
+      continue;
+    total += static_cast<int64_t>(n);
   }
   return total;
 }
@@ -235,21 +244,43 @@ struct Server::Impl {
       }
     });
     import_demos();
+    // A data folder already over the quota (a smaller --max-data-gb, files put there by hand) is
+    // trimmed by the same rules before anything is served, and reported when it stays over.
+    if (o.max_data_bytes > 0) {
+      std::lock_guard<std::mutex> lock(quota_mutex);
+      const int64_t before = data_bytes();
+      const int64_t after = enforce_quota("");
+      if (before > o.max_data_bytes)
+        write_log(LogLevel::kInfo, "serve: the data folder held " + std::to_string(before) +
+                                       " bytes at start, over --max-data-gb (" +
+                                       std::to_string(o.max_data_bytes) + " bytes); now " +
+                                       std::to_string(after));
+      if (after > o.max_data_bytes)
+        write_log(LogLevel::kWarn,
+                  "serve: the data folder holds " + std::to_string(after) +
+                      " bytes, over --max-data-gb (" + std::to_string(o.max_data_bytes) +
+                      " bytes), in what no rule removes: queued jobs, their inputs and the "
+                      "demos; it is trimmed again as jobs end and files are uploaded");
+    }
     routes();
+  }
+
+  int64_t data_bytes() const {
+    return folder_bytes(options.data_dir + "/assets") + folder_bytes(options.data_dir + "/jobs");
   }
 
   // Under --max-data-gb: when assets/ and jobs/ together pass the quota, removes the oldest
   // ended jobs, then the assets that no job (of any state) names and no demo is, oldest first,
   // until under it. Never a queued or running job's folder or inputs, nor `keep` (the upload
-  // being answered). The caller holds quota_mutex.
-  void enforce_quota(const std::string& keep) {
+  // being answered). The caller holds quota_mutex. Returns the size it leaves (0 without a quota).
+  int64_t enforce_quota(const std::string& keep) {
     const int64_t quota = options.max_data_bytes;
-    if (quota <= 0) return;
+    if (quota <= 0) return 0;
     const std::string jobs_dir = options.data_dir + "/jobs";
-    int64_t size = folder_bytes(options.data_dir + "/assets") + folder_bytes(jobs_dir);
-    if (size <= quota) return;
+    int64_t size = data_bytes();
+    if (size <= quota) return size;
     for (const auto& id : jobs->ended_oldest_first()) {
-      if (size <= quota) return;
+      if (size <= quota) return size;
       const int64_t bytes = folder_bytes(jobs_dir + "/" + id);
       try {
         jobs->remove(id);
@@ -263,11 +294,12 @@ struct Server::Impl {
     for (const auto& d : demos) used.insert(d.value("mesh", ""));
     used.insert(keep);
     for (const auto& id : assets.oldest_first()) {
-      if (size <= quota) return;
+      if (size <= quota) return size;
       if (used.count(id)) continue;
       size -= assets.remove(id);
       write_log(LogLevel::kInfo, "serve: removed asset " + id + " (over --max-data-gb)");
     }
+    return size;
   }
 
   // The editor's demo objects (web/demos/demos.json) become assets.
@@ -450,8 +482,8 @@ struct Server::Impl {
                 {{"status", "ok"},
                  {"version", version_string()},
                  {"model", options.model_dir},
-                 {"device", options.device},
-                 {"dtype", options.dtype},
+                 {"device", to_string(options.device)},
+                 {"dtype", to_string(options.dtype)},
                  {"model_info", model_info},
                  {"camera", camera_info},
                  {"domain", engine.domain().domain},
@@ -627,8 +659,10 @@ struct Server::Impl {
     s.model = engine.camera();
     s.size = static_cast<int>(num("size", engine.camera().image_size, 16, 2048, true));
     const std::string pass = b.value("pass", std::string("color"));
-    static const std::map<std::string, std::string> passes = {
-        {"color", "view"}, {"normal", "normal"}, {"depth", "depth"}, {"mask", "mask"}};
+    static const std::map<std::string, RenderPass> passes = {{"color", RenderPass::kView},
+                                                             {"normal", RenderPass::kNormal},
+                                                             {"depth", RenderPass::kDepth},
+                                                             {"mask", RenderPass::kMask}};
     auto p = passes.find(pass);
     if (p == passes.end())
       throw Error(ErrorCode::kUsage, "pass: expected color | normal | depth | mask");

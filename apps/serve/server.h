@@ -15,12 +15,14 @@
 #include <string>
 #include <vector>
 
+#include <vecset/vecset.h>
+
 namespace vecset::serve {
 
 struct ServeOptions {
   std::string model_dir;
-  std::string device = "cpu";
-  std::string dtype = "fp32";
+  Device device;
+  Dtype dtype = Dtype::kFp32;
   std::string host = "127.0.0.1";
   int port = 8080;  // 0: any free port
   std::string data_dir = "vecset-data";

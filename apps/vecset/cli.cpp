@@ -21,8 +21,8 @@ void add_model_options(CLI::App* cmd, EngineOptions& o) {
   cmd->add_option("--model", o.model_dir, "model folder (TripoSG as downloaded, or vecset-tiny)")
       ->required()
       ->group(g);
-  cmd->add_option("--device", o.device, "cpu | cuda | cuda:N")->capture_default_str()->group(g);
-  cmd->add_option("--dtype", o.dtype, "fp32 | fp16 | bf16 (CUDA)")->capture_default_str()->group(g);
+  add_choice(cmd, "--device", o.device, parse_device, "cpu | cuda | cuda:N")->group(g);
+  add_choice(cmd, "--dtype", o.dtype, parse_dtype, "fp32 | fp16 | bf16 (CUDA)")->group(g);
 }
 
 void add_camera_options(CLI::App* cmd, ViewCamera& c, CameraFlags& f, bool required_angles) {

@@ -33,6 +33,18 @@ void add_serve_command(CLI::App& root);
 void add_version_command(CLI::App& root);
 void add_commands(CLI::App& root);
 
+// An option whose value is one of the library's closed sets, parsed by its parse_* function (the
+// error names the option and the choices), shown with the default's spelling.
+template <typename T, typename Parse>
+CLI::Option* add_choice(CLI::App* cmd, const std::string& name, T& value, Parse parse,
+                        const std::string& help) {
+  auto* o = cmd->add_option_function<std::string>(
+      name, [&value, parse, name](const std::string& v) { value = parse(v, name); }, help);
+  o->default_str(to_string(value));
+  o->type_name("NAME");
+  return o;
+}
+
 // What a command that needs a model collects from its options: the engine and the file job.
 template <typename Files>
 struct ModelJob {

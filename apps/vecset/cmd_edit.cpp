@@ -37,12 +37,12 @@ void add_edit_command(CLI::App& root) {
       ->required();
   auto cam = std::make_shared<cli::CameraFlags>();
   cli::add_camera_options(c, f.camera, *cam);
-  c->add_option("-o,--output", f.output, "edited mesh (.glb)")->required();
+  c->add_option("-o,--out,--output", f.output, "edited mesh (.glb)")->required();
   c->add_option("--report", f.report,
                 "JSON report (token counts, thresholds, timings, parameters)");
   c->add_option("--diagnostics", f.diagnostics,
                 "folder for token overlay, V_E/V_P meshes, side-by-side PNG");
-  c->add_option("--preset", s.preset, "paper | official (docs/edit-presets.md)");
+  cli::add_choice(c, "--preset", s.preset, parse_preset, "official | paper (docs/edit-presets.md)");
   c->add_option("--seed", s.seed, "seed of every random draw");
   cli::add_edit_param_options(c, s.params);
   c->add_flag("--texture", s.texture,
@@ -53,7 +53,7 @@ void add_edit_command(CLI::App& root) {
       ->check(CLI::Range(0.0f, 0.99f));
   c->add_flag("--full-frame-mask", s.full_frame_mask,
               "map the mask from the full frame as the reference does");
-  c->add_option("--frame", s.frame, "auto | bench | normalize | model");
+  cli::add_choice(c, "--frame", s.frame, parse_frame, "auto | bench | normalize | model");
   cli::add_encode_options(c, s.encode);
   cli::add_extract_options(c, s.extract);
   c->callback([a, cam] {

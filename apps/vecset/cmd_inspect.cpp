@@ -12,8 +12,8 @@ using namespace vecset;
 struct InspectArgs {
   std::string model;
   std::string json;
-  std::string dtype = "f32";
-  std::string device = "cpu";
+  Dtype dtype = Dtype::kFp32;
+  Device device;
   bool load = false;
 };
 
@@ -27,8 +27,9 @@ void add_inspect_command(CLI::App& root) {
   cmd->add_option("--model", args->model, "model folder (transformer/, vae/, ...)")->required();
   cmd->add_flag("--load", args->load, "build every module and load its weights strictly");
   cmd->add_option("--json", args->json, "write the description as JSON");
-  cmd->add_option("--dtype", args->dtype, "dtype for --load: f32, f16 or bf16");
-  cmd->add_option("--device", args->device, "device for --load: cpu or cuda");
+  cli::add_choice(cmd, "--dtype", args->dtype, parse_dtype, "dtype for --load: fp32, fp16 or bf16");
+  cli::add_choice(cmd, "--device", args->device, parse_device,
+                  "device for --load: cpu, cuda or cuda:N");
   cmd->callback([args] {
     const auto d = describe_model(args->model, args->load, args->device, args->dtype);
     std::fputs(d.text.c_str(), stdout);

@@ -34,14 +34,12 @@ void add_render_command(CLI::App& root) {
   cmd->add_option("--model", args->model,
                   "the model folder whose camera --projection model places (default: TripoSG's, "
                   "Edit3D-Bench's camera); its image size unless --size is given");
-  cmd->add_option("--frame", s.frame,
-                  "the frame rule of the edit the view is for: auto | bench | "
-                  "normalize | model")
-      ->capture_default_str();
+  cli::add_choice(cmd, "--frame", s.frame, parse_frame,
+                  "the frame rule of the edit the view is for: auto | bench | normalize | model");
   auto* size =
       cmd->add_option("--size", s.size, "image width and height in pixels")->capture_default_str();
-  cmd->add_option("--pass", s.pass, "color | normal | depth | mask | face | view")
-      ->capture_default_str();
+  cli::add_choice(cmd, "--pass", s.pass, parse_render_pass,
+                  "color | normal | depth | mask | face | view");
   cmd->add_option("--supersample", s.supersample, "samples per pixel along each axis")
       ->capture_default_str();
   cmd->add_flag("--unlit", s.unlit, "surface colour without shading");

@@ -20,8 +20,8 @@ void add_roundtrip_command(CLI::App& root) {
   cmd->add_option("-o,--out", f.output, "output mesh (.glb, .ply or .obj)")->required();
   cmd->add_option("--seed", s.seed, "seed of surface sampling, FPS subset and posterior sample")
       ->capture_default_str();
-  cmd->add_option("--frame", s.frame, "auto | bench (x2) | normalize | model (identity)")
-      ->capture_default_str();
+  cli::add_choice(cmd, "--frame", s.frame, parse_frame,
+                  "auto | bench (x2) | normalize | model (identity)");
   cli::add_encode_options(cmd, s.encode);
   cli::add_extract_options(cmd, s.extract);
   cmd->add_option("--report", f.report, "write a JSON report (timings, queries, chamfer)");

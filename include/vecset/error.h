@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <vecset/export.h>
+
 namespace vecset {
 
 enum class ErrorCode : int {
@@ -20,9 +22,29 @@ enum class ErrorCode : int {
 };
 
 // A short lower-case name ("usage error", "cancelled", ...).
-const char* error_code_name(ErrorCode code);
+inline const char* error_code_name(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kRuntime:
+      return "runtime error";
+    case ErrorCode::kUsage:
+      return "usage error";
+    case ErrorCode::kNotFound:
+      return "not found";
+    case ErrorCode::kCorrupt:
+      return "corrupt input";
+    case ErrorCode::kShape:
+      return "shape mismatch";
+    case ErrorCode::kInvalidInput:
+      return "invalid input";
+    case ErrorCode::kUnsupported:
+      return "unsupported";
+    case ErrorCode::kCancelled:
+      return "cancelled";
+  }
+  return "error";
+}
 
-class Error : public std::runtime_error {
+class VECSET_API Error : public std::runtime_error {
  public:
   Error(ErrorCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
   ErrorCode code() const { return code_; }

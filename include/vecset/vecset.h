@@ -24,6 +24,11 @@
 // Threads: set_threads() sets the CPU threads of every later job (0: all cores). An Engine runs one
 // job at a time; share it between threads only with your own lock.
 // Logging: messages go to stderr unless set_log_sink() gives them a function of yours.
+//
+// Linking: CMake `find_package(vecset)` then `target_link_libraries(app PRIVATE vecset::vecset)`
+// (a shared library that exports only what this header declares; docs/library.md). Closed sets
+// of names (presets, frames, devices, dtypes, render passes) are enums, each with to_string() and
+// a parse_*() that takes the same spelling as the CLI and the HTTP API.
 #pragma once
 
 #include <atomic>
@@ -35,29 +40,74 @@
 #include <vector>
 
 #include <vecset/error.h>
+#include <vecset/export.h>
+#include <vecset/version.h>
 
 namespace vecset {
 
-// The library's version, its LibTorch version and whether CUDA is usable.
-std::string version_string();
+// The library's version ("0.2.0"): compare with VECSET_VERSION_STRING, the header's.
+VECSET_API std::string version();
+// The same with its LibTorch version and whether CUDA is usable (`vecset version`).
+VECSET_API std::string version_string();
 
 // ---------------------------------------------------------------------------------------------
 // Process-wide settings
 enum class LogLevel { kDebug = 0, kInfo = 1, kWarn = 2, kError = 3, kQuiet = 4 };
 using LogSink = std::function<void(LogLevel level, const std::string& message)>;
-void set_log_sink(LogSink sink);  // empty: stderr
-void set_log_level(LogLevel level);
+VECSET_API void set_log_sink(LogSink sink);  // empty: stderr
+VECSET_API void set_log_level(LogLevel level);
 // Writes one message through the sink, when `level` passes the threshold.
-void write_log(LogLevel level, const std::string& message);
-void set_threads(int threads);  // CPU threads of LibTorch and its BLAS; 0: every core
-int threads();
+VECSET_API void write_log(LogLevel level, const std::string& message);
+VECSET_API void set_threads(int threads);  // CPU threads of LibTorch and its BLAS; 0: every core
+VECSET_API int threads();
 // Makes glibc keep freed large blocks for reuse instead of unmapping them (3x faster CPU decodes
 // on this kind of machine; docs in src/core/allocator.h). Process-wide, so a host program opts in;
 // call it before the first Engine. Leaves a user-tuned allocator alone; returns whether it is on.
-bool keep_freed_memory_for_reuse();
+VECSET_API bool keep_freed_memory_for_reuse();
 // Returns the freed memory the allocator keeps to the system, so that the resident size of a
 // long-lived host (a server between jobs) is what it uses. Cheap between jobs; not thread-bound.
-void release_freed_memory();
+VECSET_API void release_freed_memory();
+
+// ---------------------------------------------------------------------------------------------
+// Closed sets. to_string() gives the one spelling that the CLI, the HTTP API and the reports use;
+// parse_*() reads it back and throws kUsage naming `what` and the choices for anything else.
+
+// The edit's parameter preset (docs/edit-presets.md): the authors' code, or the paper's text.
+enum class Preset { kOfficial, kPaper };
+// How a job frames the mesh for the model: auto (bench when the mesh fits Edit3D-Bench's +-0.5
+// box, else normalize), bench (x2, Edit3D-Bench's scale), normalize (its bounds to +-0.95),
+// model (as given: already in the model frame).
+enum class Frame { kAuto, kBench, kNormalize, kModel };
+enum class Dtype { kFp32, kFp16, kBf16 };  // fp16 and bf16: CUDA
+// Where the model runs: "cpu", "cuda" (device 0) or "cuda:N".
+struct Device {
+  enum Kind { kCpu, kCuda };
+  Kind kind = kCpu;
+  int index = 0;
+};
+// Ray-cast passes (render_view).
+enum class RenderPass { kColor, kNormal, kDepth, kMask, kFace, kView };
+// How the texture bake finds the changed surface: by distance to the source, or by six-view
+// position masks as the authors' code does.
+enum class ChangeDetection { kDistance, kRender };
+
+VECSET_API const char* to_string(Preset preset);         // "official", "paper"
+VECSET_API const char* to_string(Frame frame);           // "auto", "bench", "normalize", "model"
+VECSET_API const char* to_string(Dtype dtype);           // "fp32", "fp16", "bf16"
+VECSET_API std::string to_string(const Device& device);  // "cpu", "cuda:0"
+VECSET_API const char* to_string(RenderPass pass);       // "color", ... "view"
+VECSET_API const char* to_string(ChangeDetection detection);  // "distance", "render"
+VECSET_API Preset parse_preset(const std::string& name, const std::string& what = "preset");
+VECSET_API Frame parse_frame(const std::string& name, const std::string& what = "frame");
+VECSET_API Dtype parse_dtype(const std::string& name, const std::string& what = "dtype");
+VECSET_API Device parse_device(const std::string& name, const std::string& what = "device");
+VECSET_API RenderPass parse_render_pass(const std::string& name, const std::string& what = "pass");
+VECSET_API ChangeDetection parse_change_detection(const std::string& name,
+                                                  const std::string& what = "detect");
+
+// A word for a POSIX shell: as it is when it is plain, else in single quotes (the commands that
+// vecset prints for a person to run, and the ones it runs).
+VECSET_API std::string shell_quote(const std::string& word);
 
 // ---------------------------------------------------------------------------------------------
 // Plain data
@@ -98,8 +148,8 @@ struct ModelCamera {
 };
 // The camera a model folder states (reads vecset_defaults.json only; throws kCorrupt naming the
 // field for a bad entry), and the same as JSON ({"projection": "orthographic", ...}).
-ModelCamera model_camera(const std::string& model_dir);
-std::string model_camera_json(const ModelCamera& camera);
+VECSET_API ModelCamera model_camera(const std::string& model_dir);
+VECSET_API std::string model_camera_json(const ModelCamera& camera);
 
 // What a model folder says about the inputs it knows (vecset_defaults.json "domain"): "general"
 // (TripoSG, the default) or "toy-world" (vecset-tiny: unions of simple primitives); and the
@@ -109,7 +159,7 @@ struct ModelDomain {
   std::string notice;
   bool is_toy() const { return domain != "general"; }
 };
-ModelDomain model_domain(const std::string& model_dir);
+VECSET_API ModelDomain model_domain(const std::string& model_dir);
 
 // How a view's camera is given. kModel (the default): the model's camera (ModelCamera), placed
 // about the object exactly as the job frames it (the view turned to the model's front, the mesh
@@ -117,8 +167,20 @@ ModelDomain model_domain(const std::string& model_dir);
 // kPerspective, kOrthographic: a camera in the mesh's own frame looking at the origin, with
 // `distance` and `fov_deg` or `ortho_half` (Edit3D-Bench's renders: perspective 1.8, 49.13).
 enum class Projection { kModel, kPerspective, kOrthographic };
-const char* to_string(Projection projection);          // "model", "perspective", "orthographic"
-Projection parse_projection(const std::string& name);  // throws kUsage naming the choices
+VECSET_API const char* to_string(Projection projection);  // "model", "perspective", "orthographic"
+VECSET_API Projection parse_projection(const std::string& name,
+                                       const std::string& what = "projection");
+
+// The numbers a view camera may take (the edit, renders and bakes refuse others with kUsage naming
+// the option; the server's schema states these).
+struct CameraLimits {
+  float max_abs_azimuth_deg = 360.f;
+  float max_abs_elevation_deg = 89.9f;  // the orbit's up vector is undefined at +-90
+  float min_distance = 0.01f, max_distance = 1000.f;
+  float min_fov_deg = 1.f, max_fov_deg = 179.f;
+  float min_ortho_half = 0.001f, max_ortho_half = 1000.f;
+};
+VECSET_API CameraLimits camera_limits();
 
 // The camera of a view: azimuth 0 looks from +Z (the front), 90 from +X; elevation from above is
 // positive.
@@ -133,7 +195,7 @@ struct ViewCamera {
 
 // Files. Reading: .glb/.gltf/.obj/.ply (meshes), PNG/JPEG/BMP/TGA (images); errors name `what`.
 // Writing: to a temporary name, then renamed (no half-written file on failure).
-MeshBuffer load_mesh(const std::string& path, const std::string& what = "mesh");
+VECSET_API MeshBuffer load_mesh(const std::string& path, const std::string& what = "mesh");
 // The files a mesh refers to (an OBJ's mtllib and its materials' map_Kd, a glTF's buffers and
 // images that are not data URIs) are read from the mesh's own folder only (no absolute path, no
 // '..' out of it), as regular files of at most 256 MiB; a mesh that came from someone else (a
@@ -143,22 +205,26 @@ struct MeshReadOptions {
   bool external_references = true;
   std::vector<std::string>* ignored_references = nullptr;
 };
-MeshBuffer load_mesh(const std::string& path, const std::string& what,
-                     const MeshReadOptions& options);
-ImageBuffer load_image(const std::string& path, const std::string& what = "image");
-void save_mesh(const std::string& path, const MeshBuffer& mesh);  // .glb, .obj or .ply
+VECSET_API MeshBuffer load_mesh(const std::string& path, const std::string& what,
+                                const MeshReadOptions& options);
+VECSET_API ImageBuffer load_image(const std::string& path, const std::string& what = "image");
+VECSET_API void save_mesh(const std::string& path, const MeshBuffer& mesh);  // .glb, .obj or .ply
 // One .glb with one primitive per part (each with its own texture or colours).
-void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& parts);
-void save_png(const std::string& path, const ImageBuffer& image);
-std::vector<uint8_t> encode_png(const ImageBuffer& image);
-void save_text(const std::string& path, const std::string& text);
+VECSET_API void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& parts);
+VECSET_API void save_png(const std::string& path, const ImageBuffer& image);
+VECSET_API std::vector<uint8_t> encode_png(const ImageBuffer& image);
+VECSET_API void save_text(const std::string& path, const std::string& text);
 // Throws kUsage when `output` is one of `inputs` (no job overwrites its own input).
-void check_not_input(const std::string& output, const std::vector<std::string>& inputs);
+VECSET_API void check_not_input(const std::string& output, const std::vector<std::string>& inputs);
 
 // ---------------------------------------------------------------------------------------------
 // Jobs: progress and cancel
+// The stages, in the order a job meets them: "load" (a module's weights, once per Engine),
+// "encode_image", "sample_surface", "select_queries", "encode" (the mesh into tokens), "sample"
+// (generate's diffusion), "seeding" and "gating" (the edit's analysis passes), "edit" (the
+// RePaint loop), "decode", "texture".
 struct Progress {
-  std::string stage;  // "encode", "repaint", "decode", ...
+  std::string stage;
   int step = 0;
   int steps = 0;
 };
@@ -201,13 +267,13 @@ struct EditParameter {
 };
 // The table behind `vecset edit`'s options and the edit's checks; the defaults are those of a
 // model with `transformer_blocks` DiT blocks (0: TripoSG's 21; Engine::transformer_blocks()).
-std::vector<EditParameter> edit_parameters(int transformer_blocks = 0);
+VECSET_API std::vector<EditParameter> edit_parameters(int transformer_blocks = 0);
 
 struct EditSettings {
-  std::string preset = "official";       // "official" (the authors' code) or "paper"
+  Preset preset = Preset::kOfficial;
   std::map<std::string, double> params;  // on top of the preset (edit_parameters(); switches 1)
   uint64_t seed = 42;                    // every random draw of the job
-  std::string frame = "auto";            // auto | bench | normalize | model
+  Frame frame = Frame::kAuto;
   float mask_threshold = -1.f;   // share of an image patch the mask must cover (< 0: the model's,
                                  // TripoSG: 0.5)
   bool full_frame_mask = false;  // map the mask from the full frame (the reference)
@@ -280,8 +346,8 @@ struct GenerateResult {
 
 // Encode a mesh and decode it again (the VAE's round trip), in the input's frame.
 struct RoundtripSettings {
-  std::string frame = "auto";  // auto | bench (x2) | normalize | model (identity)
-  uint64_t seed = 42;          // surface sampling, token subset, posterior sample
+  Frame frame = Frame::kAuto;
+  uint64_t seed = 42;  // surface sampling, token subset, posterior sample
   EncodeSettings encode;
   ExtractSettings extract;
 };
@@ -302,16 +368,16 @@ struct RoundtripResult {
 };
 
 struct EngineOptions {
-  std::string model_dir;       // a TripoSG folder as downloaded, or vecset-tiny
-  std::string device = "cpu";  // cpu | cuda | cuda:N
-  std::string dtype = "fp32";  // fp32 | fp16 | bf16 (CUDA)
+  std::string model_dir;  // a TripoSG folder as downloaded, or vecset-tiny
+  Device device;
+  Dtype dtype = Dtype::kFp32;
 };
 
-class Engine {
+class VECSET_API Engine {
  public:
   // Checks the options; the model folder opens at the first job (so that a job's own inputs are
-  // checked first) or at load(). Each module loads on first use, strictly: a missing, unexpected
-  // or mis-shaped weight is an error naming its key.
+  // checked first), at load() or at a question about the model. Each module's weights load on
+  // first use, strictly: a missing, unexpected or mis-shaped weight is an error naming its key.
   explicit Engine(const EngineOptions& options);
   ~Engine();
   Engine(Engine&&) noexcept;
@@ -328,7 +394,8 @@ class Engine {
   // kCorrupt or kShape name the file or key.
   void load();
 
-  // The model folder, device and dtype as loaded, and the transformer's block count.
+  // The model folder, device, dtype, the transformer's block count, the tokens, camera and
+  // domain, from the folder's configs: no const method loads weights.
   std::string describe_json() const;
   int transformer_blocks() const;
 
@@ -347,22 +414,22 @@ class Engine {
 // Ray-cast passes: "color" (RGBA), "normal", "depth", "mask", "face"; and "view": the shaded RGB
 // picture over white that an edit renders as its source view when none is given (grey where the
 // mesh has no colours), with the same camera.
-struct RenderSettings {
+struct VECSET_API RenderSettings {
   ViewCamera camera;  // the model's camera by default, at Edit3D-Bench's elevation (15)
   ModelCamera model;  // the camera kModel places (model_camera(dir) of the model the view is for)
-  std::string frame = "auto";  // kModel: the frame rule of the job the view is for
+  Frame frame = Frame::kAuto;  // kModel: the frame rule of the job the view is for
   int size = 512;              // width and height in pixels
-  std::string pass = "color";
+  RenderPass pass = RenderPass::kColor;
   int benchmark_view = -1;  // 0..15: Edit3D-Bench's view instead of `camera`
   int supersample = 1;      // samples per pixel along each axis
   bool unlit = false;       // surface colour without shading
   bool smooth = false;      // interpolated vertex normals
   RenderSettings();
 };
-ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& settings);
+VECSET_API ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& settings);
 // Where the settings' camera sits for `mesh` (the mesh's frame): what a viewer needs to show the
 // same view (eye, target, up; the vertical field of view or the orthographic half height).
-struct PlacedCamera {
+struct VECSET_API PlacedCamera {
   float eye[3] = {0, 0, 0};
   float target[3] = {0, 0, 0};
   float up[3] = {0, 1, 0};
@@ -371,26 +438,28 @@ struct PlacedCamera {
   float ortho_half = 0.f;
   std::string to_json() const;
 };
-PlacedCamera place_camera(const MeshBuffer& mesh, const RenderSettings& settings);
+VECSET_API PlacedCamera place_camera(const MeshBuffer& mesh, const RenderSettings& settings);
 // Reads `mesh_path`, renders and writes the PNG `output`.
-void render_view_file(const std::string& mesh_path, const std::string& output,
-                      const RenderSettings& settings);
+VECSET_API void render_view_file(const std::string& mesh_path, const std::string& output,
+                                 const RenderSettings& settings);
 
 // Detail-preserving texture baking (docs/texture.md): colours an edited mesh with the source's
 // colours where the geometry is unchanged and with the edited view where it changed.
 struct BakeSettings {
-  ViewCamera camera;                // the edited view's camera (kModel: placed about the source)
-  ModelCamera model;                // the camera kModel places
-  std::string frame = "auto";       // kModel: the frame rule of the edit
-  float tau = 0.f;                  // change threshold in the meshes' frame (0: tau_model / scale)
-  float tau_model = 0.005f;         // change threshold in the +-1 model frame
-  float frame_scale = 0.f;          // user -> model scale (0: the source's bounds to +-0.95)
-  std::string detect = "distance";  // distance | render (six-view position masks)
-  int shrink = 1;                   // rings the changed region is first shrunk by
-  int grow = 2;                     // rings it is then grown by
-  std::string mv_command;           // optional multi-view generator, run as CMD <folder>
-  std::string mv_folder;            // keep the multi-view exchange folder here
-  bool measure = false;             // masked PSNR/SSIM of 16 renders against the source
+  ViewCamera camera;           // the edited view's camera (kModel: placed about the source)
+  ModelCamera model;           // the camera kModel places
+  Frame frame = Frame::kAuto;  // kModel: the frame rule of the edit
+  float tau = 0.f;             // change threshold in the meshes' frame (0: tau_model / scale)
+  float tau_model = 0.005f;    // change threshold in the +-1 model frame
+  float frame_scale = 0.f;     // user -> model scale (0: the source's bounds to +-0.95)
+  ChangeDetection detect = ChangeDetection::kDistance;
+  int shrink = 1;  // rings the changed region is first shrunk by
+  int grow = 2;    // rings it is then grown by
+  // A multi-view generator's six pictures (result_0..5 of docs/texture.md, square, any size) of
+  // the views write_multiview_inputs() describes: they colour what neither the source nor the
+  // edited view shows. Empty: that part is filled by diffusion from its neighbours.
+  std::vector<ImageBuffer> multiview_images;
+  bool measure = false;  // masked PSNR/SSIM of 16 renders against the source
 };
 struct BakeFiles {
   std::string source, edited, edited_view;
@@ -403,9 +472,18 @@ struct BakeResult {
   std::string report_json;
   std::string summary;  // one line: changed / projected / multiview / filled fractions
 };
-BakeResult bake(const MeshBuffer& source, const MeshBuffer& edited, const ImageBuffer& edited_view,
-                const BakeSettings& settings);
-BakeResult bake(const BakeFiles& files);
+VECSET_API BakeResult bake(const MeshBuffer& source, const MeshBuffer& edited,
+                           const ImageBuffer& edited_view, const BakeSettings& settings);
+VECSET_API BakeResult bake(const BakeFiles& files);
+// Writes what a multi-view generator needs into `folder` (views.json with the six cameras, and per
+// view the edited mesh's normal, position and coverage renders, the mask of what to paint and the
+// source's colours; the edited view): the program then runs the generator on the folder and hands
+// its pictures back in BakeSettings::multiview_images. The library itself never runs a program.
+VECSET_API void write_multiview_inputs(const MeshBuffer& source, const MeshBuffer& edited,
+                                       const ImageBuffer& edited_view, const BakeSettings& settings,
+                                       const std::string& folder);
+// The same from the files of a bake.
+VECSET_API void write_multiview_inputs(const BakeFiles& files, const std::string& folder);
 
 // Describes a model folder (components, configs, dtypes, missing files) as JSON and as a short
 // text; with `load`, every module is also built and loaded strictly.
@@ -413,8 +491,7 @@ struct ModelDescription {
   std::string json;
   std::string text;
 };
-ModelDescription describe_model(const std::string& model_dir, bool load = false,
-                                const std::string& device = "cpu",
-                                const std::string& dtype = "f32");
+VECSET_API ModelDescription describe_model(const std::string& model_dir, bool load = false,
+                                           const Device& device = {}, Dtype dtype = Dtype::kFp32);
 
 }  // namespace vecset

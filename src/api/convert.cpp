@@ -119,8 +119,32 @@ nlohmann::json camera_json(const render::ModelCamera& m) {
   return j;
 }
 
+void check_view_camera(const ViewCamera& c) {
+  const CameraLimits l = camera_limits();
+  auto within = [](float v, float lo, float hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  VECSET_CHECK(within(c.azimuth_deg, -l.max_abs_azimuth_deg, l.max_abs_azimuth_deg),
+               ErrorCode::kUsage, "--azimuth must lie in [", -l.max_abs_azimuth_deg, ", ",
+               l.max_abs_azimuth_deg, "] degrees, got ", c.azimuth_deg);
+  VECSET_CHECK(within(c.elevation_deg, -l.max_abs_elevation_deg, l.max_abs_elevation_deg),
+               ErrorCode::kUsage, "--elevation must lie in [", -l.max_abs_elevation_deg, ", ",
+               l.max_abs_elevation_deg, "] degrees, got ", c.elevation_deg);
+  if (c.projection == Projection::kModel) return;  // the model's camera sets the rest
+  VECSET_CHECK(within(c.distance, l.min_distance, l.max_distance), ErrorCode::kUsage,
+               "--distance must lie in [", l.min_distance, ", ", l.max_distance, "], got ",
+               c.distance);
+  if (c.projection == Projection::kPerspective)
+    VECSET_CHECK(within(c.fov_deg, l.min_fov_deg, l.max_fov_deg), ErrorCode::kUsage,
+                 "--fov must lie in [", l.min_fov_deg, ", ", l.max_fov_deg, "] degrees, got ",
+                 c.fov_deg);
+  else
+    VECSET_CHECK(within(c.ortho_half, l.min_ortho_half, l.max_ortho_half), ErrorCode::kUsage,
+                 "--ortho-half must lie in [", l.min_ortho_half, ", ", l.max_ortho_half, "], got ",
+                 c.ortho_half);
+}
+
 edit::EditInputs to_inputs(const ViewCamera& c, const render::ModelCamera& model,
                            sampling::FrameMode frame) {
+  check_view_camera(c);
   edit::EditInputs in;
   in.azimuth_deg = c.azimuth_deg;
   in.elevation_deg = c.elevation_deg;

@@ -28,8 +28,11 @@ render::ModelCamera to_model_camera(const ModelCamera& camera);
 ModelCamera to_public(const render::ModelCamera& camera);
 nlohmann::json camera_json(const render::ModelCamera& camera);
 
-// The edit's inputs for a view camera: kModel carries `model` and the frame rule, placed about
-// the mesh by edit::make_edit_job; explicit projections are used as given.
+// Throws kUsage naming the option for a camera outside camera_limits().
+void check_view_camera(const ViewCamera& camera);
+
+// The edit's inputs for a view camera (checked): kModel carries `model` and the frame rule, placed
+// about the mesh by edit::make_edit_job; explicit projections are used as given.
 edit::EditInputs to_inputs(const ViewCamera& camera, const render::ModelCamera& model = {},
                            sampling::FrameMode frame = sampling::FrameMode::kAuto);
 // The camera of a render of `mesh` (user frame) at width x height pixels.
@@ -52,6 +55,12 @@ std::string domain_notice(const std::string& domain);
 
 // Resolutions of an extraction: the settings', else the model's default ladder.
 std::vector<int> extract_resolutions(const ExtractSettings& settings, const ModelDefaults& model);
+
+// The public closed sets as the library's own (names.cpp).
+sampling::FrameMode to_internal(Frame frame);
+edit::Preset to_internal(Preset preset);
+torch::Device to_internal(const Device& device);  // kUnsupported when CUDA is not there
+torch::ScalarType to_internal(Dtype dtype);
 
 // At the API boundary, LibTorch's own errors become vecset::Error (kRuntime, the message without
 // its backtrace), so that a host program catches one type.

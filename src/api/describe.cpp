@@ -15,27 +15,17 @@
 namespace vecset {
 namespace {
 
-torch::TensorOptions load_options(const std::string& device, const std::string& dtype) {
-  using vecset::ErrorCode;
-  torch::ScalarType dt = torch::kFloat32;
-  if (dtype == "f16")
-    dt = torch::kFloat16;
-  else if (dtype == "bf16")
-    dt = torch::kBFloat16;
-  else
-    VECSET_CHECK(dtype == "f32", ErrorCode::kUsage, "--dtype must be f32, f16 or bf16, got ",
-                 dtype);
-  VECSET_CHECK(device == "cpu" || device == "cuda", ErrorCode::kUsage,
-               "--device must be cpu or cuda, got ", device);
-  VECSET_CHECK(device == "cpu" || torch::cuda::is_available(), ErrorCode::kUnsupported,
-               "--device cuda: CUDA is not available in this build");
-  return torch::TensorOptions().dtype(dt).device(device == "cuda" ? torch::kCUDA : torch::kCPU);
+torch::TensorOptions load_options(const Device& device, Dtype dtype) {
+  const torch::Device d = api::to_internal(device);  // kUnsupported without CUDA
+  const torch::ScalarType dt = api::to_internal(dtype);
+  sampling::check_device_dtype(d, dt);
+  return torch::TensorOptions().dtype(dt).device(d);
 }
 
 }  // namespace
 
-ModelDescription describe_model(const std::string& model_dir, bool load, const std::string& device,
-                                const std::string& dtype) try {
+ModelDescription describe_model(const std::string& model_dir, bool load, const Device& device,
+                                Dtype dtype) try {
   model::ModelFolder folder(model_dir);
   auto m = folder.manifest();
   auto& comps = m["components"];
@@ -127,25 +117,6 @@ ModelDescription describe_model(const std::string& model_dir, bool load, const s
   return {m.dump(2), text};
 }
 VECSET_API_CATCH
-
-const char* to_string(Projection p) {
-  switch (p) {
-    case Projection::kModel:
-      return "model";
-    case Projection::kPerspective:
-      return "perspective";
-    case Projection::kOrthographic:
-      return "orthographic";
-  }
-  return "model";
-}
-
-Projection parse_projection(const std::string& name) {
-  for (Projection p : {Projection::kModel, Projection::kPerspective, Projection::kOrthographic})
-    if (name == to_string(p)) return p;
-  fail(ErrorCode::kUsage, "projection '", name,
-       "': expected model (the model's own camera), perspective or orthographic");
-}
 
 ModelCamera model_camera(const std::string& model_dir) try {
   return api::to_public(api::model_defaults(model_dir).camera);

@@ -40,10 +40,6 @@ bool is_mesh_output(const std::string& path) {
   return ext == ".glb" || ext == ".ply" || ext == ".obj";
 }
 
-sampling::FrameMode frame_mode(const std::string& name) {
-  return sampling::parse_frame_mode(name);
-}
-
 EditResult to_result(const edit::EditOutput& out) {
   EditResult r;
   r.mesh = api::to_buffer(out.edited);
@@ -86,8 +82,7 @@ sampling::EncodeOptions encode_options(const EncodeSettings& e, uint64_t seed,
 
 // The settings that need no model, checked before any input is read or the model opened.
 void check_edit_settings(const EditSettings& s) {
-  edit::check_params(edit::parse_preset(s.preset), s.params);
-  frame_mode(s.frame);
+  edit::check_params(api::to_internal(s.preset), s.params);
   VECSET_CHECK(s.mask_threshold < 1.f, ErrorCode::kUsage,
                "--mask-threshold must be in [0, 1) (negative: the model's), got ",
                s.mask_threshold);
@@ -105,8 +100,8 @@ struct Engine::Impl {
   ModelDomain domain;
 
   explicit Impl(const EngineOptions& o) : options(o) {
-    pipeline_options.device = sampling::parse_device(o.device);
-    pipeline_options.dtype = sampling::parse_dtype(o.dtype);
+    pipeline_options.device = api::to_internal(o.device);
+    pipeline_options.dtype = api::to_internal(o.dtype);
     VECSET_CHECK(!o.model_dir.empty(), ErrorCode::kUsage, "the model folder is empty");
     const auto d = api::model_defaults(o.model_dir);
     camera = api::to_public(d.camera);
@@ -123,7 +118,8 @@ struct Engine::Impl {
     const auto& in = job.inputs;
     if (!in.model_camera) {
       edit::EditInputs placed = in;
-      edit::place_model_camera(placed, job.mesh, api::to_model_camera(camera), frame_mode(s.frame));
+      edit::place_model_camera(placed, job.mesh, api::to_model_camera(camera),
+                               api::to_internal(s.frame));
       const auto a = edit::view_camera(in, 64, 64), b = edit::view_camera(placed, 64, 64);
       const float scale = std::max(1e-6f, (b.eye - b.target).norm());
       const bool same =
@@ -146,7 +142,7 @@ struct Engine::Impl {
 
   // The edit's inputs for a camera: the model's own camera placed with the job's frame rule.
   edit::EditInputs inputs(const ViewCamera& c, const EditSettings& s) const {
-    return api::to_inputs(c, api::to_model_camera(camera), frame_mode(s.frame));
+    return api::to_inputs(c, api::to_model_camera(camera), api::to_internal(s.frame));
   }
 
   sampling::Pipeline& pipe() {
@@ -174,7 +170,8 @@ struct Engine::Impl {
     ~Attached() { pipe.set_progress({}); }
   };
 
-  int blocks() { return static_cast<int>(pipe().transformer()->blocks.size()); }
+  // The transformer's block count from its config (no weights are loaded for it).
+  int blocks() { return static_cast<int>(pipe().folder().transformer_config().num_layers); }
 
   // Image to 3D from a checked image, under the job's progress and cancel (defined below).
   sampling::GenerateResult run_generate(const Image& image, const GenerateSettings& s,
@@ -182,13 +179,13 @@ struct Engine::Impl {
 
   edit::EditOptions edit_options(const EditSettings& s) {
     check_edit_settings(s);
-    const auto preset = edit::parse_preset(s.preset);
+    const auto preset = api::to_internal(s.preset);
     const auto& d = defaults();
     edit::EditOptions opt;
     opt.params = edit::preset_params(pipe(), preset);
     opt.params.edit_seed = s.seed;
     edit::set_params(opt.params, s.params);
-    opt.frame = frame_mode(s.frame);
+    opt.frame = api::to_internal(s.frame);
     opt.encode = encode_options(s.encode, s.seed, d);
     opt.extract.resolutions = api::extract_resolutions(s.extract, d);
     opt.extract.reference_scale = s.extract.reference_scale;
@@ -242,7 +239,7 @@ std::string Engine::describe_json() const {
   j["model"] = impl_->options.model_dir;
   j["device"] = impl_->pipe().options().device.str();
   j["dtype"] = sampling::dtype_label(impl_->pipe().options().dtype);
-  j["transformer_blocks"] = impl_->blocks();
+  j["transformer_blocks"] = impl_->blocks();  // configs only: nothing here loads weights
   j["tokens"] = impl_->pipe().default_tokens();
   j["camera"] = api::camera_json(api::to_model_camera(impl_->camera));
   j["domain"] = impl_->domain.domain;
@@ -411,7 +408,7 @@ RoundtripRun roundtrip_mesh(sampling::Pipeline& pipe, const api::ModelDefaults& 
                             const geometry::Mesh& input, const RoundtripSettings& s,
                             const std::string& name) {
   const sampling::EncodeOptions eo = encode_options(s.encode, s.seed, defaults);
-  const sampling::FrameMode mode = frame_mode(s.frame);
+  const sampling::FrameMode mode = api::to_internal(s.frame);
   geometry::ExtractOptions extract;
   extract.resolutions = api::extract_resolutions(s.extract, defaults);
   extract.reference_scale = s.extract.reference_scale;

@@ -23,7 +23,7 @@
 namespace vecset {
 
 std::string version_string() {
-  return str("vecset 0.1.0 (LibTorch ", TORCH_VERSION, ", CUDA ",
+  return str("vecset ", VECSET_VERSION_STRING, " (LibTorch ", TORCH_VERSION, ", CUDA ",
              torch::cuda::is_available() ? "available" : "not available", ", ",
              torch::get_num_threads(), " threads)");
 }
@@ -140,8 +140,8 @@ render::Camera settings_camera(const geometry::Mesh& mesh, const RenderSettings&
                  " must be in 0..15");
     return render::benchmark_views(size)[s.benchmark_view];
   }
-  return api::to_camera(s.camera, mesh, api::to_model_camera(s.model),
-                        sampling::parse_frame_mode(s.frame), size, size);
+  return api::to_camera(s.camera, mesh, api::to_model_camera(s.model), api::to_internal(s.frame),
+                        size, size);
 }
 
 render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSettings& s) {
@@ -155,10 +155,27 @@ render::RenderResult render_mesh(const geometry::Mesh& mesh, const RenderSetting
   opt.threads = threads();
   return render::render(mesh, cam, opt);
 }
+
+render::Pass to_internal(RenderPass p) {
+  switch (p) {
+    case RenderPass::kNormal:
+      return render::Pass::kNormal;
+    case RenderPass::kDepth:
+      return render::Pass::kDepth;
+    case RenderPass::kMask:
+      return render::Pass::kMask;
+    case RenderPass::kFace:
+      return render::Pass::kFaceId;
+    case RenderPass::kColor:
+    case RenderPass::kView:
+      break;
+  }
+  return render::Pass::kColor;
+}
 }  // namespace
 
 ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& s) try {
-  if (s.pass == "view") {
+  if (s.pass == RenderPass::kView) {
     VECSET_CHECK(s.size > 0 && s.size <= 16384, ErrorCode::kUsage, "--size ", s.size,
                  " must be in 1..16384");
     VECSET_CHECK(s.benchmark_view < 0, ErrorCode::kUsage,
@@ -166,8 +183,7 @@ ImageBuffer render_view(const MeshBuffer& mesh, const RenderSettings& s) try {
     const geometry::Mesh m = api::to_mesh(mesh, "mesh");
     return api::to_buffer(edit::render_shaded(m, settings_camera(m, s, s.size)));
   }
-  const render::Pass pass = render::parse_pass(s.pass);
-  return api::to_buffer(render_mesh(api::to_mesh(mesh, "mesh"), s).pass_image(pass));
+  return api::to_buffer(render_mesh(api::to_mesh(mesh, "mesh"), s).pass_image(to_internal(s.pass)));
 }
 VECSET_API_CATCH
 
@@ -199,8 +215,7 @@ VECSET_API_CATCH
 
 void render_view_file(const std::string& mesh_path, const std::string& output,
                       const RenderSettings& s) try {
-  const bool view = s.pass == "view";
-  const render::Pass pass = view ? render::Pass::kColor : render::parse_pass(s.pass);
+  const bool view = s.pass == RenderPass::kView;
   fs::require_file(mesh_path, "--mesh");
   fs::check_not_input(output, {mesh_path});
   const geometry::Mesh mesh = io::read_mesh(mesh_path, "--mesh");
@@ -209,28 +224,25 @@ void render_view_file(const std::string& mesh_path, const std::string& output,
     const ImageBuffer img = render_view(api::to_buffer(mesh), s);
     save_png(output, img);
   } else {
-    vecset::write_png(output, render_mesh(mesh, s).pass_image(pass));
+    vecset::write_png(output, render_mesh(mesh, s).pass_image(to_internal(s.pass)));
   }
-  progress.step(1, str(output, " (", s.pass, ", ", s.size, " px)"));
+  progress.step(1, str(output, " (", to_string(s.pass), ", ", s.size, " px)"));
 }
 VECSET_API_CATCH
 
 namespace {
 texture::BakeOptions bake_options(const BakeSettings& s) {
   texture::BakeOptions opt;
-  if (s.detect == "distance")
-    opt.detection = texture::ChangeDetection::kSurfaceDistance;
-  else if (s.detect == "render")
-    opt.detection = texture::ChangeDetection::kRenderSpace;
-  else
-    fail(ErrorCode::kUsage, "--detect ", s.detect, ": expected distance or render");
+  opt.detection = s.detect == ChangeDetection::kRender ? texture::ChangeDetection::kRenderSpace
+                                                       : texture::ChangeDetection::kSurfaceDistance;
   opt.tau = s.tau;
   opt.tau_model = s.tau_model;
   opt.frame_scale = s.frame_scale;
   opt.shrink_rings = s.shrink;
   opt.grow_rings = s.grow;
-  opt.mv_command = s.mv_command;
-  opt.mv_folder = s.mv_folder;
+  for (size_t i = 0; i < s.multiview_images.size(); ++i)
+    opt.multiview_results.push_back(
+        api::to_image(s.multiview_images[i], str("multiview_images[", i, "]")));
   return opt;
 }
 
@@ -239,13 +251,17 @@ struct Baked {
   nlohmann::json report;
 };
 
+// The edited view's camera about the source.
+render::Camera bake_camera(const geometry::Mesh& source, const Image& view, const BakeSettings& s) {
+  return api::to_camera(s.camera, source, api::to_model_camera(s.model), api::to_internal(s.frame),
+                        view.width, view.height);
+}
+
 Baked bake_meshes(const geometry::Mesh& source, const geometry::Mesh& edited, const Image& view,
                   const BakeSettings& s, nlohmann::json report) {
   const auto opt = bake_options(s);
   const auto& c = s.camera;
-  const render::Camera cam =
-      api::to_camera(c, source, api::to_model_camera(s.model), sampling::parse_frame_mode(s.frame),
-                     view.width, view.height);
+  const render::Camera cam = bake_camera(source, view, s);
   Baked b{texture::bake_texture(source, edited, view, cam, opt), std::move(report)};
   b.report["camera"] = {{"azimuth", c.azimuth_deg},
                         {"elevation", c.elevation_deg},
@@ -254,7 +270,7 @@ Baked bake_meshes(const geometry::Mesh& source, const geometry::Mesh& edited, co
                         {"fov", cam.fov_deg},
                         {"orthographic", cam.orthographic},
                         {"ortho_half", cam.ortho_half}};
-  b.report["detection"] = s.detect;
+  b.report["detection"] = to_string(s.detect);
   b.report["stats"] = b.result.stats.to_json();
   if (s.measure)
     b.report["preservation"] = texture::measure_preservation(b.result.mesh, source).to_json();
@@ -281,6 +297,28 @@ BakeResult bake(const MeshBuffer& source, const MeshBuffer& edited, const ImageB
                 const BakeSettings& s) try {
   return to_result(bake_meshes(api::to_mesh(source, "source"), api::to_mesh(edited, "edited"),
                                api::to_image(view, "edited_view"), s, nlohmann::json::object()));
+}
+VECSET_API_CATCH
+
+void write_multiview_inputs(const MeshBuffer& source, const MeshBuffer& edited,
+                            const ImageBuffer& view, const BakeSettings& s,
+                            const std::string& folder) try {
+  const auto src = api::to_mesh(source, "source");
+  const auto img = api::to_image(view, "edited_view");
+  texture::write_multiview_inputs(src, api::to_mesh(edited, "edited"), img,
+                                  bake_camera(src, img, s), bake_options(s), folder);
+}
+VECSET_API_CATCH
+
+void write_multiview_inputs(const BakeFiles& f, const std::string& folder) try {
+  fs::require_file(f.source, "--source");
+  fs::require_file(f.edited, "--edited");
+  fs::require_file(f.edited_view, "--edited-view");
+  const geometry::Mesh source = io::read_mesh(f.source, "--source");
+  const Image view = vecset::read_image(f.edited_view, "--edited-view");
+  texture::write_multiview_inputs(source, io::read_mesh(f.edited, "--edited"), view,
+                                  bake_camera(source, view, f.settings), bake_options(f.settings),
+                                  folder);
 }
 VECSET_API_CATCH
 

@@ -201,6 +201,17 @@ void write_json_atomic(const std::string& path, const nlohmann::json& j) {
   write_text_atomic(path, j.dump(2) + "\n");
 }
 
+std::string shell_quote(const std::string& word) {
+  if (!word.empty() &&
+      word.find_first_not_of(
+          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_./-=:+,") ==
+          std::string::npos)
+    return word;
+  std::string out = "'";
+  for (char c : word) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
 void check_not_input(const std::string& output, const std::vector<std::string>& inputs) {
   std::error_code ec;
   for (const auto& in : inputs) {

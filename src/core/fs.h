@@ -46,4 +46,8 @@ void write_json_atomic(const std::string& path, const nlohmann::json& j);
 // Refuses an output path that names one of the inputs (inputs are never overwritten).
 void check_not_input(const std::string& output, const std::vector<std::string>& inputs);
 
+// A word for a POSIX shell: as it is when it is plain (letters, digits, _./-=:+,), else in single
+// quotes with each ' written '\''. The one quoting of every command vecset prints or runs.
+std::string shell_quote(const std::string& word);
+
 }  // namespace vecset::fs

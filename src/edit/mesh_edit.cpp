@@ -364,26 +364,30 @@ EditParams preset_params(sampling::Pipeline& pipeline, Preset preset) {
   return EditParams::preset_params(preset, static_cast<int>(pipeline.transformer()->blocks.size()));
 }
 
-EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOptions& options,
-                    const EditProgress& progress) {
-  torch::NoGradGuard ng;
-  const auto t_all = Clock::now();
-  EditOutput out;
-  const auto& in = job.inputs;
+namespace {
 
-  // Frames: turn the view into the front view (about the camera target), then into the model frame.
+// The edit's frames: the view turned into the front view (about the camera target), then the
+// frame rule on the turned mesh into the model frame.
+struct EditFrames {
+  sampling::FrameChoice frame;
+  geometry::Similarity to_model, to_user;
+  geometry::Mesh model_mesh;
+};
+EditFrames edit_frames(const EditJob& job, sampling::FrameMode mode) {
+  const auto& in = job.inputs;
   const auto turn = geometry::rotation_transform(
       geometry::view_to_front(in.azimuth_deg * kDegToRad, in.elevation_deg * kDegToRad));
-  const auto turned = geometry::transformed(job.mesh, turn);
-  const auto frame = sampling::choose_frame(turned, options.frame);
-  const geometry::Similarity to_model = frame.to_model * turn;
-  const geometry::Similarity to_user = to_model.inverse();
-  const auto model_mesh = geometry::transformed(job.mesh, to_model);
+  EditFrames f;
+  f.frame = sampling::choose_frame(geometry::transformed(job.mesh, turn), mode);
+  f.to_model = f.frame.to_model * turn;
+  f.to_user = f.to_model.inverse();
+  f.model_mesh = geometry::transformed(job.mesh, f.to_model);
+  return f;
+}
 
-  // Conditions and the token-grid mask.
-  auto t0 = Clock::now();
-  auto cond_S = pipe.encode_image(job.source_view);
-  auto cond_E = pipe.encode_image(job.edited_view);
+// The mask on the image encoder's patch grid; refuses a mask that selects no patch.
+model::PatchMask mask_patches(sampling::Pipeline& pipe, const EditJob& job,
+                              const EditOptions& options) {
   const int patch = static_cast<int>(pipe.image_encoder()->config().patch_size);
   auto pm = model::map_mask_to_patches(job.mask, pipe.image_processor(), patch,
                                        options.mask_mapping, options.mask_patch_threshold);
@@ -394,15 +398,181 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
                "% masked, a patch counts from ",
                str(std::lround(100 * options.mask_patch_threshold)),
                "%): enlarge the mask or lower --mask-threshold");
+  return pm;
+}
+
+// Our addition: the source's own triangles outside the change region, decided by what the edit
+// view shows (keep_source.h: the tests of a model-frame point against the views).
+KeptSource keep_source_in_view(sampling::Pipeline& pipe, const EditJob& job,
+                               const sampling::EncodedMesh& enc, const geometry::Mesh& decoded,
+                               const EditFrames& fr, const EditParams& params,
+                               const geometry::ExtractOptions& extract) {
+  const auto& in = job.inputs;
+  const auto& to_user = fr.to_user;
+  const auto& to_model = fr.to_model;
+  const int W = job.edited_view.width, H = job.edited_view.height;
+  const auto cam = view_camera(in, W, H);
+  const Image grown =
+      grow_mask(job.mask, static_cast<int>(std::ceil(params.keep_source.mask_grow * W)));
+  const Image foreground = view_foreground(job.edited_view);
+  // The pixel and view depth of a model-frame point in the edit view, or false when it falls
+  // outside.
+  auto pixel = [&](const geometry::Vec3& p_model, int* x, int* y, float* depth = nullptr) {
+    const auto q = cam.project(to_user.apply(p_model));
+    if (!(q.z() > 0)) return false;
+    *x = static_cast<int>(std::floor(q.x()));
+    *y = static_cast<int>(std::floor(q.y()));
+    if (depth) *depth = q.z();
+    return *x >= 0 && *y >= 0 && *x < W && *y < H;
+  };
+  EditViewTests view;
+  view.allowed = [&](const geometry::Vec3& p) {
+    int x, y;
+    return pixel(p, &x, &y) && grown.at(x, y, 0) > 0.5f;
+  };
+  view.silhouette = [&](const geometry::Vec3& p) {
+    const auto q = cam.project(to_user.apply(p));
+    if (!(q.z() > 0)) return 0.5f;
+    return bilinear_grey(foreground, q.x(), q.y()) - 0.5f;
+  };
+  // Where I_S is a grey render of the mesh (none was given), it cannot be compared with I_E.
+  const Image same =
+      job.source_rendered ? Image() : same_pixels(job.source_view, job.edited_view, 0.03f);
+  if (!same.empty())
+    view.seen_same = [&](const geometry::Vec3& p) {
+      int x, y;
+      return pixel(p, &x, &y) && same.at(x, y, 0) > 0.5f;
+    };
+  // The source's visible depth in the edit view.
+  const auto depth_render = render::render(job.mesh, cam);
+  view.depth_behind = [&](const geometry::Vec3& p) {
+    int x, y;
+    float depth = 0;
+    if (!pixel(p, &x, &y, &depth)) return std::numeric_limits<float>::infinity();
+    const float d = depth_render.depth[static_cast<size_t>(y) * W + x];
+    if (!std::isfinite(d)) return std::numeric_limits<float>::infinity();
+    return (depth - d) * to_model.scale;
+  };
+  // The source's hidden parts: past the first solid that a masked ray crosses, where I_E shows
+  // the object (where it shows the background, everything along the ray went away).
+  Image masked_object = grown;
+  for (size_t i = 0; i < masked_object.data.size(); ++i)
+    if (foreground.data[i] <= 0.5f) masked_object.data[i] = 0.f;
+  const auto layers = layer_depths(job.mesh, cam, masked_object, 1e-4f / to_model.scale);
+  const float band_user = params.keep_source.depth_band / to_model.scale;
+  view.hidden = [&](const geometry::Vec3& p) {
+    int x, y;
+    float depth = 0;
+    if (!pixel(p, &x, &y, &depth)) return false;
+    const size_t i = static_cast<size_t>(y) * W + x;
+    const float h = layers.hidden[i];
+    return std::isfinite(h) && depth >= std::max(h - band_user, 0.5f * (layers.exit[i] + h));
+  };
+  const auto roundtrip = pipe.decode_to_mesh(enc.latents, extract).mesh;
+  return keep_source(job.mesh, decoded, roundtrip, to_model, view, params.keep_source);
+}
+
+// The pictures and part meshes of --diagnostics.
+void add_diagnostics(sampling::Pipeline& pipe, const EditJob& job, const sampling::EncodedMesh& enc,
+                     const EditFrames& fr, const geometry::ExtractOptions& extract,
+                     EditOutput& out) {
+  const auto& in = job.inputs;
+  const float s = fr.frame.to_model.scale;
+  EditInputs front_in = in;
+  front_in.azimuth_deg = front_in.elevation_deg = 0.f;
+  front_in.target = geometry::Vec3::Zero();  // the model frame's front camera
+  auto front = view_camera(front_in, 512, 512, s);
+  out.token_overlay = draw_tokens(shaded_view(with_grey(fr.model_mesh), front), front,
+                                  enc.query_points, out.result.seeds, out.result.editable);
+  // The part meshes are for looking at: the coarsest level of the ladder is enough.
+  geometry::ExtractOptions coarse = extract;
+  if (!coarse.resolutions.empty()) coarse.resolutions = {coarse.resolutions.front()};
+  auto decode_part = [&](const TokenSet& set) {
+    if (set.empty()) return geometry::Mesh{};
+    auto m = pipe.decode_to_mesh(select_tokens_of(enc.latents, set), coarse).mesh;
+    return geometry::transformed(m, fr.to_user);
+  };
+  out.editable_only = decode_part(out.result.editable);
+  out.preserved_only = decode_part(out.result.preserved);
+  const int W = job.edited_view.width, H = job.edited_view.height;
+  auto result_view = shaded_view(with_grey(out.edited), view_camera(in, W, H));
+  out.side_by_side = hstack({job.source_view, job.edited_view, job.mask, result_view});
+  if (out.kept_source) {
+    auto kept = out.kept_source->kept, added = out.kept_source->added;
+    kept.colors.assign(kept.vertices.size(), geometry::Vec3(0.72f, 0.72f, 0.72f));
+    added.colors.assign(added.vertices.size(), geometry::Vec3(1.f, 0.55f, 0.1f));
+    kept.texture.reset();
+    out.keep_overlay = shaded_view(merge_parts(kept, added), view_camera(in, W, H));
+  }
+}
+
+// The report (docs/cli.md), without its timings.
+nlohmann::json edit_report(const EditJob& job, const EditOptions& options, const EditParams& params,
+                           const EditFrames& fr, const model::PatchMask& pm,
+                           const sampling::EncodedMesh& enc, const sampling::DecodeResult& decoded,
+                           const EditOutput& out) {
+  const auto& in = job.inputs;
+  nlohmann::json r = {
+      {"format", "vecset-edit-report/1"},
+      {"inputs",
+       {{"mesh", in.mesh_path},
+        {"source_view", job.source_rendered ? "(rendered)" : in.source_view_path},
+        {"edited_view", in.edited_view_path},
+        {"mask", in.mask_path},
+        {"azimuth_deg", in.azimuth_deg},
+        {"elevation_deg", in.elevation_deg},
+        {"distance", in.distance},
+        {"fov_deg", in.fov_deg},
+        {"orthographic", in.orthographic},
+        {"ortho_half", in.ortho_half},
+        {"target", {in.target.x(), in.target.y(), in.target.z()}},
+        {"camera", in.model_camera ? "model" : "explicit"}}},
+      {"frame", fr.frame.to_json()},
+      {"mask_patches", pm.count()},
+      {"mask_mapping",
+       options.mask_mapping == model::MaskMapping::kCropAligned ? "crop-aligned" : "full-frame"},
+      {"mask_patch_threshold", options.mask_patch_threshold},
+      {"encode",
+       {{"surface_points", options.encode.surface_points},
+        {"tokens", enc.latents.size(1)},
+        {"seed", options.encode.seed},
+        {"latent", options.encode.latent == sampling::LatentChoice::kMean ? "mean" : "sample"}}},
+      {"params", params.to_json()},
+      {"edit", out.result.report()},
+      {"decode", decoded.to_json()},
+      {"output", {{"vertices", out.edited.vertices.size()}, {"faces", out.edited.faces.size()}}}};
+  if (out.kept_source) r["keep_source"] = out.kept_source->to_json();
+  r["warnings"] = nlohmann::json::array();
+  for (const auto& w : camera_warnings(job)) {
+    log::warn("edit: ", w);
+    r["warnings"].push_back(w);
+  }
+  return r;
+}
+
+}  // namespace
+
+EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOptions& options,
+                    const EditProgress& progress) {
+  torch::NoGradGuard ng;
+  const auto t_all = Clock::now();
+  EditOutput out;
+  const EditFrames fr = edit_frames(job, options.frame);
+
+  // Conditions and the token-grid mask.
+  auto t0 = Clock::now();
+  auto cond_S = pipe.encode_image(job.source_view);
+  auto cond_E = pipe.encode_image(job.edited_view);
+  const auto pm = mask_patches(pipe, job, options);
   auto patch_mask = pm.selected.to(torch::kFloat32).to(cond_S.device());
   const double t_images = since(t0);
 
   // Encode the source mesh (seeded).
   t0 = Clock::now();
-  auto enc = pipe.encode_mesh(model_mesh, options.encode);
+  auto enc = pipe.encode_mesh(fr.model_mesh, options.encode);
   const double t_encode = since(t0);
 
-  // Edit the token set.
+  // Edit the token set (the blocks observed: those the transformer has).
   auto& dit = pipe.transformer();
   EditParams params = options.params;
   const int nblocks = static_cast<int>(dit->blocks.size());
@@ -423,145 +593,23 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   VECSET_CHECK(
       !decoded.mesh.empty(), ErrorCode::kRuntime,
       "the edited latent decoded to an empty surface (no zero crossing in the decode box)");
-  out.edited = geometry::transformed(decoded.mesh, to_user);
+  out.edited = geometry::transformed(decoded.mesh, fr.to_user);
   const double t_decode = since(t0);
 
-  // Our addition: the source's own triangles outside the change region.
   double t_keep = 0;
   if (params.keep_source.enabled) {
     t0 = Clock::now();
-    const int W = job.edited_view.width, H = job.edited_view.height;
-    const auto cam = view_camera(in, W, H);
-    const Image grown =
-        grow_mask(job.mask, static_cast<int>(std::ceil(params.keep_source.mask_grow * W)));
-    const Image foreground = view_foreground(job.edited_view);
-    // The pixel and view depth of a model-frame point in the edit view, or false when it falls
-    // outside.
-    auto pixel = [&](const geometry::Vec3& p_model, int* x, int* y, float* depth = nullptr) {
-      const auto q = cam.project(to_user.apply(p_model));
-      if (!(q.z() > 0)) return false;
-      *x = static_cast<int>(std::floor(q.x()));
-      *y = static_cast<int>(std::floor(q.y()));
-      if (depth) *depth = q.z();
-      return *x >= 0 && *y >= 0 && *x < W && *y < H;
-    };
-    EditViewTests view;
-    view.allowed = [&](const geometry::Vec3& p) {
-      int x, y;
-      return pixel(p, &x, &y) && grown.at(x, y, 0) > 0.5f;
-    };
-    view.silhouette = [&](const geometry::Vec3& p) {
-      const auto q = cam.project(to_user.apply(p));
-      if (!(q.z() > 0)) return 0.5f;
-      return bilinear_grey(foreground, q.x(), q.y()) - 0.5f;
-    };
-    // Where I_S is a grey render of the mesh (none was given), it cannot be compared with I_E.
-    const Image same =
-        job.source_rendered ? Image() : same_pixels(job.source_view, job.edited_view, 0.03f);
-    if (!same.empty())
-      view.seen_same = [&](const geometry::Vec3& p) {
-        int x, y;
-        return pixel(p, &x, &y) && same.at(x, y, 0) > 0.5f;
-      };
-    // The source's visible depth in the edit view.
-    const auto depth_render = render::render(job.mesh, cam);
-    view.depth_behind = [&](const geometry::Vec3& p) {
-      int x, y;
-      float depth = 0;
-      if (!pixel(p, &x, &y, &depth)) return std::numeric_limits<float>::infinity();
-      const float d = depth_render.depth[static_cast<size_t>(y) * W + x];
-      if (!std::isfinite(d)) return std::numeric_limits<float>::infinity();
-      return (depth - d) * to_model.scale;
-    };
-    // The source's hidden parts: past the first solid that a masked ray crosses, where I_E shows
-    // the object (where it shows the background, everything along the ray went away).
-    Image masked_object = grown;
-    for (size_t i = 0; i < masked_object.data.size(); ++i)
-      if (foreground.data[i] <= 0.5f) masked_object.data[i] = 0.f;
-    const auto layers = layer_depths(job.mesh, cam, masked_object, 1e-4f / to_model.scale);
-    const float band_user = params.keep_source.depth_band / to_model.scale;
-    view.hidden = [&](const geometry::Vec3& p) {
-      int x, y;
-      float depth = 0;
-      if (!pixel(p, &x, &y, &depth)) return false;
-      const size_t i = static_cast<size_t>(y) * W + x;
-      const float h = layers.hidden[i];
-      return std::isfinite(h) && depth >= std::max(h - band_user, 0.5f * (layers.exit[i] + h));
-    };
-    const auto roundtrip = pipe.decode_to_mesh(enc.latents, options.extract).mesh;
     out.kept_source =
-        keep_source(job.mesh, decoded.mesh, roundtrip, to_model, view, params.keep_source);
+        keep_source_in_view(pipe, job, enc, decoded.mesh, fr, params, options.extract);
     out.edited = out.kept_source->region_empty
                      ? job.mesh
                      : merge_parts(out.kept_source->kept, out.kept_source->added);
     t_keep = since(t0);
   }
 
-  if (options.diagnostics) {
-    const float s = frame.to_model.scale;
-    EditInputs front_in = in;
-    front_in.azimuth_deg = front_in.elevation_deg = 0.f;
-    front_in.target = geometry::Vec3::Zero();  // the model frame's front camera
-    auto front = view_camera(front_in, 512, 512, s);
-    out.token_overlay = draw_tokens(shaded_view(with_grey(model_mesh), front), front,
-                                    enc.query_points, out.result.seeds, out.result.editable);
-    // The part meshes are for looking at: the coarsest level of the ladder is enough.
-    geometry::ExtractOptions coarse = options.extract;
-    if (!coarse.resolutions.empty()) coarse.resolutions = {coarse.resolutions.front()};
-    auto decode_part = [&](const TokenSet& set) {
-      if (set.empty()) return geometry::Mesh{};
-      auto m = pipe.decode_to_mesh(select_tokens_of(enc.latents, set), coarse).mesh;
-      return geometry::transformed(m, to_user);
-    };
-    out.editable_only = decode_part(out.result.editable);
-    out.preserved_only = decode_part(out.result.preserved);
-    const int W = job.edited_view.width, H = job.edited_view.height;
-    auto result_view = shaded_view(with_grey(out.edited), view_camera(in, W, H));
-    out.side_by_side = hstack({job.source_view, job.edited_view, job.mask, result_view});
-    if (out.kept_source) {
-      auto kept = out.kept_source->kept, added = out.kept_source->added;
-      kept.colors.assign(kept.vertices.size(), geometry::Vec3(0.72f, 0.72f, 0.72f));
-      added.colors.assign(added.vertices.size(), geometry::Vec3(1.f, 0.55f, 0.1f));
-      kept.texture.reset();
-      out.keep_overlay = shaded_view(merge_parts(kept, added), view_camera(in, W, H));
-    }
-  }
+  if (options.diagnostics) add_diagnostics(pipe, job, enc, fr, options.extract, out);
 
-  out.report = {
-      {"format", "vecset-edit-report/1"},
-      {"inputs",
-       {{"mesh", in.mesh_path},
-        {"source_view", job.source_rendered ? "(rendered)" : in.source_view_path},
-        {"edited_view", in.edited_view_path},
-        {"mask", in.mask_path},
-        {"azimuth_deg", in.azimuth_deg},
-        {"elevation_deg", in.elevation_deg},
-        {"distance", in.distance},
-        {"fov_deg", in.fov_deg},
-        {"orthographic", in.orthographic},
-        {"ortho_half", in.ortho_half},
-        {"target", {in.target.x(), in.target.y(), in.target.z()}},
-        {"camera", in.model_camera ? "model" : "explicit"}}},
-      {"frame", frame.to_json()},
-      {"mask_patches", pm.count()},
-      {"mask_mapping",
-       options.mask_mapping == model::MaskMapping::kCropAligned ? "crop-aligned" : "full-frame"},
-      {"mask_patch_threshold", options.mask_patch_threshold},
-      {"encode",
-       {{"surface_points", options.encode.surface_points},
-        {"tokens", enc.latents.size(1)},
-        {"seed", options.encode.seed},
-        {"latent", options.encode.latent == sampling::LatentChoice::kMean ? "mean" : "sample"}}},
-      {"params", params.to_json()},
-      {"edit", out.result.report()},
-      {"decode", decoded.to_json()},
-      {"output", {{"vertices", out.edited.vertices.size()}, {"faces", out.edited.faces.size()}}}};
-  if (out.kept_source) out.report["keep_source"] = out.kept_source->to_json();
-  out.report["warnings"] = nlohmann::json::array();
-  for (const auto& w : camera_warnings(job)) {
-    log::warn("edit: ", w);
-    out.report["warnings"].push_back(w);
-  }
+  out.report = edit_report(job, options, params, fr, pm, enc, decoded, out);
   out.report["seconds"] = {{"images", t_images},
                            {"encode", t_encode},
                            {"selection", out.report["edit"]["seconds"].value("selection", 0.0)},

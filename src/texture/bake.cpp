@@ -102,28 +102,6 @@ void check_image(const Image& im, const std::string& what) {
                "x", im.channels);
 }
 
-std::string fresh_folder() {
-  std::random_device rd;
-  const auto base = std::filesystem::temp_directory_path();
-  for (int i = 0; i < 100; ++i) {
-    auto p = base / ("vecset_mv_" + std::to_string(rd()));
-    std::error_code ec;
-    if (std::filesystem::create_directory(p, ec)) return p.string();
-  }
-  fail(ErrorCode::kRuntime, "multi-view: cannot create a folder under ", base.string());
-}
-
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    if (c == '\'')
-      out += "'\\''";
-    else
-      out += c;
-  }
-  return out + "'";
-}
-
 }  // namespace
 
 nlohmann::json BakeStats::to_json() const {
@@ -365,6 +343,38 @@ int diffuse_colors(const Mesh& mesh, const std::vector<uint8_t>& known, std::vec
   return it;
 }
 
+void write_multiview_inputs(const Mesh& source, const Mesh& edited, const Image& edited_view,
+                            const Camera& camera, const BakeOptions& o, const std::string& dir) {
+  geometry::validate(source, "bake: source mesh");
+  geometry::validate(edited, "bake: edited mesh");
+  check_image(edited_view, "bake: edited view");
+  const RenderSpaceMasks masks = render_space_masks(source, edited, o);
+  fs::make_dirs(dir);
+  nlohmann::json views = nlohmann::json::array();
+  for (int i = 0; i < 6; ++i) {
+    const std::string s = std::to_string(i);
+    write_png(fs::join(dir, "normal_" + s + ".png"), masks.edited[i].normal);
+    write_png(fs::join(dir, "position_" + s + ".png"), masks.edited[i].position);
+    write_png(fs::join(dir, "coverage_" + s + ".png"), masks.edited[i].coverage);
+    write_png(fs::join(dir, "mask_" + s + ".png"), masks.cleaned[i]);
+    write_png(fs::join(dir, "prior_" + s + ".png"), masks.source[i].albedo);
+    views.push_back({{"index", i},
+                     {"name", kSixViewNames[i]},
+                     {"camera", camera_json(masks.cameras[i])},
+                     {"result", "result_" + s + ".png"}});
+  }
+  write_png(fs::join(dir, "edited_view.png"), edited_view);
+  fs::write_json_atomic(fs::join(dir, "views.json"),
+                        {{"format", "vecset-multiview-1"},
+                         {"views", views},
+                         {"edited_view", "edited_view.png"},
+                         {"edit_camera", camera_json(camera)},
+                         {"position_map",
+                          {{"centre", {masks.centre.x(), masks.centre.y(), masks.centre.z()}},
+                           {"half", masks.half},
+                           {"formula", "(p - centre) / (2 half) + 0.5"}}}});
+}
+
 BakeResult bake_texture(const Mesh& source, const Mesh& edited, const Image& edited_view,
                         const Camera& camera, const BakeOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -378,6 +388,16 @@ BakeResult bake_texture(const Mesh& source, const Mesh& edited, const Image& edi
                "bake: shrink/grow rings must be >= 0");
   VECSET_CHECK(o.min_cosine >= 0 && o.min_cosine < 1, ErrorCode::kUsage, "bake: min_cosine ",
                o.min_cosine, " must be in [0, 1)");
+  VECSET_CHECK(o.multiview_results.empty() || o.multiview_results.size() == 6,
+               ErrorCode::kInvalidInput, "bake: multi-view results: expected the six views' (",
+               kSixViewNames[0], " ... ", kSixViewNames[5], "), got ", o.multiview_results.size());
+  for (size_t i = 0; i < o.multiview_results.size(); ++i) {
+    check_image(o.multiview_results[i], str("bake: multi-view result ", i));
+    VECSET_CHECK(o.multiview_results[i].width == o.multiview_results[i].height,
+                 ErrorCode::kInvalidInput, "bake: multi-view result ", i, " (", kSixViewNames[i],
+                 ") is ", o.multiview_results[i].width, "x", o.multiview_results[i].height,
+                 ", not square");
+  }
 
   BakeResult res;
   BakeStats& st = res.stats;
@@ -398,7 +418,8 @@ BakeResult bake_texture(const Mesh& source, const Mesh& edited, const Image& edi
     changed[v] = cps[v].distance > st.tau_user;
   }
   RenderSpaceMasks masks;
-  const bool need_masks = o.detection == ChangeDetection::kRenderSpace || !o.mv_command.empty();
+  const bool need_masks =
+      o.detection == ChangeDetection::kRenderSpace || !o.multiview_results.empty();
   if (need_masks) masks = render_space_masks(source, edited, o);
   if (o.detection == ChangeDetection::kRenderSpace)
     changed = mask_changes(edited, masks, changed, eps, o.min_cosine);
@@ -439,49 +460,11 @@ BakeResult bake_texture(const Mesh& source, const Mesh& edited, const Image& edi
     }
   });
 
-  // 4a. Multi-view generator for the rest.
-  if (!o.mv_command.empty()) {
-    const std::string dir = o.mv_folder.empty() ? fresh_folder() : o.mv_folder;
-    fs::make_dirs(dir);
-    nlohmann::json views = nlohmann::json::array();
-    for (int i = 0; i < 6; ++i) {
-      const std::string s = std::to_string(i);
-      write_png(fs::join(dir, "normal_" + s + ".png"), masks.edited[i].normal);
-      write_png(fs::join(dir, "position_" + s + ".png"), masks.edited[i].position);
-      write_png(fs::join(dir, "coverage_" + s + ".png"), masks.edited[i].coverage);
-      write_png(fs::join(dir, "mask_" + s + ".png"), masks.cleaned[i]);
-      write_png(fs::join(dir, "prior_" + s + ".png"), masks.source[i].albedo);
-      views.push_back({{"index", i},
-                       {"name", kSixViewNames[i]},
-                       {"camera", camera_json(masks.cameras[i])},
-                       {"result", "result_" + s + ".png"}});
-    }
-    write_png(fs::join(dir, "edited_view.png"), edited_view);
-    fs::write_json_atomic(fs::join(dir, "views.json"),
-                          {{"format", "vecset-multiview-1"},
-                           {"views", views},
-                           {"edited_view", "edited_view.png"},
-                           {"edit_camera", camera_json(camera)},
-                           {"position_map",
-                            {{"centre", {masks.centre.x(), masks.centre.y(), masks.centre.z()}},
-                             {"half", masks.half},
-                             {"formula", "(p - centre) / (2 half) + 0.5"}}}});
-    const std::string cmd = o.mv_command + " " + shell_quote(dir);
-    log::info("bake: running the multi-view command: ", cmd);
-    const int rc = std::system(cmd.c_str());
-    VECSET_CHECK(rc == 0, ErrorCode::kRuntime, "bake: multi-view command failed (status ", rc,
-                 "): ", cmd);
-    std::vector<Image> results;
+  // 4a. A multi-view generator's pictures for the rest.
+  if (!o.multiview_results.empty()) {
+    const std::vector<Image>& results = o.multiview_results;
     std::vector<Camera> cams = masks.cameras;
-    for (int i = 0; i < 6; ++i) {
-      const std::string p = fs::join(dir, "result_" + std::to_string(i) + ".png");
-      VECSET_CHECK(fs::exists(p), ErrorCode::kNotFound, "bake: the multi-view command wrote no ",
-                   p);
-      results.push_back(read_image(p, "multi-view result"));
-      VECSET_CHECK(results.back().width == results.back().height, ErrorCode::kInvalidInput,
-                   "bake: multi-view result ", p, " is not square");
-      cams[i].width = cams[i].height = results.back().width;
-    }
+    for (int i = 0; i < 6; ++i) cams[i].width = cams[i].height = results[i].width;
     at::parallel_for(0, static_cast<int64_t>(nv), 256, [&](int64_t b, int64_t e) {
       for (int64_t v = b; v < e; ++v) {
         if (known[v]) continue;
@@ -504,10 +487,6 @@ BakeResult bake_texture(const Mesh& source, const Mesh& edited, const Image& edi
         res.sources[v] = ColorSource::kMultiView;
       }
     });
-    if (o.mv_folder.empty() && !o.keep_mv_folder) {
-      std::error_code ec;
-      std::filesystem::remove_all(dir, ec);
-    }
   }
 
   // 4b. Diffusion fill of whatever is still unknown.

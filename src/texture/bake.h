@@ -53,10 +53,9 @@ struct BakeOptions {
   // Diffusion fill.
   int diffusion_iterations = 2000;
   float diffusion_tolerance = 1e-5f;  // stop when no colour moves more than this
-  // Multi-view generator: `command "<folder>"` is run with std::system; empty: not used.
-  std::string mv_command;
-  std::string mv_folder;  // where the views go; empty: a fresh folder under the temp dir
-  bool keep_mv_folder = false;
+  // A multi-view generator's pictures of the six views (six_views; write_multiview_inputs
+  // describes them), square, any size; empty: not used. The library never runs the generator.
+  std::vector<Image> multiview_results;
   // Coarseness warning: mean edge length above this fraction of the bbox diagonal.
   float coarse_edge_fraction = 1.f / 200.f;
 };
@@ -89,11 +88,18 @@ render::Camera edit_camera(float azimuth_deg, float elevation_deg, float distanc
                            int width, int height);
 
 // Throws kInvalidInput for empty or non-finite meshes, an empty edited view, a camera whose size
-// differs from I_E, kUsage for bad options, kRuntime when the multi-view command fails and
-// kNotFound when it leaves a view out.
+// differs from I_E or multi-view results that are not six square pictures, kUsage for bad options.
 BakeResult bake_texture(const geometry::Mesh& source, const geometry::Mesh& edited,
                         const Image& edited_view, const render::Camera& camera,
                         const BakeOptions& options = {});
+
+// The exchange folder of a multi-view generator (docs/texture.md): views.json (format
+// vecset-multiview-1: the six cameras, the edit camera, the position map's formula) and per view
+// normal_i, position_i, coverage_i (the edited mesh), mask_i (what changed), prior_i (the source's
+// colours), and edited_view.png. The generator writes result_0..5.png beside them.
+void write_multiview_inputs(const geometry::Mesh& source, const geometry::Mesh& edited,
+                            const Image& edited_view, const render::Camera& camera,
+                            const BakeOptions& options, const std::string& folder);
 
 // --- Building blocks (exposed for tests and tools) ---
 

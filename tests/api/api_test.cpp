@@ -1,6 +1,7 @@
 // The public library as a host program sees it: this file includes only <vecset/...> headers and
-// links only vecset_api. An edit on the bundled vecset-tiny from buffers, with progress and cancel;
-// the same edit from files; bad buffers named by their field.
+// links only libvecset.so (so every name it uses must be exported). An edit on the bundled
+// vecset-tiny from buffers, with progress and cancel; the same edit from files; bad buffers named
+// by their field.
 #include <gtest/gtest.h>
 
 #include <vecset/vecset.h>
@@ -42,7 +43,7 @@ std::string model_dir() {
 }
 
 // The views an edit on vecset-tiny reads: its own camera (model_camera), as a host renders them.
-RenderSettings front_view(const std::string& pass) {
+RenderSettings front_view(RenderPass pass) {
   RenderSettings s;
   s.camera.azimuth_deg = 0.f;
   s.camera.elevation_deg = 15.f;
@@ -58,11 +59,11 @@ class E2EApi : public ::testing::Test {
     source = pedestal(false);
     target = pedestal(true);
     req.mesh = source;
-    req.source_view = render_view(source, front_view("color"));
-    req.edited_view = render_view(target, front_view("color"));
+    req.source_view = render_view(source, front_view(RenderPass::kColor));
+    req.edited_view = render_view(target, front_view(RenderPass::kColor));
     // The mask: where the two views' silhouettes differ, grown by 3 pixels, plus the old block.
-    const ImageBuffer a = render_view(source, front_view("mask")),
-                      b = render_view(target, front_view("mask"));
+    const ImageBuffer a = render_view(source, front_view(RenderPass::kMask)),
+                      b = render_view(target, front_view(RenderPass::kMask));
     ImageBuffer mask{a.width, a.height, 1, std::vector<uint8_t>(a.pixels.size(), 0)};
     for (int y = 0; y < a.height; ++y)
       for (int x = 0; x < a.width; ++x) {
@@ -76,8 +77,8 @@ class E2EApi : public ::testing::Test {
         mask.pixels[y * a.width + x] = on ? 255 : 0;
       }
     req.mask = mask;
-    req.camera = front_view("color").camera;
-    req.settings.frame = "bench";
+    req.camera = front_view(RenderPass::kColor).camera;
+    req.settings.frame = Frame::kBench;
     req.settings.seed = 7;
     req.settings.encode.surface_points = 20480;
     req.settings.extract.resolution = 64;
@@ -134,6 +135,13 @@ TEST_F(E2EApi, AnEditFromBuffersReportsProgressAndEqualsTheSameEditFromFiles) {
   const auto last =
       std::find_if(seen.rbegin(), seen.rend(), [](const Progress& p) { return p.stage == "edit"; });
   EXPECT_EQ(last->step, last->steps);
+  // Every stage is one that <vecset/vecset.h> lists for Progress.
+  const std::vector<std::string> documented = {
+      "load",    "encode_image", "sample_surface", "select_queries", "encode", "sample",
+      "seeding", "gating",       "edit",           "decode",         "texture"};
+  for (const auto& p : seen)
+    EXPECT_NE(std::find(documented.begin(), documented.end(), p.stage), documented.end())
+        << p.stage;
 
   // The same inputs through files: the same mesh, bit for bit (8-bit images convert exactly).
   const EditFiles f = files();
@@ -203,9 +211,10 @@ TEST(UnitApi, BadBuffersAndSettingsAreNamedByTheirField) {
             std::string::npos);
   MeshBuffer odd = pedestal(false);
   odd.positions.pop_back();
-  EXPECT_NE(error_of([&] { render_view(odd, front_view("color")); }, ErrorCode::kInvalidInput)
-                .find("mesh.positions"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] { render_view(odd, front_view(RenderPass::kColor)); }, ErrorCode::kInvalidInput)
+          .find("mesh.positions"),
+      std::string::npos);
   ImageBuffer two{4, 4, 2, std::vector<uint8_t>(32, 0)};
   EXPECT_NE(error_of([&] { save_png("unused.png", two); }, ErrorCode::kInvalidInput)
                 .find("channels must be 1, 3 or 4"),
@@ -214,13 +223,82 @@ TEST(UnitApi, BadBuffersAndSettingsAreNamedByTheirField) {
   EXPECT_NE(error_of([&] { save_png("unused.png", short_image); }, ErrorCode::kShape)
                 .find("needs 48 bytes"),
             std::string::npos);
-  RenderSettings rs = front_view("shiny");
-  EXPECT_NE(error_of([&] { render_view(pedestal(false), rs); }, ErrorCode::kUsage).find("shiny"),
+  EXPECT_NE(error_of([&] { parse_render_pass("shiny", "--pass"); }, ErrorCode::kUsage)
+                .find("--pass: 'shiny' is not one of color, normal, depth, mask, face or view"),
             std::string::npos);
   EXPECT_NE(error_of([&] { Engine({"/nonexistent/model"}).load(); }, ErrorCode::kNotFound)
                 .find("/nonexistent/model"),
             std::string::npos);
   EXPECT_EQ(std::string(error_code_name(ErrorCode::kCancelled)), "cancelled");
+}
+
+TEST(UnitApi, EveryClosedSetHasOneSpellingThatParsesBack) {
+  for (Preset v : {Preset::kOfficial, Preset::kPaper}) EXPECT_EQ(parse_preset(to_string(v)), v);
+  for (Frame v : {Frame::kAuto, Frame::kBench, Frame::kNormalize, Frame::kModel})
+    EXPECT_EQ(parse_frame(to_string(v)), v);
+  for (Dtype v : {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16})
+    EXPECT_EQ(parse_dtype(to_string(v)), v);
+  for (RenderPass v : {RenderPass::kColor, RenderPass::kNormal, RenderPass::kDepth,
+                       RenderPass::kMask, RenderPass::kFace, RenderPass::kView})
+    EXPECT_EQ(parse_render_pass(to_string(v)), v);
+  for (ChangeDetection v : {ChangeDetection::kDistance, ChangeDetection::kRender})
+    EXPECT_EQ(parse_change_detection(to_string(v)), v);
+  for (Projection v : {Projection::kModel, Projection::kPerspective, Projection::kOrthographic})
+    EXPECT_EQ(parse_projection(to_string(v)), v);
+  EXPECT_EQ(to_string(parse_device("cpu")), "cpu");
+  EXPECT_EQ(to_string(parse_device("cuda")), "cuda:0");
+  const Device d = parse_device("cuda:3");
+  EXPECT_EQ(d.kind, Device::kCuda);
+  EXPECT_EQ(d.index, 3);
+  // The defaults are spelled as the parse functions take them (describe_model once took "f32").
+  EXPECT_STREQ(to_string(EngineOptions{}.dtype), "fp32");
+  EXPECT_EQ(to_string(EngineOptions{}.device), "cpu");
+  EXPECT_STREQ(to_string(EditSettings{}.preset), "official");
+  // A wrong name is refused with the field's name and the choices.
+  EXPECT_NE(error_of([] { parse_dtype("f32", "--dtype"); }, ErrorCode::kUsage)
+                .find("--dtype: 'f32' is not one of fp32, fp16 or bf16"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_frame("Bench", "params.frame"); }, ErrorCode::kUsage)
+                .find("params.frame: 'Bench'"),
+            std::string::npos);
+  for (const char* bad : {"gpu", "cuda:", "cuda:x", "cuda:-1", "cuda:1a", "CPU"})
+    EXPECT_NE(error_of([&] { parse_device(bad, "--device"); }, ErrorCode::kUsage).find("--device"),
+              std::string::npos)
+        << bad;
+}
+
+TEST(UnitApi, TheLibrarysVersionIsTheHeadersAndShellWordsAreQuoted) {
+  EXPECT_EQ(version(), VECSET_VERSION_STRING);
+  EXPECT_EQ(VECSET_VERSION,
+            VECSET_VERSION_MAJOR * 10000 + VECSET_VERSION_MINOR * 100 + VECSET_VERSION_PATCH);
+  EXPECT_NE(version_string().find(VECSET_VERSION_STRING), std::string::npos);
+  EXPECT_EQ(shell_quote("models/vecset-tiny"), "models/vecset-tiny");
+  EXPECT_EQ(shell_quote("a b"), "'a b'");
+  EXPECT_EQ(shell_quote(""), "''");
+  EXPECT_EQ(shell_quote("it's"), "'it'\\''s'");
+  EXPECT_EQ(shell_quote("$(rm -rf x)"), "'$(rm -rf x)'");
+}
+
+// The questions about a model read its configs: a folder without any weights answers them, and
+// only load() (or a job) finds the weights missing.
+TEST(UnitApi, QuestionsAboutTheModelLoadNoWeights) {
+  const stdfs::path dir = stdfs::temp_directory_path() / "vecset_api_configs_only";
+  stdfs::remove_all(dir);
+  for (const auto& e : stdfs::recursive_directory_iterator(model_dir())) {
+    const auto rel = stdfs::relative(e.path(), model_dir());
+    if (e.is_directory()) stdfs::create_directories(dir / rel);
+    if (e.is_regular_file() && e.path().extension() == ".json")
+      stdfs::copy_file(e.path(), dir / rel);
+  }
+  const Engine engine({dir.string()});
+  EXPECT_GT(engine.transformer_blocks(), 0);
+  const std::string j = engine.describe_json();
+  EXPECT_NE(j.find("\"transformer_blocks\""), std::string::npos);
+  EXPECT_NE(j.find("\"fp32\""), std::string::npos);
+  Engine loading({dir.string()});
+  EXPECT_NE(error_of([&] { loading.load(); }, ErrorCode::kNotFound).find("safetensors"),
+            std::string::npos);
+  stdfs::remove_all(dir);
 }
 
 TEST(UnitApi, EditParametersListTheTableOfThePresets) {
@@ -326,7 +404,7 @@ TEST(UnitApi, APlacedCameraIsWhereTheRenderLooksFrom) {
   // origin.
   MeshBuffer m;
   add_box(m, 9.f, 0.f, -1.f, 11.f, 2.f, 1.f);
-  RenderSettings s = front_view("mask");
+  RenderSettings s = front_view(RenderPass::kMask);
   s.camera.elevation_deg = 0.f;
   const PlacedCamera placed = place_camera(m, s);
   EXPECT_NEAR(placed.target[0], 10.f, 1e-4f);

@@ -148,6 +148,11 @@ TEST(E2ECli, UnknownCommandsAndMissingOptionsAreUsageErrors) {
   EXPECT_NE(r.out.find("unknown option '--out x'"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--output is required"), std::string::npos) << r.out;
   EXPECT_EQ(vecset::testing::run_vecset("--help").code, 0);
+  // vecset edit names its output --out, as every product command does (--output still taken).
+  r = vecset::testing::run_vecset("edit --help");
+  EXPECT_NE(r.out.find("-o,--out,--output"), std::string::npos) << r.out;
+  r = vecset::testing::run_vecset("edit --model x --mesh m.glb --edited-view e.png --mask k.png");
+  EXPECT_NE(r.out.find("--out is required"), std::string::npos) << r.out;
 }
 
 }  // namespace

@@ -29,9 +29,13 @@ temporary folder; all are killed and the folder removed at the end.
 4. A flood of bad requests (malformed and 64 KB JSON bodies, unknown kinds, bad ids, '..' paths,
    wrong content types, bodies over --max-upload-mb, truncated multipart, garbage request lines):
    each gets its expected 4xx (or, for garbage, a 4xx or a closed connection). The server's VmRSS
-   is read after a warm-up (200 requests, then passes of 500 until the allocator's arenas have
-   settled) and after 3000 more (60 s at most): it must grow less than 20 MiB (a 64 KB body kept
-   per large request would be 60 MiB), and its open files less than 16. Then a chunked body over
+   is read after a warm-up (every kind of request from 32 clients at once, so that each of the
+   server's 32 HTTP threads, and the allocator arena it uses, has held the large bodies; then 200
+   requests, then passes of 500 until a pass adds less than 2 MiB) and after 3000 more (60 s at
+   most): it must grow less than 20 MiB (a 64 KB body kept per large request would be 60 MiB).
+   When it grew more, a second flood of as many requests follows, and it must grow less than
+   20 MiB over that one: a leak grows by the same amount each time, an allocator that takes
+   memory once does not. Its open files must grow less than 16. Then a chunked body over
    --max-upload-mb is refused with 411 before it is read (the HTTP layer limits bodies by their
    Content-Length only), and a negative Content-Length with 400 at once.
 
@@ -51,6 +55,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 from checks import cut_short, fail, failures
@@ -59,6 +64,7 @@ SKIP = 77
 HOST = "127.0.0.1"
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 RSS_GROWTH_BOUND_MB = 20.0  # MiB; a 64 KB body kept per large-body request (~940 of 3000): 60
+HTTP_THREADS = 32  # vecset serve's (ServeOptions::http_threads)
 FD_GROWTH_BOUND = 16
 STOPPED_MESSAGE = "the server stopped while the job ran"
 
@@ -674,8 +680,11 @@ def check_flood(s, limit_bytes, count, seconds):
     cases = bad_requests(limit_bytes)
     wrong = {}
     stats = {}
+    lock = threading.Lock()
 
-    def send(case):
+    closed_at_once = []  # requests of the concurrent warm-up closed without an answer
+
+    def send(case, at_once=False):
         name, raw, expected = case
         try:
             status, body = exchange(s.port, raw, timeout=30)
@@ -683,19 +692,40 @@ def check_flood(s, limit_bytes, count, seconds):
             status, body = "timeout", b""
         except OSError as e:
             status, body = "error %s" % e, b""
-        stats.setdefault(name, {}).setdefault(status, 0)
-        stats[name][status] += 1
-        if status not in expected:
-            wrong.setdefault(name, []).append(status)
-        if b"root:" in body:
-            wrong.setdefault(name + " (served /etc/passwd)", []).append(status)
+        with lock:
+            if at_once and status is None:
+                # 32 clients at once: a connection the server closed without an answer is
+                # counted and printed, not failed (the flood below sends one at a time).
+                closed_at_once.append(name)
+                return
+            stats.setdefault(name, {}).setdefault(status, 0)
+            stats[name][status] += 1
+            if status not in expected:
+                wrong.setdefault(name, []).append(status)
+            if b"root:" in body:
+                wrong.setdefault(name + " (served /etc/passwd)", []).append(status)
 
-    # Warm-up: 200 requests, then passes of 500 until a pass adds less than 2 MiB (the
-    # allocator's per-thread arenas of the 32 HTTP threads fill up over a few thousand requests
-    # and then stay; a leak of a 64 KB body per large request, ~150 a pass, would add ~10 MB a
-    # pass and never settle), 12 passes at most.
+    # Warm-up. The allocator gives threads arenas of their own (up to 8 per core), and an arena
+    # keeps what its largest requests took. Sent one at a time, the requests reach the HTTP
+    # threads as the scheduler wakes them, so on a busy machine threads that had served none
+    # took their first large bodies during the measured flood (once 23 MiB). First every kind of
+    # request from as many clients as the server has HTTP threads, at once; then 200 requests,
+    # then passes of 500 until a pass adds less than 2 MiB (a leak of a 64 KB body per large
+    # request, ~150 a pass, would add ~10 MB a pass and never settle), 12 passes at most.
     rss_start = s.proc_status("VmRSS")
     warm = 0
+
+    def every_kind(offset):
+        for i in range(len(cases)):
+            send(cases[(offset + i) % len(cases)], at_once=True)
+
+    clients = [threading.Thread(target=every_kind, args=(k,)) for k in range(HTTP_THREADS)]
+    for t in clients:
+        t.start()
+    for t in clients:
+        t.join()
+    warm += HTTP_THREADS * len(cases)
+    rss_parallel = s.proc_status("VmRSS")
     for i in range(200):
         send(cases[warm % len(cases)])
         warm += 1
@@ -711,29 +741,49 @@ def check_flood(s, limit_bytes, count, seconds):
         previous = now
     time.sleep(0.5)
     rss0, fd0, th0 = s.proc_status("VmRSS"), s.open_files(), s.proc_status("Threads")
-    say("4. warm-up: VmRSS %.1f MiB at start, %.1f after 200 bad requests, %.1f after %d" %
-        (rss_start / 1024.0, rss_200 / 1024.0, rss0 / 1024.0, warm))
-    t = time.monotonic()
-    sent = 0
-    large = 0
-    while sent < count and time.monotonic() - t < seconds:
-        case = cases[sent % len(cases)]
-        send(case)
-        sent += 1
-        large += len(case[1]) >= 60 * 1024
-    flood_s = time.monotonic() - t
+    say("4. warm-up: VmRSS %.1f MiB at start, %.1f after %d bad requests from %d clients at "
+        "once (%d closed without an answer%s), %.1f after 200 more, %.1f after %d in all" %
+        (rss_start / 1024.0, rss_parallel / 1024.0, HTTP_THREADS * len(cases), HTTP_THREADS,
+         len(closed_at_once), ": " + ", ".join(sorted(set(closed_at_once)))
+         if closed_at_once else "", rss_200 / 1024.0, rss0 / 1024.0, warm))
+
+    def flood(limit):
+        t = time.monotonic()
+        n = large = 0
+        while n < limit and time.monotonic() - t < seconds:
+            case = cases[n % len(cases)]
+            send(case)
+            n += 1
+            large += len(case[1]) >= 60 * 1024
+        return n, large, time.monotonic() - t
+
+    sent, large, flood_s = flood(count)
     time.sleep(1.0)
     rss1, fd1, th1 = s.proc_status("VmRSS"), s.open_files(), s.proc_status("Threads")
+    growth_mb = (rss1 - rss0) / 1024.0
+    confirm = None
+    if growth_mb >= RSS_GROWTH_BOUND_MB and s.alive():
+        # Once more: a leak grows as much again.
+        say("4. VmRSS grew %.1f MiB over %d bad requests (bound %.0f MiB): a second flood of as "
+            "many" % (growth_mb, sent, RSS_GROWTH_BOUND_MB))
+        sent2, large2, flood2_s = flood(sent)
+        time.sleep(1.0)
+        rss2 = s.proc_status("VmRSS")
+        confirm = (sent2, large2, flood2_s, rss1, rss2, (rss2 - rss1) / 1024.0)
+        say("4. the second flood: %d bad requests (%d large) in %.1f s, VmRSS %.1f -> %.1f MiB "
+            "(%+.1f MiB)" % (sent2, large2, flood2_s, rss1 / 1024.0, rss2 / 1024.0, confirm[5]))
     check(s.alive(), "4. the server exited during the flood: %s" % s.stderr_tail())
     for name, statuses in sorted(wrong.items()):
         expected = [c[2] for c in cases if c[0] == name.split(" (")[0]]
         fail("4. '%s' got %s (expected %s)" % (name, sorted(set(map(str, statuses))),
                                                  expected[0] if expected else "?"))
     check(s.health_ok(), "4. /health after the flood")
-    growth_mb = (rss1 - rss0) / 1024.0
-    check(growth_mb < RSS_GROWTH_BOUND_MB,
+    check(growth_mb < RSS_GROWTH_BOUND_MB or (confirm and confirm[5] < RSS_GROWTH_BOUND_MB),
           "4. VmRSS grew %.1f MiB over %d bad requests after the warm-up (bound %.0f MiB): "
-          "%d kB -> %d kB" % (growth_mb, sent, RSS_GROWTH_BOUND_MB, rss0, rss1))
+          "%d kB -> %d kB%s" % (growth_mb, sent, RSS_GROWTH_BOUND_MB, rss0, rss1,
+                                "; and %.1f MiB over a second flood of %d (%d kB -> %d kB)" %
+                                (confirm[5], confirm[0], confirm[3], confirm[4])
+                                if confirm else ""))
     check(fd1 - fd0 < FD_GROWTH_BOUND, "4. open files grew from %d to %d over the flood" %
           (fd0, fd1))
     say("4. %d bad requests (%d kinds, %d with a body of 64 KB or more, %.1f MB sent) in %.1f s "
@@ -779,7 +829,8 @@ def check_flood(s, limit_bytes, count, seconds):
     say("4. chunked bodies of %d bytes over a limit of %d: HTTP %s; VmHWM %.1f -> %.1f MiB" %
         (n_chunks * len(chunk), limit_bytes, results, hwm0 / 1024.0, hwm1 / 1024.0))
     return {"sent": sent, "seconds": flood_s, "warm": warm, "rss_start_kb": rss_start,
-            "rss_200_kb": rss_200, "rss_before_kb": rss0, "rss_after_kb": rss1,
+            "rss_parallel_kb": rss_parallel, "rss_200_kb": rss_200, "rss_before_kb": rss0,
+            "rss_after_kb": rss1, "rss_second_flood_kb": confirm[4] if confirm else None,
             "fd_before": fd0, "fd_after": fd1}
 
 

@@ -12,12 +12,19 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
+#include <sys/mount.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <sys/wait.h>
 
 #include "serve/assets.h"
@@ -65,7 +72,7 @@ EditPictures hat_removal(const MeshBuffer& mesh, int size) {
   RenderSettings rs;
   rs.camera = ViewCamera{};
   rs.size = size;
-  rs.pass = "mask";
+  rs.pass = RenderPass::kMask;
   const ImageBuffer sil = render_view(mesh, rs);
   int top = size, bottom = -1;
   for (int y = 0; y < size; ++y)
@@ -76,7 +83,7 @@ EditPictures hat_removal(const MeshBuffer& mesh, int size) {
       }
   EXPECT_LT(top, bottom) << "the demo object is not in view";
   const int cut = top + (bottom - top) / 5;
-  rs.pass = "view";
+  rs.pass = RenderPass::kView;
   EditPictures p;
   p.view = render_view(mesh, rs);
   p.edited = p.view;
@@ -254,7 +261,7 @@ TEST_F(E2EServe, RenderIsTheSourceViewTheEditWouldRender) {
   rs.camera.azimuth_deg = 30;
   rs.camera.elevation_deg = 10;
   rs.size = 96;
-  rs.pass = "view";
+  rs.pass = RenderPass::kView;
   rs.model = model_camera(kModel);  // the server renders with its model's camera
   EXPECT_EQ(r->body, png_bytes(render_view(load_mesh(kDemo), rs)));
 
@@ -1309,6 +1316,334 @@ TEST(E2EServeQuota, TheOldestEndedJobGoesFirstAndNoQueuedOrRunningJobsInputs) {
   c.cancel(queued);
   c.cancel(running);
   EXPECT_EQ(c.wait_ended(running, 120)["state"], "cancelled");
+}
+
+// --- Jobs read stored meshes as their uploads were read ------------------------------------------
+
+// A material library that is an OBJ too (its v and f lines make it one to the upload's checks; a
+// material reader skips them): material 'm', textured by `texture`.
+std::string obj_and_material_library(const std::string& texture) {
+  return "newmtl m\nKd 1 1 1\nmap_Kd " + texture + "\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+}
+
+// Whether a mesh carries the marker colour, in its texture or its vertex colours.
+bool carries_marker(const MeshBuffer& m) {
+  const auto& t = m.texture.pixels;
+  const size_t ch = static_cast<size_t>(std::max(1, m.texture.channels));
+  for (size_t i = 0; ch >= 3 && i + 2 < t.size(); i += ch)
+    if (t[i] > 200 && t[i + 1] < 60 && t[i + 2] > 200) return true;
+  for (size_t i = 0; i + 2 < m.colors.size(); i += 3)
+    if (m.colors[i] > 0.5f && m.colors[i + 1] < 0.25f && m.colors[i + 2] > 0.5f) return true;
+  return false;
+}
+
+// The three assets of a mesh that names another asset: the marker picture B, an OBJ M that is
+// also a material library textured by B, and a quad A whose mtllib is M. Read where it is
+// stored, with the files it names (as the library's file jobs read their inputs), A would be
+// textured by B; as its upload was read, it is not.
+struct NamingAssets {
+  std::string picture, library, quad;
+};
+NamingAssets naming_assets(
+    const std::function<std::string(const std::string&, const std::string&)>& add) {
+  ImageBuffer marker{8, 8, 3, std::vector<uint8_t>(8 * 8 * 3)};
+  for (size_t i = 0; i < marker.pixels.size(); ++i) marker.pixels[i] = kMarker[i % 3];
+  NamingAssets a;
+  a.picture = add(png_bytes(marker), "marker.png");
+  a.library = add(obj_and_material_library(a.picture + ".png"), "library.obj");
+  a.quad = add(quad_obj(a.library + ".obj"), "quad.obj");
+  return a;
+}
+
+TEST(UnitServe, AJobGetsAStoredMeshAloneSoThatTheFilesItNamesAreNotRead) {
+  const std::string folder = (stdfs::temp_directory_path() / "serve_job_inputs").string();
+  stdfs::remove_all(folder);
+  serve::AssetStore store(folder);
+  std::map<std::string, json> infos;
+  const NamingAssets a = naming_assets([&](const std::string& bytes, const std::string& name) {
+    const json info = store.add(bytes, name).first;
+    infos[info["id"]] = info;
+    return info["id"].get<std::string>();
+  });
+  const json& quad = infos[a.quad];
+  ASSERT_EQ(quad["kind"], "mesh") << quad;
+  EXPECT_FALSE(quad["textured"].get<bool>());
+  EXPECT_EQ(quad["external_references_ignored"], json::array({a.library + ".obj"}));
+  // The check is not blind: read where it is stored, with what it names, A shows B.
+  ASSERT_TRUE(carries_marker(load_mesh(store.path(a.quad), "quad")))
+      << "the stored quad does not show the marker through the library it names";
+  std::string alone_folder;
+  {
+    const auto in = store.job_input(a.quad, "inputs.mesh");
+    ASSERT_FALSE(in.folder.empty());
+    alone_folder = in.folder;
+    EXPECT_NE(in.path, store.path(a.quad));
+    EXPECT_EQ(read_file(in.path), read_file(store.path(a.quad)));
+    std::vector<std::string> names;
+    for (const auto& e : stdfs::directory_iterator(in.folder))
+      names.push_back(e.path().filename().string());
+    EXPECT_EQ(names, std::vector<std::string>({a.quad + ".obj"}));
+    const MeshBuffer m = load_mesh(in.path, "quad");  // as the library's jobs read
+    EXPECT_EQ(m.triangle_count(), 2u);
+    EXPECT_FALSE(carries_marker(m));
+    EXPECT_TRUE(m.texture.pixels.empty());
+  }
+  EXPECT_FALSE(stdfs::exists(alone_folder)) << "the job's copy outlives it";
+  // What names nothing, and pictures, are read where they are stored.
+  const std::string snowman = store.add(read_file(kDemo), "snowman.glb").first["id"];
+  for (const std::string& id : {snowman, a.picture}) {
+    const auto in = store.job_input(id, "inputs.x");
+    EXPECT_TRUE(in.folder.empty()) << id;
+    EXPECT_EQ(in.path, store.path(id));
+  }
+  // A record from before the list was kept counts as naming files.
+  const std::string record = folder + "/" + a.library + ".json";
+  json old = json::parse(read_file(record));
+  old.erase("external_references_ignored");
+  std::ofstream(record) << old.dump();
+  EXPECT_FALSE(store.job_input(a.library, "inputs.mesh").folder.empty());
+  // What a stopped server's jobs held is removed when the store opens again.
+  const auto held =
+      std::make_unique<serve::AssetStore::JobInput>(store.job_input(a.quad, "inputs.mesh"));
+  ASSERT_TRUE(stdfs::exists(held->path));
+  serve::AssetStore reopened(folder);
+  EXPECT_FALSE(stdfs::exists(folder + "/.job-inputs"));
+}
+
+TEST(E2EServeJobInputs, ABakeOfAMeshThatNamesAnotherAssetDoesNotReadIt) {
+  const std::string data = (stdfs::temp_directory_path() / "serve_job_input_refs").string();
+  stdfs::remove_all(data);
+  serve::Server s(options_for(data));
+  s.start();
+  Client c(s.port());
+  const NamingAssets a = naming_assets(
+      [&](const std::string& bytes, const std::string& name) { return c.asset(bytes, name); });
+  auto r = c.post("/api/v1/render", {{"mesh", a.quad}, {"size", 64}});
+  ASSERT_TRUE(r && r->status == 200) << (r ? r->body : "no answer");
+  const std::string view = c.asset(r->body, "view.png");
+  // The bake colours the edited mesh with the source's colours where it is unchanged (here
+  // everywhere): the source's texture, were it read, would be the marker.
+  BakeFiles direct;
+  direct.source = direct.edited = data + "/assets/" + a.quad + ".obj";
+  direct.edited_view = data + "/assets/" + view + ".png";
+  direct.output = data + "/direct.glb";
+  direct.settings.model = ModelCamera{};
+  ASSERT_TRUE(carries_marker(bake(direct).mesh))
+      << "a bake of the stored file with what it names does not show the marker: blind check";
+  const std::string id =
+      submit(c, {{"kind", "bake"},
+                 {"inputs", {{"source", a.quad}, {"edited", a.quad}, {"edited_view", view}}}});
+  const json done = c.wait_ended(id, 300);
+  ASSERT_EQ(done["state"], "done") << done;
+  auto result = c.get("/api/v1/jobs/" + id + "/files/result.glb");
+  ASSERT_TRUE(result && result->status == 200);
+  const std::string path = data + "/result_copy.glb";
+  std::ofstream(path, std::ios::binary) << result->body;
+  const MeshBuffer baked = load_mesh(path, "result");
+  EXPECT_FALSE(baked.empty());
+  EXPECT_FALSE(carries_marker(baked)) << "the job read the asset its source names";
+  // Nothing of the job's own copies is left.
+  EXPECT_TRUE(!stdfs::exists(data + "/assets/.job-inputs") ||
+              stdfs::is_empty(data + "/assets/.job-inputs"));
+}
+
+// --- The quota at start-up ----------------------------------------------------------------------
+
+// The log messages written while `f` runs.
+std::vector<std::string> logged_during(const std::function<void()>& f) {
+  static std::mutex m;
+  static std::vector<std::string>* sink = nullptr;
+  std::vector<std::string> out;
+  {
+    std::lock_guard<std::mutex> lock(m);
+    sink = &out;
+  }
+  set_log_sink([](LogLevel, const std::string& message) {
+    std::lock_guard<std::mutex> lock(m);
+    if (sink) sink->push_back(message);
+  });
+  set_log_level(LogLevel::kInfo);
+  f();
+  set_log_level(LogLevel::kWarn);  // the tests' level (test_main.cpp)
+  set_log_sink({});
+  std::lock_guard<std::mutex> lock(m);
+  sink = nullptr;
+  return out;
+}
+
+bool any_contains(const std::vector<std::string>& lines, const std::string& part) {
+  return std::any_of(lines.begin(), lines.end(),
+                     [&](const std::string& l) { return l.find(part) != std::string::npos; });
+}
+
+TEST(E2EServeQuota, ADataFolderOverItsQuotaAtStartIsTrimmedByTheSameRules) {
+  const std::string data = (stdfs::temp_directory_path() / "serve_quota_start").string();
+  stdfs::remove_all(data);
+  std::string queued_input, older, newer;
+  {
+    serve::Server s(options_for(data));  // the demos, then three pictures
+    s.start();
+    Client c(s.port());
+    queued_input = c.asset(noise_png(64, 64, 21), "queued.png");
+    older = c.asset(noise_png(64, 64, 22), "older.png");
+    newer = c.asset(noise_png(64, 64, 23), "newer.png");
+  }
+  write_done_job(data, "000000000001", 80000);
+  write_done_job(data, "000000000002", 40000);
+  // A queued job (as a server stopped before it ran leaves it), naming the first picture.
+  const std::string queued = data + "/jobs/000000000003";
+  stdfs::create_directories(queued);
+  std::ofstream(queued + "/job.json")
+      << json({{"kind", "generate"},
+               {"inputs", {{"image", queued_input}}},
+               {"params", {{"steps", 500}, {"guidance", 7.0}, {"seed", 1}}}});
+  std::ofstream(queued + "/state.json")
+      << json({{"state", "queued"}, {"created", "2026-01-01T00:00:00Z"}}).dump();
+  auto asset_bytes = [&](const std::string& id) {
+    int64_t n = 0;
+    for (const auto& e : stdfs::directory_iterator(data + "/assets"))
+      if (e.path().stem() == id && e.is_regular_file()) n += static_cast<int64_t>(e.file_size());
+    return n;
+  };
+  const int64_t total = data_bytes(data);
+  const int64_t two_jobs =
+      data_bytes(data + "/jobs/000000000001") + data_bytes(data + "/jobs/000000000002");
+  // Over by the two ended jobs and the older unnamed picture, less 4 KB: those three go. (The
+  // queue rewrites each job's state when it reads it, which adds a few hundred bytes to the one
+  // that stays; a picture is about 12 KB.)
+  serve::ServeOptions o = options_for(data);
+  o.max_data_bytes = total - two_jobs - asset_bytes(older) + 4096;
+  std::unique_ptr<serve::Server> s;
+  const auto log = logged_during([&] { s = std::make_unique<serve::Server>(o); });
+  // Before anything is served: the rules of a running server.
+  EXPECT_FALSE(stdfs::exists(data + "/jobs/000000000001"));
+  EXPECT_FALSE(stdfs::exists(data + "/jobs/000000000002"));
+  EXPECT_FALSE(stdfs::exists(data + "/assets/" + older + ".json"));
+  EXPECT_FALSE(stdfs::exists(data + "/assets/" + older + ".png"));
+  EXPECT_TRUE(stdfs::exists(data + "/assets/" + newer + ".png"));
+  EXPECT_TRUE(stdfs::exists(data + "/assets/" + queued_input + ".png"));  // a queued job's input
+  EXPECT_TRUE(stdfs::exists(queued + "/job.json"));
+  EXPECT_TRUE(stdfs::exists(data + "/assets/" + serve::sha256_hex(read_file(kDemo)) + ".glb"));
+  EXPECT_LE(data_bytes(data), o.max_data_bytes);
+  EXPECT_TRUE(any_contains(log, "bytes at start, over --max-data-gb")) << log.size();
+  EXPECT_TRUE(any_contains(log, "removed job 000000000001"));
+  EXPECT_TRUE(any_contains(log, "removed job 000000000002"));
+  EXPECT_TRUE(any_contains(log, "removed asset " + older));
+  EXPECT_FALSE(any_contains(log, "in what no rule removes"));
+  s.reset();  // never started: the queued job is still queued
+  // A quota that what remains cannot meet: what may go goes, the rest is reported, and the
+  // server starts and serves all the same.
+  o.max_data_bytes = 1000;
+  const auto log2 = logged_during([&] { s = std::make_unique<serve::Server>(o); });
+  EXPECT_TRUE(any_contains(log2, "in what no rule removes")) << log2.size();
+  EXPECT_TRUE(any_contains(log2, "removed asset " + newer));
+  EXPECT_FALSE(stdfs::exists(data + "/assets/" + newer + ".png"));
+  EXPECT_TRUE(stdfs::exists(data + "/assets/" + queued_input + ".png"));
+  EXPECT_TRUE(stdfs::exists(queued + "/job.json"));
+  s->start();
+  Client c(s->port());
+  EXPECT_EQ(c.get("/api/v1/health")->status, 200);
+  const json j = c.job("000000000003");
+  EXPECT_TRUE(j["state"] == "queued" || j["state"] == "running") << j;
+  EXPECT_EQ(c.cancel("000000000003")->status, 200);
+  // Once ended, it is an ended job over the quota: it may go at once.
+  for (int i = 0; i < 1200; ++i) {
+    auto r = c.get("/api/v1/jobs/000000000003");
+    if (!r || r->status != 200 || json::parse(r->body)["state"] != "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
+// --- A full disk
+// ----------------------------------------------------------------------------------
+
+// A tmpfs of `bytes` mounted at `dir` (needs root, or CAP_SYS_ADMIN); unmounted when it goes.
+struct SmallDisk {
+  std::string dir, why_not;
+  SmallDisk(const std::string& d, size_t bytes) : dir(d) {
+    ::umount2(dir.c_str(), MNT_DETACH);
+    stdfs::remove_all(dir);
+    stdfs::create_directories(dir);
+    const std::string opts = "size=" + std::to_string(bytes) + ",mode=0700";
+    if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, opts.c_str()) != 0) {
+      why_not = std::string("cannot mount a tmpfs at ") + dir + ": " + std::strerror(errno) +
+                " (needs root or CAP_SYS_ADMIN)";
+      dir.clear();
+    }
+  }
+  ~SmallDisk() {
+    if (!dir.empty()) ::umount2(dir.c_str(), MNT_DETACH);
+  }
+  // Fills the disk with `file` until `left` bytes are free (or none can be written).
+  void fill(const std::string& file, size_t left) const {
+    std::error_code ec;
+    stdfs::remove(file, ec);
+    struct statvfs v {};
+    ::statvfs(dir.c_str(), &v);
+    const size_t free = static_cast<size_t>(v.f_bavail) * v.f_frsize;
+    std::ofstream(file, std::ios::binary) << std::string(free > left ? free - left : 0, 'f');
+  }
+};
+
+// Files of `folder` whose names show an unfinished write.
+std::vector<std::string> unfinished(const std::string& folder) {
+  std::vector<std::string> out;
+  for (const auto& e : stdfs::recursive_directory_iterator(folder)) {
+    const std::string n = e.path().filename().string();
+    if (n.find(".tmp") != std::string::npos || n.rfind("incoming-", 0) == 0) out.push_back(n);
+  }
+  return out;
+}
+
+TEST(E2EServeDiskFull, AJobsOutputsAndAnUploadOnAFullDiskFailWithTheReasonAndTheServerGoesOn) {
+  const SmallDisk disk((stdfs::temp_directory_path() / "serve_disk_full").string(), 8u << 20);
+  if (disk.dir.empty()) GTEST_SKIP() << disk.why_not;
+  const std::string data = disk.dir + "/data", filler = disk.dir + "/filler";
+  serve::ServeOptions o = options_for(data);
+  o.web_dir.clear();  // no demos: the disk holds this test's files only
+  serve::Server s(o);
+  s.start();
+  Client c(s.port());
+  const std::string mesh = c.asset(read_file(kDemo), "snowman.glb");
+  const json roundtrip = {{"kind", "roundtrip"}, {"inputs", {{"mesh", mesh}}}};
+  // A job's outputs on a disk with 48 KB left: its records fit, its result does not.
+  disk.fill(filler, 48u << 10);
+  const std::string failed = submit(c, roundtrip);
+  const json jf = c.wait_ended(failed, 300);
+  EXPECT_EQ(jf["state"], "failed") << jf;
+  const std::string why = jf["error"].is_object() ? jf["error"].value("message", "") : "";
+  EXPECT_NE(why.find("No space left on device"), std::string::npos) << why;
+  EXPECT_NE(why.find("cannot write"), std::string::npos) << why;
+  EXPECT_NE(why.find(failed + "/"), std::string::npos) << why;  // names the file
+  EXPECT_TRUE(jf["files"].empty()) << jf["files"];
+  EXPECT_TRUE(unfinished(data + "/jobs").empty());
+  EXPECT_FALSE(stdfs::exists(data + "/jobs/" + failed + "/result.glb"));
+  EXPECT_EQ(c.get("/api/v1/health")->status, 200);
+  // An upload on a disk with 16 KB left, of a picture of about 48 KB: 507 with the reason,
+  // nothing stored, nothing left of it.
+  disk.fill(filler, 16u << 10);
+  const std::string picture = noise_png(128, 128, 5);
+  auto up = c.upload(picture, "noise.png");
+  ASSERT_TRUE(up);
+  EXPECT_EQ(up->status, 507) << up->body;
+  const std::string message = error_of(up).value("message", "");
+  EXPECT_NE(message.find("cannot store the file 'noise.png'"), std::string::npos) << message;
+  EXPECT_NE(message.find("No space left on device"), std::string::npos) << message;
+  const std::string id = serve::sha256_hex(picture);
+  EXPECT_EQ(c.get("/api/v1/assets/" + id + "/info")->status, 404);
+  EXPECT_FALSE(stdfs::exists(data + "/assets/" + id + ".png"));
+  EXPECT_TRUE(unfinished(data).empty());
+  EXPECT_EQ(c.get("/api/v1/health")->status, 200);
+  EXPECT_EQ(c.get("/api/v1/jobs/" + failed)->status, 200);
+  // With room again, the same upload and the same job go through.
+  stdfs::remove(filler);
+  up = c.upload(picture, "noise.png");
+  ASSERT_TRUE(up);
+  EXPECT_EQ(up->status, 201) << up->body;
+  const std::string next = submit(c, roundtrip);
+  const json jn = c.wait_ended(next, 300);
+  EXPECT_EQ(jn["state"], "done") << jn;
+  EXPECT_TRUE(stdfs::exists(data + "/jobs/" + next + "/result.glb"));
 }
 
 }  // namespace

@@ -343,25 +343,23 @@ TEST(UnitBake, RenderSpaceMasksFlagTheMovedPart) {
   }
 }
 
-TEST(UnitBake, MultiViewCommandResultsAreProjected) {
+TEST(UnitBake, MultiViewResultsAreProjected) {
   const Scene s = make_scene();
   const auto dir = std::filesystem::temp_directory_path() / "vecset_texture_test_mv";
   std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  const std::string green = (dir / "green.png").string();
-  {
-    Image g(32, 32, 3, 0.f);
-    for (int i = 0; i < 32 * 32; ++i) g.data[3 * i + 1] = 1.f;
-    vecset::write_png(green, g);
-  }
   auto o = fast_options();
-  o.mv_folder = (dir / "exchange").string();
-  o.mv_command = "sh -c 'for i in 0 1 2 3 4 5; do cp " + green + " \"$0/result_$i.png\"; done'";
   const auto cam = tx::edit_camera(30, 45, 1.8f, 49.13f, 96, 96);
-  const auto r = tx::bake_texture(s.source, s.edited, ramp_view(96, 96), cam, o);
+  tx::write_multiview_inputs(s.source, s.edited, ramp_view(96, 96), cam, o,
+                             (dir / "exchange").string());
   for (const char* f : {"views.json", "edited_view.png", "normal_0.png", "position_5.png",
                         "mask_3.png", "prior_2.png"})
     EXPECT_TRUE(std::filesystem::exists(dir / "exchange" / f)) << f;
+  // A generator that paints every view green, at another size than the masks'.
+  Image green(32, 32, 3, 0.f);
+  for (int i = 0; i < 32 * 32; ++i) green.data[3 * i + 1] = 1.f;
+  o.multiview_results.assign(6, green);
+  const auto r = tx::bake_texture(s.source, s.edited, ramp_view(96, 96), cam, o);
+  std::filesystem::remove_all(dir);
   // The part's back face (-Z) is hidden from the edit camera and seen by the back view.
   size_t mv = 0;
   for (size_t v = s.body_vertices; v < s.edited.vertices.size(); ++v) {
@@ -398,12 +396,13 @@ TEST(UnitBake, BadInputErrors) {
   EXPECT_EQ(code_of([&] { tx::bake_texture(s.source, s.edited, view, cam, o); }),
             ErrorCode::kUsage);
   o = fast_options();
-  o.mv_command = "false";
+  o.multiview_results.assign(5, Image(16, 16, 3, 0.f));
   vecset::testing::expect_error([&] { tx::bake_texture(s.source, s.edited, view, cam, o); },
-                                ErrorCode::kRuntime, "multi-view command failed");
-  o.mv_command = "true";
+                                ErrorCode::kInvalidInput, "expected the six views'");
+  o.multiview_results.assign(6, Image(16, 16, 3, 0.f));
+  o.multiview_results[4] = Image(16, 12, 3, 0.f);
   vecset::testing::expect_error([&] { tx::bake_texture(s.source, s.edited, view, cam, o); },
-                                ErrorCode::kNotFound, "the multi-view command wrote no");
+                                ErrorCode::kInvalidInput, "multi-view result 4 (top) is 16x12");
 }
 
 }  // namespace

@@ -65,4 +65,55 @@ TEST(E2EBakeCli, BakesAndReports) {
   EXPECT_EQ(std::filesystem::file_size(s), size_before);
 }
 
+// --mv-command: the program (not the library) runs the generator on the folder the library
+// wrote, and the bake takes its pictures; a failing generator or a missing picture is named.
+TEST(E2EBakeCli, TheMultiViewCommandIsRunByTheProgram) {
+  const std::string bin = VECSET_BINARY;
+  if (!vecset::fs::exists(bin)) GTEST_SKIP() << "no " << bin;
+  const auto dir = std::filesystem::temp_directory_path() / "vecset_cmd_bake_mv_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  Mesh src = vecset::geometry::make_icosphere(3, 0.3f);
+  src.colors.assign(src.vertices.size(), Vec3(0.8f, 0.2f, 0.2f));
+  Mesh ed = src;
+  for (auto& v : ed.vertices)
+    if (v.z() < -0.1f) v.z() -= 0.08f;  // the back grows: the front view cannot see it
+  ed.colors.clear();
+  const std::string s = (dir / "s.glb").string(), e = (dir / "e.glb").string(),
+                    view = (dir / "view.png").string(), green = (dir / "green.png").string(),
+                    ex = (dir / "exchange").string();
+  vecset::io::write_glb(s, src);
+  vecset::io::write_glb(e, ed);
+  vecset::write_png(view, Image(64, 64, 3, 0.25f));
+  Image g(32, 32, 3, 0.f);
+  for (int i = 0; i < 32 * 32; ++i) g.data[3 * i + 1] = 1.f;
+  vecset::write_png(green, g);
+  const std::string base = "bake --source " + s + " --edited " + e + " --edited-view " + view +
+                           " --azimuth 0 --elevation 0 --report " + (dir / "r.json").string();
+  // The generator: paints every view green.
+  const std::string gen = (dir / "gen.sh").string();
+  vecset::fs::write_text_atomic(
+      gen, "for i in 0 1 2 3 4 5; do cp " + green + " \"$1/result_$i.png\"; done\n");
+  auto r = vecset::testing::run_vecset(base + " -o " + (dir / "out.glb").string() +
+                                       " --mv-command 'sh " + gen + "' --mv-folder " + ex);
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"views.json", "edited_view.png", "mask_2.png", "result_5.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir / "exchange" / f)) << f;
+  const auto j = vecset::fs::read_json((dir / "r.json").string(), "report");
+  EXPECT_GT(j["stats"]["multiview_fraction"].get<double>(), 0.0) << j.dump();
+  const Mesh baked = vecset::io::read_mesh((dir / "out.glb").string());
+  size_t green_vertices = 0;
+  for (const auto& c : baked.colors) green_vertices += c.y() > 0.9f && c.x() < 0.1f;
+  EXPECT_GT(green_vertices, 0u);
+  // A generator that fails, one that writes nothing: named, nothing written.
+  const std::string out2 = (dir / "out2.glb").string();
+  vecset::testing::expect_cli_failure(
+      vecset::testing::run_vecset(base + " -o " + out2 + " --mv-command false"), 1,
+      "--mv-command failed", {out2});
+  vecset::testing::expect_cli_failure(
+      vecset::testing::run_vecset(base + " -o " + out2 + " --mv-command true"), 3,
+      "--mv-command wrote no", {out2});
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace

@@ -30,12 +30,7 @@ std::string absolute_path(const std::string& p) {
 // with "$SLURM_" is left to the shell's expansion (double quotes).
 std::string shell_word(const std::string& w) {
   if (w.rfind("$SLURM_", 0) == 0) return "\"" + w + "\"";
-  if (!w.empty() && w.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                        "0123456789_./-=:+,") == std::string::npos)
-    return w;
-  std::string out = "'";
-  for (char c : w) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
+  return fs::shell_quote(w);
 }
 
 std::string shell_line(const std::vector<std::string>& words) {
