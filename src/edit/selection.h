@@ -26,6 +26,9 @@ struct SeedingParams {
   double beta = 0.2;          // official threshold multiplier (0.2 seeding, 0.1 pruning)
   double alpha = 0.7;         // paper alpha_I; threshold = alpha_scale * alpha * mean(Top10%)
   double alpha_scale = 1.0;   // 1: alpha read as a fraction; 0.01: the literal alpha/100
+  // epsilon inside the logs of the KL terms (layer sharpness, official score): the authors use
+  // 1e-7 in the initial seeding (attend_2d) and 1e-9 at the pruning step (attention2d)
+  double kl_eps = 1e-7;
 };
 
 struct GatingParams {

@@ -63,14 +63,19 @@ void analysis_pass(DitRunner& runner, sampling::RectifiedFlowScheduler sched,
                    const torch::Tensor& V, const torch::Tensor& cond, const AnalysisPass& pass,
                    int num_steps, model::AttentionObserver* observer,
                    const std::function<void(int)>& set_step, const std::string& stage,
-                   const EditProgress& progress) {
+                   const EditProgress& progress, const torch::Tensor& given_noise) {
   sched.set_timesteps(num_steps);
   const int start = sampling::RectifiedFlowScheduler::img2img_start(num_steps, pass.strength);
   VECSET_CHECK(start < num_steps, ErrorCode::kUsage, stage, ": strength ", pass.strength,
                " leaves no denoising step");
   sched.set_begin_index(start);
-  auto noise = sampling::seeded_noise(V.sizes(), pass.noise_seed, V.options());
-  auto x = sched.scale_noise(V, sched.timestep(start), noise);
+  torch::Tensor noise = given_noise;
+  if (noise.defined())
+    VECSET_CHECK(noise.sizes() == V.sizes(), ErrorCode::kShape, stage, ": the given noise is ",
+                 noise.sizes(), ", the latents ", V.sizes());
+  else
+    noise = sampling::seeded_noise(V.sizes(), pass.noise_seed, V.options());
+  auto x = sched.scale_noise(V, sched.timestep(start), noise.to(V.options()));
   log::Progress prog(stage, num_steps - start);
   for (int i = start; i < num_steps; ++i) {
     set_step(i);
@@ -110,8 +115,8 @@ struct PruningMaps {
   std::unique_ptr<ObserverFanout> fan;
   // Fresh observers; returns the one to report to.
   model::AttentionObserver* arm(const torch::Tensor& mask_E, const TokenSet& fixed_pos,
-                                const ObservePlan& plan) {
-    cross = std::make_unique<CrossStatsObserver>(mask_E, plan);
+                                const ObservePlan& plan, double kl_eps) {
+    cross = std::make_unique<CrossStatsObserver>(mask_E, plan, kl_eps);
     self_fixed =
         std::make_unique<SelfMassObserver>(fixed_pos.empty() ? TokenSet{0} : fixed_pos, plan);
     fan = std::make_unique<ObserverFanout>(
@@ -125,23 +130,38 @@ struct PruningMaps {
 // from the maps recorded at (x_maps, t_maps). Returns the positions to remove of the n_now.
 TokenSet prune_drifted(DitRunner& runner, const PruningMaps& maps, const TokenSet& fixed_pos,
                        const torch::Tensor& x_maps, float t_maps, const torch::Tensor& cond_E,
-                       const EditParams& p, int64_t n_now, EditResult& r) {
+                       const EditParams& p, int64_t n_now, EditResult& r, EditProbe* probe) {
   const auto seeding_e = token_seeding(maps.cross->stats(), p.pruning_seeding);
   TokenSet cond_set = seeding_e.tokens;
+  if (probe) {
+    probe->pruning_stats = maps.cross->stats();
+    probe->pruning_seeding = seeding_e;
+  }
   if (p.gate_condition_tokens && !cond_set.empty()) {
     SelfMassObserver self_cond(cond_set, plan_of(p));
     runner.observe_only(x_maps, t_maps, cond_E, &self_cond);
-    cond_set = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating).tokens;
+    auto gated = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating);
+    cond_set = gated.tokens;
+    if (probe) {
+      probe->pruning_condition_stats = self_cond.stats();
+      probe->pruning_condition = gated;
+    }
     r.stats_bytes_peak = std::max(r.stats_bytes_peak, self_cond.bytes());
     r.explicit_maps_bytes += self_cond.explicit_bytes();
   }
-  auto conflict = token_gating(maps.self_fixed->stats(), fixed_pos, p.pruning_gating).tokens;
+  auto conflict_gating = token_gating(maps.self_fixed->stats(), fixed_pos, p.pruning_gating);
+  auto conflict = conflict_gating.tokens;
+  if (probe) {
+    probe->pruning_conflict_stats = maps.self_fixed->stats();
+    probe->pruning_conflict = conflict_gating;
+  }
   r.stats_bytes_peak = std::max(r.stats_bytes_peak, maps.cross->bytes() + maps.self_fixed->bytes());
   r.explicit_maps_bytes += maps.cross->explicit_bytes() + maps.self_fixed->explicit_bytes();
   auto remove = pruned_tokens(conflict, cond_set, static_cast<int64_t>(fixed_pos.size()), n_now);
   r.pruning_conflict = conflict;
   r.pruning_condition = cond_set;
   r.pruned = static_cast<int64_t>(remove.size());
+  if (probe) probe->pruning_removed = remove;
   return remove;
 }
 }  // namespace
@@ -166,7 +186,7 @@ EditParams EditParams::preset_params(Preset preset, int num_dit_blocks) {
     for (int b = 0; b < std::max(1, num_dit_blocks - 1); ++b) p.observed_blocks.push_back(b);
     p.seeding = {SelectionRule::kOfficial, 8, 0.2, 0.2, 0.7, 1.0};
     p.gating = {SelectionRule::kOfficial, 0.5, 0.5, 1.0, 0.1};
-    p.pruning_seeding = {SelectionRule::kOfficial, 8, 0.2, 0.1, 0.7, 1.0};
+    p.pruning_seeding = {SelectionRule::kOfficial, 8, 0.2, 0.1, 0.7, 1.0, 1e-9};
     p.pruning_gating = {SelectionRule::kOfficial, 0.1, 0.5, 1.0, 0.1};
     p.seeding_pass = {0.5, 15.0, 50};
     p.gating_pass = {0.2, 7.5, 50};
@@ -204,7 +224,8 @@ nlohmann::json EditParams::to_json() const {
                           {"top_fraction", s.top_fraction},
                           {"beta", s.beta},
                           {"alpha", s.alpha},
-                          {"alpha_scale", s.alpha_scale}};
+                          {"alpha_scale", s.alpha_scale},
+                          {"kl_eps", s.kl_eps}};
   };
   auto gate_json = [](const GatingParams& g) {
     return nlohmann::json{{"rule", g.rule == SelectionRule::kPaper ? "paper" : "official"},
@@ -227,6 +248,7 @@ nlohmann::json EditParams::to_json() const {
           {"edit_guidance", edit_guidance},
           {"edit_seed", edit_seed},
           {"duplicate_editable", duplicate_editable},
+          {"python_set_order", python_set_order},
           {"pruning_step", pruning_step},
           {"pruning_maps_after_update", pruning_maps_after_update},
           {"gate_condition_tokens", gate_condition_tokens},
@@ -426,7 +448,7 @@ nlohmann::json EditResult::report() const {
 Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
                         const torch::Tensor& V, const torch::Tensor& cond_S,
                         const torch::Tensor& mask_S, const EditParams& p,
-                        const EditProgress& progress) {
+                        const EditProgress& progress, EditProbe* probe) {
   VECSET_CHECK(V.dim() == 3 && V.size(0) == 1, ErrorCode::kShape, "latents must be [1, N, C], got ",
                V.sizes());
   const int64_t N = V.size(1);
@@ -434,11 +456,16 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   Selection sel;
   // Mask-guided Token Seeding (eq. a_M, a~_M, V_I): cross attention on I_S.
   {
-    CrossStatsObserver cross(mask_S, plan_of(p));
+    CrossStatsObserver cross(mask_S, plan_of(p), p.seeding.kl_eps);
     analysis_pass(
         runner, scheduler, V, cond_S, p.seeding_pass, p.num_steps, &cross,
-        [&](int s) { cross.set_step(s); }, "seeding", progress);
+        [&](int s) { cross.set_step(s); }, "seeding", progress,
+        probe ? probe->seeding_noise : torch::Tensor());
     sel.seeding = token_seeding(cross.stats(), p.seeding);
+    if (probe) {
+      probe->seeding_stats = cross.stats();
+      probe->seeding = sel.seeding;
+    }
     sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, cross.bytes());
     sel.explicit_maps_bytes += cross.explicit_bytes();
   }
@@ -448,8 +475,13 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
     SelfMassObserver self(sel.seeding.tokens, plan_of(p));
     analysis_pass(
         runner, scheduler, V, cond_S, p.gating_pass, p.num_steps, &self,
-        [&](int s) { self.set_step(s); }, "gating", progress);
+        [&](int s) { self.set_step(s); }, "gating", progress,
+        probe ? probe->gating_noise : torch::Tensor());
     sel.gating = token_gating(self.stats(), sel.seeding.tokens, p.gating);
+    if (probe) {
+      probe->gating_stats = self.stats();
+      probe->gating = sel.gating;
+    }
     sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, self.bytes());
     sel.explicit_maps_bytes += self.explicit_bytes();
     sel.editable = sel.gating.tokens;
@@ -474,6 +506,116 @@ TokenSet pruned_tokens(const TokenSet& conflict, const TokenSet& condition, int6
   return remove;
 }
 
+namespace {
+
+// CPython's set table for non-negative int keys (hash(k) = k; Objects/setobject.c).
+class PySetTable {
+ public:
+  PySetTable() : table_(kMinSize, kEmpty), mask_(kMinSize - 1) {}
+
+  void add(int64_t key) {  // set_add_entry (no dummies on this path)
+    size_t i = static_cast<size_t>(key) & mask_;
+    size_t perturb = static_cast<size_t>(key);
+    while (true) {
+      const int probes = i + kLinearProbes <= mask_ ? kLinearProbes : 0;
+      for (int j = 0; j <= probes; ++j) {
+        const int64_t k = table_[i + j];
+        if (k == kEmpty) {
+          table_[i + j] = key;
+          ++fill_;
+          ++used_;
+          if (fill_ * 5 >= mask_ * 3) resize(used_ > 50000 ? used_ * 2 : used_ * 4);
+          return;
+        }
+        if (k == key) return;
+      }
+      perturb >>= kPerturbShift;
+      i = (i * 5 + 1 + perturb) & mask_;
+    }
+  }
+  void discard(int64_t key) {  // set_discard_entry: the slot becomes a dummy
+    for (auto& k : table_)
+      if (k == key) {
+        k = kDummy;
+        --used_;
+        return;
+      }
+  }
+  // set_merge of `other` into this empty set (set_copy).
+  void copy_from(const PySetTable& other) {
+    if ((fill_ + other.used_) * 5 >= mask_ * 3) resize((used_ + other.used_) * 2);
+    if (mask_ == other.mask_ && other.fill_ == other.used_) {
+      table_ = other.table_;
+    } else {
+      for (int64_t k : other.table_)
+        if (k >= 0) insert_clean(table_, mask_, k);
+    }
+    fill_ = used_ = other.used_;
+  }
+  std::vector<int64_t> order() const {  // set_next: table order, active entries
+    std::vector<int64_t> out;
+    for (int64_t k : table_)
+      if (k >= 0) out.push_back(k);
+    return out;
+  }
+
+ private:
+  static constexpr size_t kMinSize = 8;
+  static constexpr size_t kLinearProbes = 9;
+  static constexpr int kPerturbShift = 5;
+  static constexpr int64_t kEmpty = -1, kDummy = -2;
+
+  static void insert_clean(std::vector<int64_t>& table, size_t mask, int64_t key) {
+    size_t i = static_cast<size_t>(key) & mask;
+    size_t perturb = static_cast<size_t>(key);
+    while (true) {
+      if (table[i] == kEmpty) {
+        table[i] = key;
+        return;
+      }
+      if (i + kLinearProbes <= mask)
+        for (size_t j = 1; j <= kLinearProbes; ++j)
+          if (table[i + j] == kEmpty) {
+            table[i + j] = key;
+            return;
+          }
+      perturb >>= kPerturbShift;
+      i = (i * 5 + 1 + perturb) & mask;
+    }
+  }
+  void resize(size_t minused) {  // set_table_resize
+    size_t size = kMinSize;
+    while (size <= minused) size <<= 1;
+    std::vector<int64_t> fresh(size, kEmpty);
+    for (int64_t k : table_)
+      if (k >= 0) insert_clean(fresh, size - 1, k);
+    table_ = std::move(fresh);
+    mask_ = size - 1;
+    fill_ = used_;
+  }
+
+  std::vector<int64_t> table_;
+  size_t mask_;
+  size_t fill_ = 0, used_ = 0;
+};
+
+}  // namespace
+
+std::vector<int64_t> python_set_difference(int64_t n, const TokenSet& removed) {
+  PySetTable all;  // set(range(n))
+  for (int64_t k = 0; k < n; ++k) all.add(k);
+  const auto other = static_cast<size_t>(removed.size());
+  PySetTable result;
+  if ((static_cast<size_t>(n) >> 2) > other) {  // set_copy_and_difference
+    result.copy_from(all);
+    for (int64_t k : removed) result.discard(k);
+  } else {
+    for (int64_t k : all.order())
+      if (!std::binary_search(removed.begin(), removed.end(), k)) result.add(k);
+  }
+  return result.order();
+}
+
 torch::Tensor repaint_paste(const sampling::RectifiedFlowScheduler& sched, int i, int num_steps,
                             const torch::Tensor& x, const torch::Tensor& x0,
                             const torch::Tensor& eps, const torch::Tensor& flex) {
@@ -487,7 +629,7 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
                         const torch::Tensor& cond_E, const torch::Tensor& mask_S,
                         const torch::Tensor& mask_E, const EditParams& p,
                         const std::optional<TokenSet>& editable_override,
-                        const EditProgress& progress) {
+                        const EditProgress& progress, EditProbe* probe) {
   torch::NoGradGuard ng;
   VECSET_CHECK(V.dim() == 3 && V.size(0) == 1, ErrorCode::kShape, "latents must be [1, N, C], got ",
                V.sizes());
@@ -503,7 +645,7 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
     r.editable = *editable_override;
     check_selection(r.editable, N, 1.0, "the given editable set");
   } else {
-    Selection sel = select_tokens(dit, scheduler, V, cond_S, mask_S, p, progress);
+    Selection sel = select_tokens(dit, scheduler, V, cond_S, mask_S, p, progress, probe);
     r.seeds = sel.seeding.tokens;
     r.seeding_threshold = sel.seeding.threshold;
     r.gating_threshold = sel.gating.threshold;
@@ -521,7 +663,12 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   // step (repaint_paste) and, at one step, drift-aware pruning (prune_drifted).
   t0 = Clock::now();
   const int64_t nP = static_cast<int64_t>(r.preserved.size());
-  std::vector<torch::Tensor> parts{V.index_select(1, index_tensor(r.preserved, dev))};
+  // The preserved rows: ascending, or in the authors' Python set order.
+  const std::vector<int64_t> preserved_rows =
+      p.python_set_order ? python_set_difference(N, r.editable)
+                         : std::vector<int64_t>(r.preserved.begin(), r.preserved.end());
+  std::vector<torch::Tensor> parts{
+      V.index_select(1, torch::tensor(preserved_rows, torch::kInt64).to(dev))};
   for (int d = 0; d < p.duplicate_editable; ++d)
     parts.push_back(V.index_select(1, index_tensor(r.editable, dev)));
   RepaintTokens tok;
@@ -536,7 +683,19 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   VECSET_CHECK(start < p.num_steps, ErrorCode::kUsage, "repaint strength ", p.repaint_strength,
                " leaves no denoising step");
   // One fixed noise eps for the whole loop (eps_P of Algorithm 1).
-  tok.eps = sampling::seeded_noise(tok.x0.sizes(), p.edit_seed, tok.x0.options());
+  if (probe && probe->edit_noise.defined()) {
+    VECSET_CHECK(probe->edit_noise.sizes() == tok.x0.sizes(), ErrorCode::kShape,
+                 "the given edit noise is ", probe->edit_noise.sizes(), ", the token list ",
+                 tok.x0.sizes());
+    tok.eps = probe->edit_noise.to(tok.x0.options());
+  } else {
+    tok.eps = sampling::seeded_noise(tok.x0.sizes(), p.edit_seed, tok.x0.options());
+  }
+  if (probe) {
+    probe->edit_tokens = preserved_rows;
+    for (int d = 0; d < p.duplicate_editable; ++d)
+      probe->edit_tokens.insert(probe->edit_tokens.end(), r.editable.begin(), r.editable.end());
+  }
   TokenSet fixed_pos(nP);
   std::iota(fixed_pos.begin(), fixed_pos.end(), 0);
 
@@ -547,7 +706,7 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   auto before_step = [&](const sampling::StepState& st) {
     observer = nullptr;
     if (pruning_at(st.step) && !p.pruning_maps_after_update)
-      observer = maps.arm(mask_E, fixed_pos, plan_of(p));
+      observer = maps.arm(mask_E, fixed_pos, plan_of(p), p.pruning_seeding.kl_eps);
     x_before = st.latents;
   };
   auto after_step = [&](sampling::StepState& st) {
@@ -563,10 +722,11 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
         paste();  // V_RP^(t - dt)
         x_maps = x;
         t_maps = i + 1 < p.num_steps ? sched.timestep(i + 1) : 0.f;
-        runner.observe_only(x_maps, t_maps, cond_E, maps.arm(mask_E, fixed_pos, plan_of(p)));
+        runner.observe_only(x_maps, t_maps, cond_E,
+                            maps.arm(mask_E, fixed_pos, plan_of(p), p.pruning_seeding.kl_eps));
       }
       const auto remove =
-          prune_drifted(runner, maps, fixed_pos, x_maps, t_maps, cond_E, p, x.size(1), r);
+          prune_drifted(runner, maps, fixed_pos, x_maps, t_maps, cond_E, p, x.size(1), r, probe);
       if (!remove.empty()) {
         auto keep = index_tensor(complement(remove, x.size(1)), dev);
         x = x.index_select(1, keep);
@@ -580,6 +740,7 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
       paste();
     }
     st.latents = x;
+    if (probe) probe->step_latents.push_back(x.clone());
     st.progress_note = "tokens " + std::to_string(x.size(1));
     if (progress) progress("edit", st.step + 1, st.num_steps);
   };

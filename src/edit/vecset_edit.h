@@ -53,6 +53,10 @@ struct EditParams {
   double edit_guidance = 7.5;
   uint64_t edit_seed = 42;
   int duplicate_editable = 3;  // official: [V_P ; V_E ; V_E ; V_E]
+  // V_P in the order the authors' list(set(range(N)) - set(V_E)) gives (python_set_difference)
+  // instead of ascending. The order decides which row of RePaint's noise each preserved token
+  // gets; same statistics either way. For parity runs (ParityEdit.*).
+  bool python_set_order = false;
   // Drift-aware Token Pruning: at this step index of the edit loop (-1: never).
   int pruning_step = 5;
   bool pruning_maps_after_update = false;  // paper: maps of V_RP^(t - dt); official: of V_RP^(t)
@@ -119,6 +123,28 @@ struct EditResult {
 
 using EditProgress = std::function<void(const std::string& stage, int step, int total)>;
 
+// Test hook for the parity tests against the authors' code (tests/edit/parity_edit_test.cpp): the
+// random draws to use in place of the seeded ones, and what each stage computed. Internal: not
+// part of include/vecset/. Every field is optional; an undefined draw means the seeded one.
+struct EditProbe {
+  // Draws, each the shape of the draw it replaces.
+  torch::Tensor seeding_noise;  // [1, N, C]: the seeding pass's re-noising of V
+  torch::Tensor gating_noise;   // [1, N, C]: the gating pass's
+  torch::Tensor edit_noise;     // [1, N0, C]: RePaint's eps over [V_P ; V_E x dup]
+  // Records.
+  std::vector<CrossStats> seeding_stats;  // per (step, block) of the seeding pass
+  SeedingResult seeding;
+  std::vector<SelfStats> gating_stats;  // per (step, block) of the gating pass
+  GatingResult gating;
+  std::vector<int64_t> edit_tokens;         // source token of each row of [V_P ; V_E x dup]
+  std::vector<torch::Tensor> step_latents;  // [1, N_i, C] after each step's paste
+  std::vector<CrossStats> pruning_stats;    // the pruning step's cross statistics
+  SeedingResult pruning_seeding;            // S' (positions)
+  std::vector<SelfStats> pruning_conflict_stats, pruning_condition_stats;
+  GatingResult pruning_conflict, pruning_condition;  // V_conflict, V_cond (positions)
+  TokenSet pruning_removed;                          // positions removed at the pruning step
+};
+
 // Token selection alone (used by the edit and by the selection benchmarks).
 struct Selection {
   SeedingResult seeding;
@@ -131,13 +157,20 @@ struct Selection {
 Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowScheduler& scheduler,
                         const torch::Tensor& latents, const torch::Tensor& cond_source,
                         const torch::Tensor& mask_source, const EditParams& params,
-                        const EditProgress& progress = {});
+                        const EditProgress& progress = {}, EditProbe* probe = nullptr);
 
 // Drift-aware Token Pruning's set algebra (paper eq. pruning): the positions of the edit loop's
 // token list [V_P ; V_E copies] to remove, V_E <- V_E \ (V_conflict \ V_cond), restricted to the
 // editable positions [n_fixed, n_now). Empty (with a warning) when it would remove every one.
 TokenSet pruned_tokens(const TokenSet& conflict, const TokenSet& condition, int64_t n_fixed,
                        int64_t n_now);
+
+// The iteration order of CPython's list(set(range(n)) - set(removed)) (removed: sorted, unique,
+// inside [0, n)), the authors' ordering of V_P: CPython's set (3.7 and later) re-stated for int
+// keys (hash(k) = k): open addressing, 9 linear probes then perturbed probing, growth to the next
+// power of two above 4x the entries when 3/5 full; the difference copies the left set and
+// discards when it is more than 4x the right one, else inserts the survivors into a new set.
+std::vector<int64_t> python_set_difference(int64_t n, const TokenSet& removed);
 
 // RePaint's paste after step i of the loop (paper eq. repaint): the preserved rows (flex 0) take
 // the source re-noised to the next timestep, (1 - sigma') x0 + sigma' eps, or x0 itself after the
@@ -152,6 +185,6 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
                         const torch::Tensor& cond_edit, const torch::Tensor& mask_source,
                         const torch::Tensor& mask_edit, const EditParams& params,
                         const std::optional<TokenSet>& editable_override = std::nullopt,
-                        const EditProgress& progress = {});
+                        const EditProgress& progress = {}, EditProbe* probe = nullptr);
 
 }  // namespace vecset::edit
