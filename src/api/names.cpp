@@ -41,20 +41,10 @@ CameraLimits camera_limits() {
 }
 
 const char* to_string(Preset p) {
-  return p == Preset::kPaper ? "paper" : "official";
+  return edit::preset_name(api::to_internal(p));
 }
 const char* to_string(Frame f) {
-  switch (f) {
-    case Frame::kAuto:
-      return "auto";
-    case Frame::kBench:
-      return "bench";
-    case Frame::kNormalize:
-      return "normalize";
-    case Frame::kModel:
-      return "model";
-  }
-  return "auto";
+  return sampling::frame_mode_name(api::to_internal(f));
 }
 const char* to_string(Dtype d) {
   switch (d) {

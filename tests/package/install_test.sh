@@ -58,6 +58,8 @@ cat "$work/run.log"
 grep -q "^refused: frame: 'sideways'" "$work/run.log" || fail "the library's error was not caught"
 [ -s "$work/out/box_mask.png" ] && [ -s "$work/out/box_roundtrip.glb" ] || fail "no outputs"
 # The program runs on the installed library, not on the build's.
-ldd "$work/consumer/vecset_consumer" | grep -q "$prefix/lib/libvecset.so" ||
-  fail "vecset_consumer does not load $prefix/lib/libvecset.so"
+ldd "$work/consumer/vecset_consumer" > "$work/ldd.txt"
+grep -q "$prefix/lib/libvecset.so" "$work/ldd.txt" || {
+  cat "$work/ldd.txt"; env | grep -E "^LD_|PATH" || true
+  fail "vecset_consumer does not load $prefix/lib/libvecset.so"; }
 echo "PASS"
