@@ -112,12 +112,23 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
       if (!kept) sfs::remove(path, ec);
     }
   } guard{staged};
+  // What a client reads of a refusal names its own file, never where the server keeps it.
+  const std::string shown = "'" + filename.substr(0, 200) + "'";
+  auto client_text = [&](std::string m) {
+    for (const std::string& inner : {staged, folder_ + "/"}) {
+      const std::string by = inner == staged ? shown : std::string();
+      for (size_t at = m.find(inner); at != std::string::npos; at = m.find(inner, at + by.size()))
+        m.replace(at, inner.size(), by);
+    }
+    return m;
+  };
   // Bytes, not only text: written whole or not at all. A full disk is the server's state, not
   // the file's: 507, and nothing is left of it.
   try {
     save_text(staged, bytes);
   } catch (const Error& e) {
-    throw HttpError(507, ErrorCode::kRuntime, "cannot store the " + what + ": " + e.what());
+    throw HttpError(507, ErrorCode::kRuntime,
+                    client_text("cannot store the " + what + ": " + e.what()));
   }
   nlohmann::json info = {{"id", id},
                          {"format", format},
@@ -153,7 +164,7 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
     throw;
   } catch (const Error& e) {
     throw HttpError(422, e.code() == ErrorCode::kRuntime ? ErrorCode::kCorrupt : e.code(),
-                    e.what());
+                    client_text(e.what()));
   }
   std::lock_guard<std::mutex> lock(mutex_);
   // The same bytes, stored by another upload meanwhile: that one is the asset.
@@ -169,7 +180,8 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
   } catch (const Error& e) {
     // Without its record the file would be no asset, and no quota would ever remove it.
     sfs::remove(stored, ec);
-    throw HttpError(507, ErrorCode::kRuntime, "cannot store the " + what + ": " + e.what());
+    throw HttpError(507, ErrorCode::kRuntime,
+                    client_text("cannot store the " + what + ": " + e.what()));
   }
   return {info, true};
 }

@@ -369,7 +369,7 @@ struct RoundtripResult {
 
 struct EngineOptions {
   std::string model_dir;  // a TripoSG folder as downloaded, or vecset-tiny
-  Device device;
+  Device device = {};     // (initialised, so that Engine engine({dir}) is warning-free)
   Dtype dtype = Dtype::kFp32;
 };
 

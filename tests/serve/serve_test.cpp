@@ -231,6 +231,11 @@ TEST_F(E2EServe, UploadsAreContentAddressedAndReadBeforeTheyAreKept) {
   r = c.upload(glb.substr(0, 300), "cut.glb");  // a GLB cut short
   EXPECT_EQ(r->status, 422);
   EXPECT_EQ(error_of(r)["code"], 4);
+  // The refusal names the client's file, not the server's folders.
+  const std::string refusal = error_of(r)["message"];
+  EXPECT_EQ(refusal.find(data_), std::string::npos) << refusal;
+  EXPECT_EQ(refusal.find("incoming-"), std::string::npos) << refusal;
+  EXPECT_NE(refusal.find("'cut.glb'"), std::string::npos) << refusal;
   std::string png = png_bytes(ImageBuffer{4, 4, 3, std::vector<uint8_t>(48, 9)});
   r = c.upload(png.substr(0, 40), "cut.png");
   EXPECT_EQ(r->status, 422);
@@ -480,7 +485,7 @@ TEST_F(E2EServe, TheWholeEditUnderConcurrentClientsEqualsTheLibrarysEdit) {
   f.mask = dir + "/mask.png";
   f.output = dir + "/result.glb";
   f.settings.seed = 7;
-  Engine engine({kModel});
+  Engine engine(EngineOptions{kModel, Device{}, Dtype::kFp32});
   engine.edit(f);
   EXPECT_EQ(read_file(f.output), result) << "the server's edit differs from the library's";
 }
