@@ -18,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../gltf_quad.h"
 #include "bounded_memory.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -221,39 +222,11 @@ TEST(UnitMeshReferences, AMeshThatIsNotARegularFileIsRefusedAtOnce) {
 // A glTF quad whose positions and indices are in buffer `buffer_uri` and whose texture is image
 // `image_uri`; the buffer file is written beside it as quad.bin.
 std::string gltf_quad(const std::string& buffer_uri, const std::string& image_uri) {
-  std::string bin;
-  auto f32 = [&](float v) { bin.append(reinterpret_cast<const char*>(&v), 4); };
-  for (float v : {-1.f, -1.f, 0.f, 1.f, -1.f, 0.f, 1.f, 1.f, 0.f, -1.f, 1.f, 0.f}) f32(v);
-  for (float v : {0.f, 1.f, 1.f, 1.f, 1.f, 0.f, 0.f, 0.f}) f32(v);
-  for (uint16_t i : {0, 1, 2, 0, 2, 3}) bin.append(reinterpret_cast<const char*>(&i), 2);
+  const std::string bin = vecset::testing::quad_geometry();
   write_file(folders().mesh + "/quad.bin", bin);
-  nlohmann::json j = {
-      {"asset", {{"version", "2.0"}}},
-      {"buffers", {{{"uri", buffer_uri}, {"byteLength", bin.size()}}}},
-      {"bufferViews",
-       {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
-        {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
-        {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}}}},
-      {"accessors",
-       {{{"bufferView", 0},
-         {"componentType", 5126},
-         {"count", 4},
-         {"type", "VEC3"},
-         {"min", {-1, -1, 0}},
-         {"max", {1, 1, 0}}},
-        {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
-        {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
-      {"images", {{{"uri", image_uri}}}},
-      {"textures", {{{"source", 0}}}},
-      {"materials", {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}}},
-      {"meshes",
-       {{{"primitives",
-          {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
-            {"indices", 2},
-            {"material", 0}}}}}}},
-      {"nodes", {{{"mesh", 0}}}},
-      {"scenes", {{{"nodes", {0}}}}},
-      {"scene", 0}};
+  const nlohmann::json j =
+      vecset::testing::quad_document({{"uri", buffer_uri}, {"byteLength", bin.size()}},
+                                     vecset::testing::quad_views(), {{"uri", image_uri}});
   const std::string path = folders().mesh + "/quad.gltf";
   write_file(path, j.dump());
   return path;

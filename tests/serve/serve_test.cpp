@@ -27,6 +27,7 @@
 #include <sys/statvfs.h>
 #include <sys/wait.h>
 
+#include "../gltf_quad.h"
 #include "serve/assets.h"
 #include "serve/http_error.h"
 #include "serve/server.h"
@@ -681,11 +682,7 @@ std::string quad_obj(const std::string& mtllib) {
 // else the image at that URI; its geometry is in the binary chunk, or in `buffer_uri`.
 std::string quad_glb(const std::string& png, const std::string& image_uri,
                      const std::string& buffer_uri = "") {
-  std::string bin;
-  auto f32 = [&](float v) { bin.append(reinterpret_cast<const char*>(&v), 4); };
-  for (float v : {-1.f, -1.f, 0.f, 1.f, -1.f, 0.f, 1.f, 1.f, 0.f, -1.f, 1.f, 0.f}) f32(v);
-  for (float v : {0.f, 1.f, 1.f, 1.f, 1.f, 0.f, 0.f, 0.f}) f32(v);
-  for (uint16_t i : {0, 1, 2, 0, 2, 3}) bin.append(reinterpret_cast<const char*>(&i), 2);
+  std::string bin = vecset::testing::quad_geometry();
   const size_t geometry = bin.size();  // 92
   while (bin.size() % 4) bin += '\0';
   json image = {{"uri", image_uri}};
@@ -696,36 +693,11 @@ std::string quad_glb(const std::string& png, const std::string& image_uri,
   }
   json buffer = {{"byteLength", bin.size()}};
   if (!buffer_uri.empty()) buffer["uri"] = buffer_uri;
-  json views = {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
-                {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 32}},
-                {{"buffer", 0}, {"byteOffset", 80}, {"byteLength", 12}}};
+  json views = vecset::testing::quad_views();
   if (image_uri.empty())
     views.push_back(
         {{"buffer", 0}, {"byteOffset", (geometry + 3) / 4 * 4}, {"byteLength", png.size()}});
-  const json doc = {
-      {"asset", {{"version", "2.0"}}},
-      {"buffers", {buffer}},
-      {"bufferViews", views},
-      {"accessors",
-       {{{"bufferView", 0},
-         {"componentType", 5126},
-         {"count", 4},
-         {"type", "VEC3"},
-         {"min", {-1, -1, 0}},
-         {"max", {1, 1, 0}}},
-        {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC2"}},
-        {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
-      {"images", {image}},
-      {"textures", {{{"source", 0}}}},
-      {"materials", {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}}},
-      {"meshes",
-       {{{"primitives",
-          {{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
-            {"indices", 2},
-            {"material", 0}}}}}}},
-      {"nodes", {{{"mesh", 0}}}},
-      {"scenes", {{{"nodes", {0}}}}},
-      {"scene", 0}};
+  const json doc = vecset::testing::quad_document(buffer, views, image);
   std::string text = doc.dump();
   while (text.size() % 4) text += ' ';
   auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
