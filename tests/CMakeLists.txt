@@ -61,6 +61,13 @@ add_test(NAME E2EPackage.TheInstalledLibraryBuildsAndRunsAProgramOutsideTheTree
 set_tests_properties(E2EPackage.TheInstalledLibraryBuildsAndRunsAProgramOutsideTheTree
                      PROPERTIES LABELS e2e TIMEOUT 900)
 
+# The GPU machine scripts on this machine (tests/scripts/gpu_scripts_test.sh): build-cuda.sh
+# --check-only names what a CUDA build lacks and configures nothing; gpu-bench.sh --cpu-smoke
+# writes a complete JSON of its measurements at reduced sizes.
+add_test(NAME E2EScripts.TheGpuScriptsCheckAndSmokeOnACpu
+         COMMAND bash ${PROJECT_SOURCE_DIR}/tests/scripts/gpu_scripts_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(E2EScripts.TheGpuScriptsCheckAndSmokeOnACpu PROPERTIES LABELS e2e TIMEOUT 600)
+
 # The layer graph (scripts/check_layers.py): every include points down it, and the check fails on
 # a tree with deliberate upward includes.
 find_package(Python3 COMPONENTS Interpreter REQUIRED)

@@ -483,7 +483,7 @@ struct Server::Impl {
                  {"version", version_string()},
                  {"model", options.model_dir},
                  {"device", to_string(options.device)},
-                 {"dtype", to_string(options.dtype)},
+                 {"dtype", to_string(resolve_dtype(options.dtype, options.device))},
                  {"model_info", model_info},
                  {"camera", camera_info},
                  {"domain", engine.domain().domain},

@@ -22,7 +22,7 @@ namespace vecset::serve {
 struct ServeOptions {
   std::string model_dir;
   Device device;
-  Dtype dtype = Dtype::kFp32;
+  Dtype dtype = Dtype::kAuto;
   std::string host = "127.0.0.1";
   int port = 8080;  // 0: any free port
   std::string data_dir = "vecset-data";

@@ -22,7 +22,9 @@ void add_model_options(CLI::App* cmd, EngineOptions& o) {
       ->required()
       ->group(g);
   add_choice(cmd, "--device", o.device, parse_device, "cpu | cuda | cuda:N")->group(g);
-  add_choice(cmd, "--dtype", o.dtype, parse_dtype, "fp32 | fp16 | bf16 (CUDA)")->group(g);
+  add_choice(cmd, "--dtype", o.dtype, parse_dtype,
+             "auto (bf16 on a CPU with native bf16, else fp32) | fp32 | fp16 (CUDA) | bf16")
+      ->group(g);
 }
 
 void add_camera_options(CLI::App* cmd, ViewCamera& c, CameraFlags& f, bool required_angles) {

@@ -12,7 +12,7 @@ using namespace vecset;
 struct InspectArgs {
   std::string model;
   std::string json;
-  Dtype dtype = Dtype::kFp32;
+  Dtype dtype = Dtype::kAuto;
   Device device;
   bool load = false;
 };

@@ -78,7 +78,10 @@ enum class Preset { kOfficial, kPaper };
 // box, else normalize), bench (x2, Edit3D-Bench's scale), normalize (its bounds to +-0.95),
 // model (as given: already in the model frame).
 enum class Frame { kAuto, kBench, kNormalize, kModel };
-enum class Dtype { kFp32, kFp16, kBf16 };  // fp16 and bf16: CUDA
+// fp16: CUDA only. bf16: CUDA, and CPUs with native bf16 (AVX512-BF16 or AMX; elsewhere it runs,
+// emulated, slower than fp32). auto: bf16 on a CPU with native bf16, fp32 on other CPUs and on
+// CUDA.
+enum class Dtype { kFp32, kFp16, kBf16, kAuto };
 // Where the model runs: "cpu", "cuda" (device 0) or "cuda:N".
 struct Device {
   enum Kind { kCpu, kCuda };
@@ -93,13 +96,15 @@ enum class ChangeDetection { kDistance, kRender };
 
 VECSET_API const char* to_string(Preset preset);         // "official", "paper"
 VECSET_API const char* to_string(Frame frame);           // "auto", "bench", "normalize", "model"
-VECSET_API const char* to_string(Dtype dtype);           // "fp32", "fp16", "bf16"
+VECSET_API const char* to_string(Dtype dtype);           // "fp32", "fp16", "bf16", "auto"
 VECSET_API std::string to_string(const Device& device);  // "cpu", "cuda:0"
 VECSET_API const char* to_string(RenderPass pass);       // "color", ... "view"
 VECSET_API const char* to_string(ChangeDetection detection);  // "distance", "render"
 VECSET_API Preset parse_preset(const std::string& name, const std::string& what = "preset");
 VECSET_API Frame parse_frame(const std::string& name, const std::string& what = "frame");
 VECSET_API Dtype parse_dtype(const std::string& name, const std::string& what = "dtype");
+// The dtype that `dtype` means on `device` (auto resolved; the others as they are).
+VECSET_API Dtype resolve_dtype(Dtype dtype, const Device& device);
 VECSET_API Device parse_device(const std::string& name, const std::string& what = "device");
 VECSET_API RenderPass parse_render_pass(const std::string& name, const std::string& what = "pass");
 VECSET_API ChangeDetection parse_change_detection(const std::string& name,
@@ -370,7 +375,7 @@ struct RoundtripResult {
 struct EngineOptions {
   std::string model_dir;  // a TripoSG folder as downloaded, or vecset-tiny
   Device device = {};     // (initialised, so that Engine engine({dir}) is warning-free)
-  Dtype dtype = Dtype::kFp32;
+  Dtype dtype = Dtype::kAuto;
 };
 
 class VECSET_API Engine {
@@ -492,6 +497,6 @@ struct ModelDescription {
   std::string text;
 };
 VECSET_API ModelDescription describe_model(const std::string& model_dir, bool load = false,
-                                           const Device& device = {}, Dtype dtype = Dtype::kFp32);
+                                           const Device& device = {}, Dtype dtype = Dtype::kAuto);
 
 }  // namespace vecset

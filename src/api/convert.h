@@ -60,7 +60,7 @@ std::vector<int> extract_resolutions(const ExtractSettings& settings, const Mode
 sampling::FrameMode to_internal(Frame frame);
 edit::Preset to_internal(Preset preset);
 torch::Device to_internal(const Device& device);  // kUnsupported when CUDA is not there
-torch::ScalarType to_internal(Dtype dtype);
+torch::ScalarType to_internal(Dtype dtype, const Device& device);  // auto resolved
 
 // At the API boundary, LibTorch's own errors become vecset::Error (kRuntime, the message without
 // its backtrace), so that a host program catches one type.

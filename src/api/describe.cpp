@@ -17,7 +17,7 @@ namespace {
 
 torch::TensorOptions load_options(const Device& device, Dtype dtype) {
   const torch::Device d = api::to_internal(device);  // kUnsupported without CUDA
-  const torch::ScalarType dt = api::to_internal(dtype);
+  const torch::ScalarType dt = api::to_internal(dtype, device);
   sampling::check_device_dtype(d, dt);
   return torch::TensorOptions().dtype(dt).device(d);
 }

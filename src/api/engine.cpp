@@ -101,7 +101,7 @@ struct Engine::Impl {
 
   explicit Impl(const EngineOptions& o) : options(o) {
     pipeline_options.device = api::to_internal(o.device);
-    pipeline_options.dtype = api::to_internal(o.dtype);
+    pipeline_options.dtype = api::to_internal(o.dtype, o.device);
     VECSET_CHECK(!o.model_dir.empty(), ErrorCode::kUsage, "the model folder is empty");
     const auto d = api::model_defaults(o.model_dir);
     camera = api::to_public(d.camera);

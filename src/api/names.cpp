@@ -23,7 +23,7 @@ T parse_name(const std::string& name, const std::string& what, const T (&values)
 
 constexpr Preset kPresets[] = {Preset::kOfficial, Preset::kPaper};
 constexpr Frame kFrames[] = {Frame::kAuto, Frame::kBench, Frame::kNormalize, Frame::kModel};
-constexpr Dtype kDtypes[] = {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16};
+constexpr Dtype kDtypes[] = {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16, Dtype::kAuto};
 constexpr RenderPass kPasses[] = {RenderPass::kColor, RenderPass::kNormal, RenderPass::kDepth,
                                   RenderPass::kMask,  RenderPass::kFace,   RenderPass::kView};
 constexpr ChangeDetection kDetections[] = {ChangeDetection::kDistance, ChangeDetection::kRender};
@@ -54,8 +54,16 @@ const char* to_string(Dtype d) {
       return "fp16";
     case Dtype::kBf16:
       return "bf16";
+    case Dtype::kAuto:
+      return "auto";
   }
   return "fp32";
+}
+Dtype resolve_dtype(Dtype dtype, const Device& device) {
+  if (dtype != Dtype::kAuto) return dtype;
+  const torch::Device d = device.kind == Device::kCpu ? torch::Device(torch::kCPU)
+                                                      : torch::Device(torch::kCUDA, device.index);
+  return sampling::auto_dtype(d) == torch::kBFloat16 ? Dtype::kBf16 : Dtype::kFp32;
 }
 std::string to_string(const Device& d) {
   return d.kind == Device::kCpu ? std::string("cpu") : str("cuda:", d.index);
@@ -153,8 +161,8 @@ edit::Preset to_internal(Preset p) {
 torch::Device to_internal(const Device& d) {
   return sampling::parse_device(to_string(d));
 }
-torch::ScalarType to_internal(Dtype d) {
-  return sampling::parse_dtype(to_string(d));
+torch::ScalarType to_internal(Dtype d, const Device& device) {
+  return sampling::parse_dtype(to_string(resolve_dtype(d, device)));
 }
 
 }  // namespace api

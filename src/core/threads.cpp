@@ -3,6 +3,7 @@
 #include <dlfcn.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "core/log.h"
@@ -36,6 +37,21 @@ void set_cpu_threads(int threads) {
     torch::set_num_threads(n);
     log::debug("threads: LibTorch intra-op ", n);
   }
+}
+
+void prefer_intra_op_threads() {
+  auto get = openblas_getter();
+  auto set = openblas_setter();
+  if (!get || !set) return;
+  const int n = std::max(get(), torch::get_num_threads());
+  if (n <= 1) return;
+  torch::set_num_threads(n);
+  set(1);
+  log::debug("threads: LibTorch intra-op ", n, ", OpenBLAS pool 1 (bf16 products in oneDNN)");
+}
+
+void set_blas_pool_threads(int threads) {
+  if (auto set = openblas_setter()) set(std::max(1, threads));
 }
 
 int blas_pool_threads() {

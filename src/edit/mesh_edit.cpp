@@ -385,6 +385,24 @@ EditFrames edit_frames(const EditJob& job, sampling::FrameMode mode) {
   return f;
 }
 
+// The tokens whose query points (model frame, [1, T, 3]) project inside the mask of the edit view,
+// with no occlusion test (the pin-mask-tokens timing runs).
+TokenSet tokens_in_mask(const EditJob& job, const EditFrames& fr, const torch::Tensor& points) {
+  const int W = job.mask.width, H = job.mask.height;
+  const auto cam = view_camera(job.inputs, W, H);
+  auto p = points.reshape({-1, 3}).to(torch::kCPU, torch::kFloat32).contiguous();
+  const float* xyz = p.data_ptr<float>();
+  TokenSet tokens;
+  for (int64_t i = 0; i < p.size(0); ++i) {
+    const auto q =
+        cam.project(fr.to_user.apply(geometry::Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2])));
+    if (!(q.z() > 0)) continue;
+    const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y()));
+    if (x >= 0 && y >= 0 && x < W && y < H && job.mask.at(x, y, 0) > 0.5f) tokens.push_back(i);
+  }
+  return tokens;
+}
+
 // The mask on the image encoder's patch grid; refuses a mask that selects no patch.
 model::PatchMask mask_patches(sampling::Pipeline& pipe, const EditJob& job,
                               const EditOptions& options) {
@@ -584,6 +602,11 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   out.query_points = enc.query_points;
   std::optional<TokenSet> override_set;
   if (options.editable_override) override_set = options.editable_override(enc);
+  if (params.pin_mask_tokens) {
+    params.pinned_selection = tokens_in_mask(job, fr, enc.query_points);
+    VECSET_CHECK(!params.pinned_selection.empty(), ErrorCode::kInvalidInput,
+                 "pin-mask-tokens: no token's query point projects inside the mask");
+  }
   out.result = edit_latents(dit, sched, enc.latents, cond_S, cond_E, patch_mask, patch_mask, params,
                             override_set, progress);
 

@@ -23,6 +23,7 @@ double seconds_since(Clock::time_point t0) {
 struct DitRunner {
   model::TripoSGDiT& dit;
   int forwards = 0;
+  torch::ScalarType dtype() const { return dit->proj_in->weight.scalar_type(); }
 
   // The DiT as the sampler's velocity function under guidance g; the observer that `*observer`
   // points to when the DiT runs (none when null) sees the conditional row only.
@@ -32,7 +33,10 @@ struct DitRunner {
       ++forwards;
       model::AttentionObserver* o = observer ? *observer : nullptr;
       if (o) o->cond_batch_index = g > 1.0 ? 1 : 0;
-      return dit->forward(x, t, cond, o);
+      // The latents and the condition in the DiT's dtype; the velocity back in float32 (the
+      // sampler and RePaint's arithmetic stay float32, as the pipeline's sampler does).
+      const auto dt = dtype();
+      return dit->forward(x.to(dt), t, cond.to(dt), o).to(torch::kFloat32);
     };
   }
 
@@ -45,9 +49,16 @@ struct DitRunner {
   }
 
   // A conditional-only forward for statistics (the cond row of a CFG batch sees the same maps).
+  // Nothing reads its velocity, so it stops after the last block `plan` observes.
   void observe_only(const torch::Tensor& x, float t, const torch::Tensor& cond,
-                    model::AttentionObserver* observer) {
-    guided(x, t, cond, 1.0, observer);
+                    model::AttentionObserver* observer, const ObservePlan& plan) {
+    torch::NoGradGuard ng;
+    ++forwards;
+    observer->cond_batch_index = 0;
+    const int64_t last = plan.blocks.empty() ? -1 : *plan.blocks.rbegin();
+    dit->observe(x.to(dtype()),
+                 torch::full({x.size(0)}, t, torch::TensorOptions().device(x.device())),
+                 cond.to(dtype()), observer, last);
   }
 };
 
@@ -139,7 +150,7 @@ TokenSet prune_drifted(DitRunner& runner, const PruningMaps& maps, const TokenSe
   }
   if (p.gate_condition_tokens && !cond_set.empty()) {
     SelfMassObserver self_cond(cond_set, plan_of(p));
-    runner.observe_only(x_maps, t_maps, cond_E, &self_cond);
+    runner.observe_only(x_maps, t_maps, cond_E, &self_cond, plan_of(p));
     auto gated = token_gating(self_cond.stats(), seeding_e.tokens, p.pruning_gating);
     cond_set = gated.tokens;
     if (probe) {
@@ -234,9 +245,11 @@ nlohmann::json EditParams::to_json() const {
                           {"alpha_scale", g.alpha_scale},
                           {"top_fraction", g.top_fraction}};
   };
-  auto pass_json = [](const AnalysisPass& a) {
-    return nlohmann::json{
-        {"strength", a.strength}, {"guidance", a.guidance}, {"noise_seed", a.noise_seed}};
+  auto pass_json = [this](const AnalysisPass& a) {
+    return nlohmann::json{{"strength", a.strength},
+                          {"guidance", a.guidance},
+                          {"noise_seed", a.noise_seed},
+                          {"num_steps", a.steps_or(num_steps)}};
   };
   return {{"preset", preset_name(preset)},
           {"num_steps", num_steps},
@@ -249,6 +262,7 @@ nlohmann::json EditParams::to_json() const {
           {"edit_seed", edit_seed},
           {"duplicate_editable", duplicate_editable},
           {"python_set_order", python_set_order},
+          {"pin_mask_tokens", pin_mask_tokens},
           {"pruning_step", pruning_step},
           {"pruning_maps_after_update", pruning_maps_after_update},
           {"gate_condition_tokens", gate_condition_tokens},
@@ -288,6 +302,20 @@ const std::vector<ParamEntry>& param_table() {
        kBig,
        [](EditParams& p, double v) { p.edit_guidance = v; },
        [](const EditParams& p) { return static_cast<double>(p.edit_guidance); }},
+      {{"seeding-steps", "diffusion steps of the seeding pass's schedule", false, true},
+       1,
+       10000,
+       [](EditParams& p, double v) { p.seeding_pass.num_steps = static_cast<int>(v); },
+       [](const EditParams& p) {
+         return static_cast<double>(p.seeding_pass.steps_or(p.num_steps));
+       }},
+      {{"gating-steps", "diffusion steps of the gating pass's schedule", false, true},
+       1,
+       10000,
+       [](EditParams& p, double v) { p.gating_pass.num_steps = static_cast<int>(v); },
+       [](const EditParams& p) {
+         return static_cast<double>(p.gating_pass.steps_or(p.num_steps));
+       }},
       {{"seeding-guidance", "CFG scale of the seeding pass", false, false},
        0,
        kBig,
@@ -336,6 +364,14 @@ const std::vector<ParamEntry>& param_table() {
        kBig,
        [](EditParams& p, double) { p.use_gating = false; },
        [](const EditParams& p) { return static_cast<double>(!p.use_gating); }},
+      {{"pin-mask-tokens",
+        "timing on random weights only: the selection's passes run, then the editable set is the "
+        "tokens whose query points project inside the mask",
+        true, false},
+       -kBig,
+       kBig,
+       [](EditParams& p, double) { p.pin_mask_tokens = true; },
+       [](const EditParams& p) { return static_cast<double>(p.pin_mask_tokens); }},
       {{"no-pruning", "ablation: skip drift-aware pruning", true, false},
        -kBig,
        kBig,
@@ -458,10 +494,11 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   {
     CrossStatsObserver cross(mask_S, plan_of(p), p.seeding.kl_eps);
     analysis_pass(
-        runner, scheduler, V, cond_S, p.seeding_pass, p.num_steps, &cross,
+        runner, scheduler, V, cond_S, p.seeding_pass, p.seeding_pass.steps_or(p.num_steps), &cross,
         [&](int s) { cross.set_step(s); }, "seeding", progress,
         probe ? probe->seeding_noise : torch::Tensor());
     sel.seeding = token_seeding(cross.stats(), p.seeding);
+    if (!p.pinned_selection.empty()) sel.seeding.tokens = p.pinned_selection;  // timing runs
     if (probe) {
       probe->seeding_stats = cross.stats();
       probe->seeding = sel.seeding;
@@ -474,7 +511,7 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
   if (p.use_gating) {
     SelfMassObserver self(sel.seeding.tokens, plan_of(p));
     analysis_pass(
-        runner, scheduler, V, cond_S, p.gating_pass, p.num_steps, &self,
+        runner, scheduler, V, cond_S, p.gating_pass, p.gating_pass.steps_or(p.num_steps), &self,
         [&](int s) { self.set_step(s); }, "gating", progress,
         probe ? probe->gating_noise : torch::Tensor());
     sel.gating = token_gating(self.stats(), sel.seeding.tokens, p.gating);
@@ -484,7 +521,7 @@ Selection select_tokens(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
     }
     sel.stats_bytes_peak = std::max(sel.stats_bytes_peak, self.bytes());
     sel.explicit_maps_bytes += self.explicit_bytes();
-    sel.editable = sel.gating.tokens;
+    sel.editable = p.pinned_selection.empty() ? sel.gating.tokens : p.pinned_selection;
   } else {
     sel.editable = sel.seeding.tokens;
   }
@@ -723,10 +760,15 @@ EditResult edit_latents(model::TripoSGDiT& dit, const sampling::RectifiedFlowSch
         x_maps = x;
         t_maps = i + 1 < p.num_steps ? sched.timestep(i + 1) : 0.f;
         runner.observe_only(x_maps, t_maps, cond_E,
-                            maps.arm(mask_E, fixed_pos, plan_of(p), p.pruning_seeding.kl_eps));
+                            maps.arm(mask_E, fixed_pos, plan_of(p), p.pruning_seeding.kl_eps),
+                            plan_of(p));
       }
-      const auto remove =
+      auto remove =
           prune_drifted(runner, maps, fixed_pos, x_maps, t_maps, cond_E, p, x.size(1), r, probe);
+      if (!p.pinned_selection.empty()) {  // timing runs keep the mask's tokens
+        remove.clear();
+        r.pruned = 0;
+      }
       if (!remove.empty()) {
         auto keep = index_tensor(complement(remove, x.size(1)), dev);
         x = x.index_select(1, keep);

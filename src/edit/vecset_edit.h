@@ -39,6 +39,8 @@ struct AnalysisPass {
   double strength = 0.5;
   double guidance = 15.0;
   uint64_t noise_seed = 50;
+  int num_steps = 0;  // steps of the pass's schedule (0: the edit loop's num_steps, as the authors)
+  int steps_or(int edit_steps) const { return num_steps > 0 ? num_steps : edit_steps; }
 };
 
 struct EditParams {
@@ -73,6 +75,13 @@ struct EditParams {
   // Our addition: the source's own mesh outside the change region (edit/keep_source.h). Used by
   // run_edit on meshes; the latent edit does not read it.
   KeepSourceOptions keep_source;
+  // Timing runs on random weights, whose attention selects arbitrarily: run_edit sets
+  // `pinned_selection` to the tokens whose query points project inside the mask (no occlusion
+  // test); the seeding and gating passes still run, and then their sets (the gating's reference
+  // too) are that set, and the pruning step's forwards run but remove nothing. So the work is
+  // that of an edit of the mask's size. Never for real edits.
+  bool pin_mask_tokens = false;
+  TokenSet pinned_selection;
 
   static EditParams preset_params(Preset preset, int num_dit_blocks);
   nlohmann::json to_json() const;

@@ -166,6 +166,10 @@ struct Reader {
   std::map<int, std::shared_ptr<Image>> images;  // decoded baseColor images by image index
   std::vector<MeshPart> parts;
   int skipped_modes = 0;
+  // Nodes already read. glTF's nodes form trees (a node has at most one parent and a scene lists
+  // roots only), so a second visit is a corrupt file; without this check a 1.5 KB file of 40 nodes
+  // each listing the next twice would take 2^40 visits.
+  std::vector<char> visited = {};
 
   std::shared_ptr<Image> image(int texture_index) {
     if (texture_index < 0 || size_t(texture_index) >= d.texture_sources.size()) {
@@ -306,6 +310,10 @@ struct Reader {
                  index, " does not exist");
     VECSET_CHECK(depth < 256, ErrorCode::kCorrupt, what,
                  ": the node hierarchy is cyclic or deeper than 256 levels");
+    if (visited.size() != d.nodes.size()) visited.assign(d.nodes.size(), 0);
+    VECSET_CHECK(!visited[size_t(index)], ErrorCode::kCorrupt, what, ": node ", index,
+                 " is reached twice (glTF nodes form trees: one parent each, scenes list roots)");
+    visited[size_t(index)] = 1;
     const GltfNode& n = d.nodes[index];
     const Eigen::Matrix4d M = parent * n.local;
     if (n.mesh >= 0) {

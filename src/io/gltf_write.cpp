@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "io/glb_format.h"
 #include "io/mesh_io.h"
 
 namespace vecset::io {
@@ -16,19 +17,7 @@ using geometry::Mesh;
 
 namespace {
 
-constexpr uint32_t kGlbMagic = 0x46546C67;   // "glTF"
-constexpr uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
-constexpr uint32_t kChunkBin = 0x004E4942;   // "BIN\0"
-constexpr int kFloat = 5126, kUint = 5125;
-constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-
-void pad4(std::vector<uint8_t>& v, uint8_t fill) {
-  while (v.size() % 4) v.push_back(fill);
-}
-
-void put_u32(std::vector<uint8_t>& v, uint32_t x) {
-  for (int i = 0; i < 4; ++i) v.push_back(static_cast<uint8_t>((x >> (8 * i)) & 0xff));
-}
+using namespace detail;  // the GLB numbers and chunk helpers (glb_format.h)
 
 }  // namespace
 

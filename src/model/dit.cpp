@@ -1,5 +1,7 @@
 #include "model/dit.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 #include "core/log.h"
 
@@ -36,6 +38,17 @@ DiTBlockImpl::DiTBlockImpl(const DiTBlockOptions& opts, const torch::TensorOptio
 
 torch::Tensor DiTBlockImpl::forward(torch::Tensor x, const torch::Tensor& context,
                                     const torch::Tensor& skip, const TapPoint& tap) {
+  KeyValue kv;
+  if (attn2) {
+    VECSET_CHECK(context.defined(), ErrorCode::kUsage, "DiTBlock ", tap.block,
+                 ": cross-attention needs a context");
+    kv = attn2->project_kv(context);
+  }
+  return forward_kv(std::move(x), kv, skip, tap);
+}
+
+torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x, const KeyValue& kv,
+                                       const torch::Tensor& skip, const TapPoint& tap) {
   if (skip_linear) {
     VECSET_CHECK(skip.defined(), ErrorCode::kUsage, "DiTBlock ", tap.block, ": missing skip input");
     // Skip first, then Linear, then the norm ("skip_norm_last" upstream, as trained).
@@ -43,19 +56,10 @@ torch::Tensor DiTBlockImpl::forward(torch::Tensor x, const torch::Tensor& contex
   }
   if (attn1) x = x + attn1->forward(norm1(x), torch::Tensor(), tap);
   if (attn2) {
-    VECSET_CHECK(context.defined(), ErrorCode::kUsage, "DiTBlock ", tap.block,
-                 ": cross-attention needs a context");
-    x = x + attn2->forward(norm2(x), context, tap);
+    VECSET_CHECK(kv.first.defined() && kv.second.defined(), ErrorCode::kUsage, "DiTBlock ",
+                 tap.block, ": cross-attention needs keys and values");
+    x = x + attn2->attend(norm2(x), kv, tap);
   }
-  return x + ff(norm3(x));
-}
-
-torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x,
-                                       const std::pair<torch::Tensor, torch::Tensor>& kv,
-                                       const TapPoint& tap) {
-  VECSET_CHECK(attn2 && !attn1 && !skip_linear, ErrorCode::kUsage,
-               "DiTBlock::forward_kv needs a cross-attention-only block");
-  x = x + attn2->attend(norm2(x), kv, tap);
   return x + ff(norm3(x));
 }
 
@@ -82,6 +86,60 @@ TripoSGDiTImpl::TripoSGDiTImpl(const TripoSGDiTConfig& config, const torch::Tens
 torch::Tensor TripoSGDiTImpl::forward(const torch::Tensor& x, const torch::Tensor& t,
                                       const torch::Tensor& cond, AttentionObserver* observer,
                                       TensorTrace* trace) {
+  return run(x, t, cond, observer, trace, -1);
+}
+
+void TripoSGDiTImpl::observe(const torch::Tensor& x, const torch::Tensor& t,
+                             const torch::Tensor& cond, AttentionObserver* observer,
+                             int64_t last_block) {
+  VECSET_CHECK(observer, ErrorCode::kUsage, "TripoSGDiT::observe needs an observer");
+  run(x, t, cond, observer, nullptr, last_block);
+}
+
+void TripoSGDiTImpl::set_context_cache(int entries) {
+  VECSET_CHECK(entries >= 0, ErrorCode::kUsage, "TripoSGDiT: context cache entries must be >= 0");
+  context_entries_ = entries;
+  if (static_cast<int>(context_cache_.size()) > entries)
+    context_cache_.erase(context_cache_.begin(), context_cache_.end() - entries);
+}
+
+int64_t TripoSGDiTImpl::kv_weights_version() const {
+  int64_t v = 0;
+  for (const auto& b : blocks) {
+    if (!b->attn2) continue;
+    for (const auto& p : b->attn2->parameters()) v += p._version();
+  }
+  return v;
+}
+
+const std::vector<KeyValue>* TripoSGDiTImpl::context_kv(const torch::Tensor& cond) {
+  if (context_entries_ <= 0 || torch::GradMode::is_enabled()) return nullptr;
+  const int64_t version = kv_weights_version();
+  for (size_t i = 0; i < context_cache_.size(); ++i) {
+    auto& e = context_cache_[i];
+    if (e.weights_version == version && e.cond.sizes() == cond.sizes() &&
+        e.cond.scalar_type() == cond.scalar_type() && e.cond.device() == cond.device() &&
+        torch::equal(e.cond, cond)) {
+      ++context_hits_;
+      std::rotate(context_cache_.begin() + i, context_cache_.begin() + i + 1, context_cache_.end());
+      return &context_cache_.back().kv;
+    }
+  }
+  ++context_misses_;
+  if (static_cast<int>(context_cache_.size()) >= context_entries_)
+    context_cache_.erase(context_cache_.begin());
+  ContextEntry e;
+  e.cond = cond.clone();
+  e.weights_version = version;
+  e.kv.reserve(blocks.size());
+  for (auto& b : blocks) e.kv.push_back(b->attn2 ? b->attn2->project_kv(cond) : KeyValue{});
+  context_cache_.push_back(std::move(e));
+  return &context_cache_.back().kv;
+}
+
+torch::Tensor TripoSGDiTImpl::run(const torch::Tensor& x, const torch::Tensor& t,
+                                  const torch::Tensor& cond, AttentionObserver* observer,
+                                  TensorTrace* trace, int64_t last_block) {
   VECSET_CHECK(x.dim() == 3 && x.size(2) == config_.in_channels, ErrorCode::kShape,
                "TripoSGDiT: expected latents [B, N, ", config_.in_channels, "], got ", x.sizes());
   const int64_t B = x.size(0), N = x.size(1);
@@ -94,6 +152,7 @@ torch::Tensor TripoSGDiTImpl::forward(const torch::Tensor& x, const torch::Tenso
   auto put = [&](const char* name, const torch::Tensor& v) {
     if (trace) (*trace)[name] = v;
   };
+  const std::vector<KeyValue>* kv = context_kv(cond);
 
   auto h = proj_in(x);  // [B, N, W]
   put("proj_in", h);
@@ -111,7 +170,9 @@ torch::Tensor TripoSGDiTImpl::forward(const torch::Tensor& x, const torch::Tenso
       skip = skips.back();
       skips.pop_back();
     }
-    h = blocks[i]->forward(h, cond, skip, TapPoint{observer, AttentionSite::kTransformer, int(i)});
+    const TapPoint tap{observer, AttentionSite::kTransformer, int(i)};
+    h = kv ? blocks[i]->forward_kv(h, (*kv)[i], skip, tap) : blocks[i]->forward(h, cond, skip, tap);
+    if (i == last_block) return {};
     if (i < L / 2) skips.push_back(h);
     if (trace) (*trace)["block" + std::to_string(i) + ".out"] = h;
   }

@@ -61,13 +61,37 @@ double golden_tolerance(const std::string& group) {
 
 namespace {
 
-constexpr double kGoldenCfgScale = 7.0;  // a.cfg_noise_pred = out[0] + 7 (out[1] - out[0])
+constexpr double kGoldenCfgScale = 7.0;
+constexpr double kBf16PeakFraction = 1.0 / 32.0;  // a.cfg_noise_pred = out[0] + 7 (out[1] - out[0])
 
 // Case files: tracks which keys were used, and compares tensors.
 class CaseFile {
  public:
-  CaseFile(const std::string& path, std::string label, double rtol)
-      : st_(path), label_(std::move(label)), rtol_(rtol) {}
+  CaseFile(const std::string& path, std::string label, const GoldenOptions& options)
+      : st_(path),
+        label_(std::move(label)),
+        rtol_(options.rtol),
+        bf16_(options.bf16 || options.bf16_rounded_fp32),
+        rounded_(options.bf16_rounded_fp32 && !options.bf16) {}
+
+  // The dtype the models compute in; the inputs that the pipeline casts to it (latents,
+  // condition) come through model_input(), rounded to bf16 in the rounded-fp32 mode; points stay
+  // float32 as in the pipeline.
+  torch::ScalarType dtype() const {
+    return bf16_ && !rounded_ ? torch::kBFloat16 : torch::kFloat32;
+  }
+  torch::Tensor model_input(const std::string& key) {
+    auto t = input(key);
+    return bf16_ ? t.to(torch::kBFloat16).to(dtype()) : t;
+  }
+  // A module built in dtype(); in the rounded-fp32 mode loaded in bf16 and then widened.
+  template <typename M>
+  M prepare(M module) const {
+    if (rounded_) module->to(torch::kFloat32);
+    return module;
+  }
+  torch::ScalarType load_dtype() const { return bf16_ ? torch::kBFloat16 : torch::kFloat32; }
+  bool bf16() const { return bf16_; }
 
   bool has(const std::string& key) const { return st_.contains(key); }
   torch::Tensor input(const std::string& key, torch::ScalarType dtype = torch::kFloat32) {
@@ -96,6 +120,10 @@ class CaseFile {
     } else {
       auto a = ours.detach().to(torch::kCPU, torch::kFloat64);
       auto b = golden.to(torch::kFloat64);
+      // In bf16 the tolerance is relative to the tensor's peak: 8 bf16 steps (2^-5) of the
+      // largest golden magnitude, or the group's fp32 tolerance when that is larger.
+      if (bf16_ && b.numel())
+        c.tol = std::max(c.tol, kBf16PeakFraction * b.abs().max().item<double>());
       auto diff = (a - b).abs();
       c.max_abs = diff.numel() ? diff.max().item<double>() : 0.0;
       const bool finite = diff.numel() == 0 || torch::isfinite(diff).all().item<bool>();
@@ -121,6 +149,7 @@ class CaseFile {
   io::SafeTensors st_;
   std::string label_;
   double rtol_;
+  bool bf16_, rounded_;
   std::set<std::string> used_;
   GoldenReport report_;
 };
@@ -168,10 +197,9 @@ std::string vae_group(const std::string& name) {
 GoldenReport run_golden_vae(const std::string& dir, const GoldenOptions& options) {
   torch::NoGradGuard no_grad;
   ModelFolder folder(dir);
-  TripoSGVAE vae = load_vae(folder, torch::TensorOptions().dtype(torch::kFloat32));
+  CaseFile f(fs::join(folder.dir(kVae), "cases.safetensors"), "vae/cases.safetensors", options);
+  TripoSGVAE vae = f.prepare(load_vae(folder, torch::TensorOptions().dtype(f.load_dtype())));
   const int L = static_cast<int>(vae->config().num_layers_decoder);
-  CaseFile f(fs::join(folder.dir(kVae), "cases.safetensors"), "vae/cases.safetensors",
-             options.rtol);
 
   torch::Tensor latent_sample;
   if (f.has("enc.surface")) {
@@ -193,7 +221,7 @@ GoldenReport run_golden_vae(const std::string& dir, const GoldenOptions& options
     f.check("enc.posterior_logvar", post.logvar, "vae.posterior");
     f.check("enc.posterior_std", post.std, "vae.posterior");
     if (f.has("enc.sample_eps")) {
-      latent_sample = post.sample_with(f.input("enc.sample_eps"));
+      latent_sample = post.sample_with(f.input("enc.sample_eps").to(post.mean.scalar_type()));
       f.check("enc.latent_sample", latent_sample, "vae.posterior");
     }
   }
@@ -203,8 +231,8 @@ GoldenReport run_golden_vae(const std::string& dir, const GoldenOptions& options
     // The autoencode case decodes the encoder's sample: check that it is ours too.
     if (p == "ae" && latent_sample.defined())
       f.check(pre + "latent", latent_sample, "vae.posterior");
-    auto latent = f.input(pre + "latent");
-    auto xyz = f.input(pre + "query_xyz");
+    auto latent = f.model_input(pre + "latent");
+    auto xyz = f.input(pre + "query_xyz");  // float32, as the pipeline's query points
     TensorTrace trace;
     ProbsRecorder probs(f, pre, L);
     auto cache = vae->prepare(latent, &probs, &trace);
@@ -225,16 +253,17 @@ GoldenReport run_golden_vae(const std::string& dir, const GoldenOptions& options
 GoldenReport run_golden_transformer(const std::string& dir, const GoldenOptions& options) {
   torch::NoGradGuard no_grad;
   ModelFolder folder(dir);
-  TripoSGDiT dit = load_transformer(folder, torch::TensorOptions().dtype(torch::kFloat32));
   CaseFile f(fs::join(folder.dir(kTransformer), "cases.safetensors"),
-             "transformer/cases.safetensors", options.rtol);
+             "transformer/cases.safetensors", options);
+  TripoSGDiT dit =
+      f.prepare(load_transformer(folder, torch::TensorOptions().dtype(f.load_dtype())));
   for (const auto& p : f.prefixes()) {
     const std::string pre = p + ".";
     if (f.has(pre + "hidden_states") && f.has(pre + "timestep") &&
         f.has(pre + "encoder_hidden_states")) {
-      auto x = f.input(pre + "hidden_states");
+      auto x = f.model_input(pre + "hidden_states");
       auto t = f.input(pre + "timestep");
-      auto cond = f.input(pre + "encoder_hidden_states");
+      auto cond = f.model_input(pre + "encoder_hidden_states");
       TensorTrace trace;
       ProbsRecorder probs(f, pre, -1);
       auto out = dit->forward(x, t, cond, &probs, &trace);
@@ -250,17 +279,19 @@ GoldenReport run_golden_transformer(const std::string& dir, const GoldenOptions&
                 out[0].unsqueeze(0) + kGoldenCfgScale * (out[1] - out[0]).unsqueeze(0), "dit.cfg");
     }
     if (f.has(pre + "latents_init")) {
-      auto x = f.input(pre + "latents_init");    // [1, N, C]
-      auto emb = f.input(pre + "image_embeds");  // [1, M, D]
-      auto ts = f.input(pre + "timesteps");      // [S]
-      auto sig = f.input(pre + "sigmas");        // [S + 1]
+      auto x = f.input(pre + "latents_init");          // [1, N, C]
+      auto emb = f.model_input(pre + "image_embeds");  // [1, M, D]
+      auto ts = f.input(pre + "timesteps");            // [S]
+      auto sig = f.input(pre + "sigmas");              // [S + 1]
       const double g = f.input(pre + "guidance_scale").item<double>();
       auto cond = torch::cat({torch::zeros_like(emb), emb}, 0);  // [uncond; cond]
       for (int64_t i = 0; i < ts.size(0); ++i) {
         const std::string s = pre + "step" + std::to_string(i) + ".";
         auto t = ts[i];
         f.check(s + "t", t.reshape({1}), "dit.loop");
-        auto v = dit->forward(torch::cat({x, x}, 0), t.reshape({1}).expand({2}), cond);
+        auto xm = f.bf16() ? x.to(torch::kBFloat16).to(f.dtype()) : x;
+        auto v = dit->forward(torch::cat({xm, xm}, 0), t.reshape({1}).expand({2}), cond)
+                     .to(torch::kFloat32);
         auto guided = (v[0] + g * (v[1] - v[0])).unsqueeze(0);
         f.check(s + "noise_pred", guided, "dit.loop");
         x = x.to(torch::kFloat32) + (sig[i] - sig[i + 1]) * guided;

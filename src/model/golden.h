@@ -52,6 +52,12 @@ struct GoldenReport {
 struct GoldenOptions {
   double rtol = 0;           // relative term on top of the group's absolute tolerance
   int64_t decode_chunk = 0;  // query chunk of the VAE decoder; 0: all queries at once
+  // The models in bf16 (inputs cast as the pipeline casts them), each tensor within 2^-5 of its
+  // peak magnitude or its group's fp32 tolerance, whichever is larger (bf16 keeps 8 bits).
+  bool bf16 = false;
+  // The yardstick of a bf16 run: fp32 arithmetic on the weights and model inputs rounded to bf16,
+  // i.e. the error that bf16 storage alone causes (tolerances as with `bf16`).
+  bool bf16_rounded_fp32 = false;
 };
 
 GoldenReport run_golden_vae(const std::string& dir, const GoldenOptions& options = {});

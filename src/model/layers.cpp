@@ -126,12 +126,13 @@ torch::Tensor FourierEmbedder::frequencies() const {
 torch::Tensor FourierEmbedder::forward(const torch::Tensor& x) const {
   VECSET_CHECK(x.dim() >= 1 && x.size(-1) == input_dim_, ErrorCode::kShape,
                "FourierEmbedder: expected [..., ", input_dim_, "], got ", x.sizes());
-  if (num_freqs_ == 0) return x;
-  auto f = frequencies().to(x.device(), x.scalar_type());  // [F]
+  const auto xf = x.to(torch::kFloat32);
+  if (num_freqs_ == 0) return xf;
+  auto f = frequencies().to(x.device());  // [F]
   auto shape = x.sizes().vec();
   shape.back() = input_dim_ * num_freqs_;
-  auto e = (x.unsqueeze(-1) * f).reshape(shape);  // [..., D*F], index c*F + j
-  if (include_input_) return torch::cat({x, e.sin(), e.cos()}, -1);
+  auto e = (xf.unsqueeze(-1) * f).reshape(shape);  // [..., D*F], index c*F + j
+  if (include_input_) return torch::cat({xf, e.sin(), e.cos()}, -1);
   return torch::cat({e.sin(), e.cos()}, -1);
 }
 

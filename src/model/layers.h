@@ -122,8 +122,10 @@ class FourierEmbedder {
   FourierEmbedder(int64_t num_freqs = 8, bool include_pi = false, int64_t input_dim = 3,
                   bool include_input = true);
   int64_t out_dim() const;
-  torch::Tensor forward(const torch::Tensor& x) const;  // [..., D] -> [..., out_dim]
-  torch::Tensor frequencies() const;                    // [F] float32
+  // [..., D] -> [..., out_dim], computed and returned in float32 whatever x's dtype: the phases
+  // 2^7 x of the top octave need more than bf16's 8 bits (in bf16 they are off by up to 0.5 rad).
+  torch::Tensor forward(const torch::Tensor& x) const;
+  torch::Tensor frequencies() const;  // [F] float32
 
  private:
   int64_t num_freqs_, input_dim_;

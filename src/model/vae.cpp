@@ -94,7 +94,10 @@ TripoSGVAEImpl::TripoSGVAEImpl(const TripoSGVAEConfig& config, const torch::Tens
 torch::Tensor TripoSGVAEImpl::point_features(const torch::Tensor& surface) const {
   VECSET_CHECK(surface.dim() >= 1 && surface.size(-1) == 6, ErrorCode::kShape,
                "VAE: expected surface points [..., 6] (xyz, normal), got ", surface.sizes());
-  return torch::cat({embed(surface.narrow(-1, 0, 3)), surface.narrow(-1, 3, 3)}, -1);
+  // The embedding in float32 (FourierEmbedder), then the modules' dtype.
+  return torch::cat({embed(surface.narrow(-1, 0, 3)), surface.narrow(-1, 3, 3).to(torch::kFloat32)},
+                    -1)
+      .to(quant->weight.scalar_type());
 }
 
 torch::Tensor TripoSGVAEImpl::fps_local(const torch::Tensor& surface,
@@ -206,10 +209,10 @@ torch::Tensor TripoSGVAEImpl::query(const DecoderCache& cache, const torch::Tens
   const TapPoint tap{observer, AttentionSite::kVaeDecoder, int(L)};
   std::vector<torch::Tensor> logits, embeds, crosses;
   for (int64_t s = 0; s < Q || (Q == 0 && s == 0); s += chunk) {
-    auto p = points.narrow(1, s, std::min(chunk, Q - s));                         // [B, q, 3]
-    auto e = embed(p);                                                            // [B, q, F]
-    auto h = cross->forward_kv(decoder->proj_query(e), {cache.k, cache.v}, tap);  // [B, q, Wd]
-    logits.push_back(-decoder->proj_out(decoder->norm_out(h)));                   // [B, q, 1]
+    auto p = points.narrow(1, s, std::min(chunk, Q - s));                             // [B, q, 3]
+    auto e = embed(p).to(decoder->proj_query->weight.scalar_type());                  // [B, q, F]
+    auto h = cross->forward_kv(decoder->proj_query(e), {cache.k, cache.v}, {}, tap);  // [B, q, Wd]
+    logits.push_back(-decoder->proj_out(decoder->norm_out(h)));                       // [B, q, 1]
     if (trace) {
       embeds.push_back(e);
       crosses.push_back(h);

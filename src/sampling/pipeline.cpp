@@ -6,8 +6,10 @@
 #include <cstring>
 #include <optional>
 
+#include "core/cpu_features.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/threads.h"
 #include "geometry/sample.h"
 
 namespace vecset::sampling {
@@ -69,6 +71,14 @@ torch::ScalarType parse_dtype(const std::string& name) {
   if (n == "fp16" || n == "float16" || n == "half") return torch::kFloat16;
   if (n == "bf16" || n == "bfloat16") return torch::kBFloat16;
   fail(ErrorCode::kUsage, "unknown dtype '", name, "' (expected fp32, fp16 or bf16)");
+}
+
+torch::ScalarType auto_dtype(const torch::Device& device) {
+  return device.is_cpu() && cpu_features().native_bf16() ? torch::kBFloat16 : torch::kFloat32;
+}
+
+torch::ScalarType parse_dtype(const std::string& name, const torch::Device& device) {
+  return lower(name) == "auto" ? auto_dtype(device) : parse_dtype(name);
 }
 
 const char* dtype_label(torch::ScalarType dtype) {
@@ -205,6 +215,7 @@ Pipeline::Pipeline(const std::string& model_root, PipelineOptions options)
     : folder_(model_root), options_(options), c_(std::make_unique<Components>()) {
   check_device_dtype(options_.device, options_.dtype);
   VECSET_CHECK(options_.decode_chunk > 0, ErrorCode::kUsage, "decode chunk must be positive");
+  if (options_.device.is_cpu() && options_.dtype == torch::kBFloat16) prefer_intra_op_threads();
   if (options_.preload) load_all();
 }
 
@@ -244,6 +255,9 @@ model::TripoSGDiT& Pipeline::transformer() {
     const auto t0 = Clock::now();
     emit("load", 0, 1, 0, model::kTransformer);
     c_->dit = model::load_transformer(folder_, tensor_options());
+    // Inference: the condition's cross-attention keys and values once per condition (the CFG
+    // batch and the conditional-only batch of the analysis forwards).
+    c_->dit->set_context_cache(2);
     const double s = seconds_since(t0);
     log::info("loaded transformer (", dtype_label(options_.dtype), ", ", options_.device.str(),
               ") in ", s, " s");
@@ -368,7 +382,8 @@ EncodedMesh Pipeline::encode_mesh(const geometry::Mesh& mesh, const EncodeOption
 
   t0 = Clock::now();
   emit("encode", 0, 1, 0);
-  auto surface = out.surface.to(options_.device, options_.dtype);
+  // Points stay float32 up to the VAE's Fourier embedding (which needs more than bf16's 8 bits).
+  auto surface = out.surface.to(options_.device);
   auto posterior = v->encode(surface, out.query_index.to(options_.device));
   out.mean = posterior.mean.to(torch::kFloat32);
   out.logvar = posterior.logvar.to(torch::kFloat32);
@@ -407,14 +422,12 @@ geometry::FieldFn Pipeline::make_field(const torch::Tensor& latents,
   }
   stats->prepare_seconds += seconds_since(t0);
   const torch::Device device = options_.device;
-  const torch::ScalarType dtype = options_.dtype;
   const int64_t chunk = options_.decode_chunk;
-  return [v, cache, stats, device, dtype, chunk](const float* xyz, int64_t n, float* out) mutable {
+  return [v, cache, stats, device, chunk](const float* xyz, int64_t n, float* out) mutable {
     if (n <= 0) return;
     const auto t1 = Clock::now();
     torch::NoGradGuard no_grad;
-    auto pts =
-        torch::from_blob(const_cast<float*>(xyz), {1, n, 3}, torch::kFloat32).to(device, dtype);
+    auto pts = torch::from_blob(const_cast<float*>(xyz), {1, n, 3}, torch::kFloat32).to(device);
     auto f =
         v->query(*cache, pts, chunk).reshape({n}).to(torch::kCPU, torch::kFloat32).contiguous();
     std::memcpy(out, f.data_ptr<float>(), sizeof(float) * size_t(n));

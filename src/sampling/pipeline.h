@@ -64,6 +64,9 @@ struct PipelineOptions {
 torch::Device parse_device(const std::string& name);
 // "fp32"/"float32", "fp16"/"float16"/"half", "bf16"/"bfloat16". Throws kUsage otherwise.
 torch::ScalarType parse_dtype(const std::string& name);
+// "auto": bf16 on a CPU with native bf16 (AVX512-BF16 or AMX), fp32 on other CPUs and on CUDA.
+torch::ScalarType auto_dtype(const torch::Device& device);
+torch::ScalarType parse_dtype(const std::string& name, const torch::Device& device);  // + "auto"
 const char* dtype_label(torch::ScalarType dtype);  // "fp32", "fp16", "bf16"
 // Throws kUnsupported for a combination this build cannot run (fp16 on the CPU).
 void check_device_dtype(const torch::Device& device, torch::ScalarType dtype);

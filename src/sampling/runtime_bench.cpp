@@ -10,12 +10,16 @@
 #include <string>
 #include <thread>
 
+#include <dlfcn.h>
+
+#include "core/cpu_features.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/threads.h"
 #include "model/attention.h"
 #include "model/dit.h"
 #include "model/vae.h"
+#include "sampling/pipeline.h"
 
 namespace vecset::sampling {
 
@@ -70,12 +74,40 @@ Timing best_time(int reps, bool warm, F&& f) {
   return best;
 }
 
-Timing sgemm_time(int64_t n, int reps) {
+Timing gemm_time(int64_t n, int reps, torch::ScalarType dtype = torch::kFloat32) {
   torch::NoGradGuard ng;
-  auto a = torch::randn({n, n});
-  auto b = torch::randn({n, n});
-  auto c = torch::empty({n, n});
+  auto a = torch::randn({n, n}).to(dtype);
+  auto b = torch::randn({n, n}).to(dtype);
+  auto c = torch::empty({n, n}, a.options());
   return best_time(reps, true, [&] { torch::mm_out(c, a, b); });
+}
+
+// While alive, the CPU thread policy of the pipeline for `dtype` (prefer_intra_op_threads for
+// bf16); the previous one after.
+struct ThreadsFor {
+  int torch_threads = torch::get_num_threads(), blas_threads = blas_pool_threads();
+  explicit ThreadsFor(torch::ScalarType dtype) {
+    if (dtype == torch::kBFloat16) prefer_intra_op_threads();
+  }
+  ~ThreadsFor() {
+    torch::set_num_threads(torch_threads);
+    if (blas_threads > 0) set_blas_pool_threads(blas_threads);
+  }
+};
+
+// The oneDNN that LibTorch loaded (its dnnl_version(), found at run time: LibTorch does not
+// install oneDNN's headers), or "" when there is none.
+std::string onednn_version() {
+  struct Version {  // dnnl_version_t
+    int major, minor, patch;
+    const char* hash;
+    unsigned cpu_runtime, gpu_runtime;
+  };
+  using Fn = const Version* (*)();
+  auto fn = reinterpret_cast<Fn>(::dlsym(RTLD_DEFAULT, "dnnl_version"));
+  if (!fn) return "";
+  const Version* v = fn();
+  return std::to_string(v->major) + "." + std::to_string(v->minor) + "." + std::to_string(v->patch);
 }
 
 }  // namespace
@@ -110,6 +142,96 @@ double dit_forward_flops(int64_t batch, int64_t tokens, int64_t cond_tokens, int
   return double(batch) * (double(layers) * per_block + skips + io);
 }
 
+namespace {
+
+// One DiT forward (and block 0's pieces) in `dtype`, on random weights built in that dtype.
+nlohmann::json dit_forward_bench(const RuntimeBenchOptions& o, torch::ScalarType dtype,
+                                 double sgemm_gflops, double sgemm_gflops_per_cpu_second) {
+  nlohmann::json j;
+  const auto opts = torch::TensorOptions().dtype(dtype);
+  // bf16 products run in oneDNN on LibTorch's pool: the thread policy the pipeline uses for it.
+  const ThreadsFor policy(dtype);
+  j["threads"] = torch::get_num_threads();
+  j["blas_pool_threads"] = blas_pool_threads();
+  reset_peak_rss();
+  model::TripoSGDiTConfig dc;  // released: 16 heads, width 2048, 64 ch, 21 layers, cond 1024
+  int64_t tokens = o.tokens;
+  int64_t cond_tokens = o.cond_tokens;
+  if (o.quick) {
+    dc.num_attention_heads = 8;
+    dc.width = 512;
+    dc.num_layers = 5;
+    dc.cross_attention_dim = 256;
+    tokens = std::min<int64_t>(tokens, 512);
+  }
+  auto t0 = Clock::now();
+  torch::manual_seed(0);
+  model::TripoSGDiT dit(dc, opts);
+  dit->eval();
+  j["dit_build_seconds"] = seconds_since(t0);
+  j["dit_config"] = dc.to_json();
+  j["dit_tokens"] = tokens;
+  j["dit_batch"] = o.batch;
+  j["dit_cond_tokens"] = cond_tokens;
+  int64_t params = 0;
+  for (const auto& p : dit->parameters()) params += p.numel();
+  j["dit_parameters"] = params;
+  auto x = torch::randn({o.batch, tokens, dc.in_channels}).to(dtype);
+  auto t = torch::full({o.batch}, 980.f);
+  auto cond = torch::randn({o.batch, cond_tokens, dc.cross_attention_dim}).to(dtype);
+  j["dtype"] = dtype_label(dtype);
+  const double flops = dit_forward_flops(o.batch, tokens, cond_tokens, dc.width, dc.num_layers,
+                                         dc.in_channels, dc.cross_attention_dim);
+  log::info("bench: DiT forward (", dtype_label(dtype), "), ", params, " parameters, batch ",
+            o.batch, " x ", tokens, " tokens, ", flops / 1e12, " TFLOP");
+  const Timing td = best_time(o.quick ? 3 : 1, o.quick, [&] { dit->forward(x, t, cond); });
+  const double secs = td.wall;
+  j["dit_forward_flops"] = flops;
+  j["dit_forward_seconds"] = secs;
+  j["dit_forward_cpu_seconds"] = td.cpu;
+  j["dit_gflops"] = flops / secs / 1e9;
+  j["dit_gflops_per_cpu_second"] = flops / td.cpu / 1e9;
+  j["dit_fraction_of_sgemm"] = j["dit_gflops"].get<double>() / sgemm_gflops;
+  j["dit_fraction_of_sgemm_cpu"] =
+      j["dit_gflops_per_cpu_second"].get<double>() / sgemm_gflops_per_cpu_second;
+  log::info("bench: DiT forward ", secs, " s, ", j["dit_gflops"].get<double>(), " GFLOP/s");
+
+  // Where the time goes: the pieces of block 0 at the same sizes (GFLOP per CPU second, so
+  // that other load on the machine does not distort the comparison).
+  {
+    auto& blk = dit->blocks[0];
+    const int64_t L = tokens + 1, D = dc.width, H = dc.num_attention_heads, d = D / H;
+    const double B = double(o.batch), M = double(cond_tokens), Dc = double(dc.cross_attention_dim);
+    auto h = torch::randn({o.batch, L, D}).to(dtype);
+    auto q = torch::randn({o.batch, H, L, d}).to(dtype);
+    auto k = torch::randn({o.batch, H, L, d}).to(dtype);
+    auto v = torch::randn({o.batch, H, L, d}).to(dtype);
+    auto w = torch::randn({D, D}).to(dtype);
+    const int reps = o.quick ? 3 : 1;
+    nlohmann::json bd;
+    auto record = [&](const char* name, double part_flops, const Timing& tm) {
+      bd[std::string(name) + "_seconds"] = tm.wall;
+      bd[std::string(name) + "_gflops_per_cpu_second"] = part_flops / tm.cpu / 1e9;
+    };
+    record("self_attention", B * (8.0 * L * D * D + 4.0 * L * L * D),
+           best_time(reps, o.quick, [&] { blk->attn1->forward(blk->norm1(h)); }));
+    record("cross_attention", B * (4.0 * L * D * D + 4.0 * M * Dc * D + 4.0 * L * M * D),
+           best_time(reps, o.quick, [&] { blk->attn2->forward(blk->norm2(h), cond); }));
+    record("feed_forward", B * 16.0 * L * D * D,
+           best_time(reps, o.quick, [&] { blk->ff(blk->norm3(h)); }));
+    record("attention_core", B * 4.0 * L * L * D, best_time(reps, o.quick, [&] {
+             model::scaled_dot_product(q, k, v, 1.0 / std::sqrt(double(d)));
+           }));
+    record("linear_DxD", B * 2.0 * L * D * D,
+           best_time(reps, o.quick, [&] { torch::linear(h, w); }));
+    j["dit_block0_breakdown"] = bd;
+  }
+  j["dit_peak_rss_mb"] = peak_rss_mb();
+  return j;
+}
+
+}  // namespace
+
 nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
   torch::NoGradGuard ng;
   nlohmann::json j;
@@ -119,6 +241,9 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
   j["blas_pool_threads"] = blas_pool_threads();
   j["hardware_concurrency"] = static_cast<int>(std::thread::hardware_concurrency());
   j["torch_version"] = TORCH_VERSION;
+  j["onednn_version"] = onednn_version();
+  j["cpu_features"] = cpu_features().names();
+  j["cpu_native_bf16"] = cpu_features().native_bf16();
   j["quick"] = o.quick;
   j["peak_rss_per_stage"] = reset_ok;
 
@@ -127,88 +252,35 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
   log::info("bench: SGEMM ", n, "x", n, " (", torch::get_num_threads(), " LibTorch threads, ",
             blas_pool_threads(), " OpenBLAS pool threads)");
   j["sgemm_n"] = n;
-  const Timing ts = sgemm_time(n, 3);
+  const Timing ts = gemm_time(n, 3);
   const double sgemm_flops = 2.0 * double(n) * n * n;
   j["sgemm_gflops"] = sgemm_flops / ts.wall / 1e9;
   j["sgemm_gflops_per_cpu_second"] = sgemm_flops / ts.cpu / 1e9;
   log::info("bench: SGEMM ", j["sgemm_gflops"].get<double>(), " GFLOP/s");
+  if (std::find(o.dtypes.begin(), o.dtypes.end(), "bf16") != o.dtypes.end()) {
+    const ThreadsFor policy(torch::kBFloat16);
+    const Timing tb = gemm_time(n, 3, torch::kBFloat16);
+    j["bf16_gemm_gflops"] = sgemm_flops / tb.wall / 1e9;
+    j["bf16_gemm_gflops_per_cpu_second"] = sgemm_flops / tb.cpu / 1e9;
+    log::info("bench: bf16 GEMM ", j["bf16_gemm_gflops"].get<double>(), " GFLOP/s");
+  }
 
-  // --- DiT forward ----------------------------------------------------------------------------
+  // --- DiT forward, per dtype ---------------------------------------------------------------
   if (!o.skip_dit) {
-    reset_peak_rss();
-    model::TripoSGDiTConfig dc;  // released: 16 heads, width 2048, 64 ch, 21 layers, cond 1024
-    int64_t tokens = o.tokens;
-    int64_t cond_tokens = o.cond_tokens;
-    if (o.quick) {
-      dc.num_attention_heads = 8;
-      dc.width = 512;
-      dc.num_layers = 5;
-      dc.cross_attention_dim = 256;
-      tokens = std::min<int64_t>(tokens, 512);
+    nlohmann::json by;
+    for (const auto& name : o.dtypes) {
+      const torch::ScalarType dt = parse_dtype(name);
+      VECSET_CHECK(dt != torch::kFloat16, ErrorCode::kUnsupported,
+                   "bench runtime: fp16 does not run on a CPU; choose fp32 or bf16");
+      by[dtype_label(dt)] = dit_forward_bench(o, dt, j["sgemm_gflops"].get<double>(),
+                                              j["sgemm_gflops_per_cpu_second"].get<double>());
     }
-    auto t0 = Clock::now();
-    torch::manual_seed(0);
-    model::TripoSGDiT dit(dc);
-    dit->eval();
-    j["dit_build_seconds"] = seconds_since(t0);
-    j["dit_config"] = dc.to_json();
-    j["dit_tokens"] = tokens;
-    j["dit_batch"] = o.batch;
-    j["dit_cond_tokens"] = cond_tokens;
-    int64_t params = 0;
-    for (const auto& p : dit->parameters()) params += p.numel();
-    j["dit_parameters"] = params;
-    auto x = torch::randn({o.batch, tokens, dc.in_channels});
-    auto t = torch::full({o.batch}, 980.f);
-    auto cond = torch::randn({o.batch, cond_tokens, dc.cross_attention_dim});
-    const double flops = dit_forward_flops(o.batch, tokens, cond_tokens, dc.width, dc.num_layers,
-                                           dc.in_channels, dc.cross_attention_dim);
-    log::info("bench: DiT forward, ", params, " parameters, batch ", o.batch, " x ", tokens,
-              " tokens, ", flops / 1e12, " TFLOP");
-    const Timing td = best_time(o.quick ? 3 : 1, o.quick, [&] { dit->forward(x, t, cond); });
-    const double secs = td.wall;
-    j["dit_forward_flops"] = flops;
-    j["dit_forward_seconds"] = secs;
-    j["dit_forward_cpu_seconds"] = td.cpu;
-    j["dit_gflops"] = flops / secs / 1e9;
-    j["dit_gflops_per_cpu_second"] = flops / td.cpu / 1e9;
-    j["dit_fraction_of_sgemm"] = j["dit_gflops"].get<double>() / j["sgemm_gflops"].get<double>();
-    j["dit_fraction_of_sgemm_cpu"] = j["dit_gflops_per_cpu_second"].get<double>() /
-                                     j["sgemm_gflops_per_cpu_second"].get<double>();
-    log::info("bench: DiT forward ", secs, " s, ", j["dit_gflops"].get<double>(), " GFLOP/s");
-
-    // Where the time goes: the pieces of block 0 at the same sizes (GFLOP per CPU second, so
-    // that other load on the machine does not distort the comparison).
-    {
-      auto& blk = dit->blocks[0];
-      const int64_t L = tokens + 1, D = dc.width, H = dc.num_attention_heads, d = D / H;
-      const double B = double(o.batch), M = double(cond_tokens),
-                   Dc = double(dc.cross_attention_dim);
-      auto h = torch::randn({o.batch, L, D});
-      auto q = torch::randn({o.batch, H, L, d});
-      auto k = torch::randn({o.batch, H, L, d});
-      auto v = torch::randn({o.batch, H, L, d});
-      auto w = torch::randn({D, D});
-      const int reps = o.quick ? 3 : 1;
-      nlohmann::json bd;
-      auto record = [&](const char* name, double part_flops, const Timing& tm) {
-        bd[std::string(name) + "_seconds"] = tm.wall;
-        bd[std::string(name) + "_gflops_per_cpu_second"] = part_flops / tm.cpu / 1e9;
-      };
-      record("self_attention", B * (8.0 * L * D * D + 4.0 * L * L * D),
-             best_time(reps, o.quick, [&] { blk->attn1->forward(blk->norm1(h)); }));
-      record("cross_attention", B * (4.0 * L * D * D + 4.0 * M * Dc * D + 4.0 * L * M * D),
-             best_time(reps, o.quick, [&] { blk->attn2->forward(blk->norm2(h), cond); }));
-      record("feed_forward", B * 16.0 * L * D * D,
-             best_time(reps, o.quick, [&] { blk->ff(blk->norm3(h)); }));
-      record("attention_core", B * 4.0 * L * L * D, best_time(reps, o.quick, [&] {
-               model::scaled_dot_product(q, k, v, 1.0 / std::sqrt(double(d)));
-             }));
-      record("linear_DxD", B * 2.0 * L * D * D,
-             best_time(reps, o.quick, [&] { torch::linear(h, w); }));
-      j["dit_block0_breakdown"] = bd;
-    }
-    j["dit_peak_rss_mb"] = peak_rss_mb();
+    // The first dtype's figures also at the top level (the keys of earlier reports).
+    for (const auto& [k, v] : by[dtype_label(parse_dtype(o.dtypes.front()))].items()) j[k] = v;
+    j["dit_by_dtype"] = by;
+    if (by.contains("fp32") && by.contains("bf16"))
+      j["dit_bf16_speedup"] = by["fp32"]["dit_forward_seconds"].get<double>() /
+                              by["bf16"]["dit_forward_seconds"].get<double>();
   }
 
   // --- VAE ------------------------------------------------------------------------------------

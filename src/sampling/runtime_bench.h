@@ -1,11 +1,12 @@
 // Runtime measurement of the engine on this machine (`vecset bench runtime`): SGEMM throughput as
-// the yardstick, one DiT forward at the released size (random weights, fp32, CFG batch 2), the VAE
-// decoder's query throughput with the latent's KV cached, the VAE encoder on 204,800 points, and
-// the peak resident memory of each stage.
+// the yardstick, one DiT forward at the released size per dtype (random weights, CFG batch 2), the
+// VAE decoder's query throughput with the latent's KV cached, the VAE encoder on 204,800 points,
+// and the peak resident memory of each stage.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -21,6 +22,9 @@ struct RuntimeBenchOptions {
   int64_t sgemm_n = 4096;       // square matrix side of the SGEMM yardstick
   bool skip_dit = false;
   bool skip_vae = false;
+  // DiT forwards, one per dtype ("fp32", "bf16"), on the same random weights; the first one's
+  // figures are also the report's top-level dit_* keys.
+  std::vector<std::string> dtypes = {"fp32"};
 };
 
 // DiT FLOPs of one forward as in docs (2 FLOPs per multiply-accumulate): per block self-attention
@@ -38,7 +42,8 @@ bool reset_peak_rss();
 // Runs the measurements and returns them as JSON (keys: sgemm_gflops, dit_forward_seconds,
 // dit_gflops, dit_fraction_of_sgemm, vae_decoder_queries_per_second, vae_decoder_prepare_seconds,
 // vae_encoder_seconds, vae_select_queries_seconds, *_peak_rss_mb, peak_rss_mb, threads, sizes,
-// dit_block0_breakdown). Throughputs are also given per CPU second of this process
+// dit_block0_breakdown, dit_by_dtype, dit_bf16_speedup, cpu_features, onednn_version). Throughputs
+// are also given per CPU second of this process
 // (*_per_cpu_second, dit_fraction_of_sgemm_cpu): on a shared machine wall time includes waiting
 // for a core, CPU time does not.
 nlohmann::json run_runtime_bench(const RuntimeBenchOptions& options);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -232,11 +233,30 @@ TEST(UnitApi, BadBuffersAndSettingsAreNamedByTheirField) {
   EXPECT_EQ(std::string(error_code_name(ErrorCode::kCancelled)), "cancelled");
 }
 
+// auto is bf16 exactly where the kernel reports native bf16 instructions (/proc/cpuinfo, read
+// here independently of the CPUID check behind resolve_dtype), fp32 elsewhere and on CUDA.
+TEST(UnitApi, AutoDtypeIsBf16OnlyOnACpuWithNativeBf16) {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  bool native = false, read = false;
+  while (std::getline(in, line))
+    if (line.rfind("flags", 0) == 0) {
+      read = true;
+      native = native || line.find(" avx512_bf16") != std::string::npos ||
+               line.find(" amx_bf16") != std::string::npos;
+    }
+  if (!read) GTEST_SKIP() << "no /proc/cpuinfo flags to compare with";
+  EXPECT_EQ(resolve_dtype(Dtype::kAuto, Device{}), native ? Dtype::kBf16 : Dtype::kFp32);
+  EXPECT_EQ(resolve_dtype(Dtype::kAuto, parse_device("cuda")), Dtype::kFp32);
+  for (Dtype v : {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16})
+    EXPECT_EQ(resolve_dtype(v, Device{}), v);
+}
+
 TEST(UnitApi, EveryClosedSetHasOneSpellingThatParsesBack) {
   for (Preset v : {Preset::kOfficial, Preset::kPaper}) EXPECT_EQ(parse_preset(to_string(v)), v);
   for (Frame v : {Frame::kAuto, Frame::kBench, Frame::kNormalize, Frame::kModel})
     EXPECT_EQ(parse_frame(to_string(v)), v);
-  for (Dtype v : {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16})
+  for (Dtype v : {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16, Dtype::kAuto})
     EXPECT_EQ(parse_dtype(to_string(v)), v);
   for (RenderPass v : {RenderPass::kColor, RenderPass::kNormal, RenderPass::kDepth,
                        RenderPass::kMask, RenderPass::kFace, RenderPass::kView})
@@ -251,12 +271,12 @@ TEST(UnitApi, EveryClosedSetHasOneSpellingThatParsesBack) {
   EXPECT_EQ(d.kind, Device::kCuda);
   EXPECT_EQ(d.index, 3);
   // The defaults are spelled as the parse functions take them (describe_model once took "f32").
-  EXPECT_STREQ(to_string(EngineOptions{}.dtype), "fp32");
+  EXPECT_STREQ(to_string(EngineOptions{}.dtype), "auto");
   EXPECT_EQ(to_string(EngineOptions{}.device), "cpu");
   EXPECT_STREQ(to_string(EditSettings{}.preset), "official");
   // A wrong name is refused with the field's name and the choices.
   EXPECT_NE(error_of([] { parse_dtype("f32", "--dtype"); }, ErrorCode::kUsage)
-                .find("--dtype: 'f32' is not one of fp32, fp16 or bf16"),
+                .find("--dtype: 'f32' is not one of fp32, fp16, bf16 or auto"),
             std::string::npos);
   EXPECT_NE(error_of([] { parse_frame("Bench", "params.frame"); }, ErrorCode::kUsage)
                 .find("params.frame: 'Bench'"),
@@ -294,7 +314,10 @@ TEST(UnitApi, QuestionsAboutTheModelLoadNoWeights) {
   EXPECT_GT(engine.transformer_blocks(), 0);
   const std::string j = engine.describe_json();
   EXPECT_NE(j.find("\"transformer_blocks\""), std::string::npos);
-  EXPECT_NE(j.find("\"fp32\""), std::string::npos);
+  // The dtype the default (auto) resolves to on this machine.
+  EXPECT_NE(j.find(std::string("\"") + to_string(resolve_dtype(Dtype::kAuto, Device{})) + "\""),
+            std::string::npos)
+      << j;
   Engine loading({dir.string()});
   EXPECT_NE(error_of([&] { loading.load(); }, ErrorCode::kNotFound).find("safetensors"),
             std::string::npos);

@@ -368,22 +368,28 @@ TEST(UnitMeshIo, RepeatingUvsFallBackToVertexColours) {
   EXPECT_TRUE(m.colors[4].isApprox(Vec3(0, 0.5f, 1)));
 }
 
-TEST(UnitMeshIo, AsciiGltfWithExternalBuffer) {
+// A one-triangle .gltf document whose buffer is the file `bin_name` (written beside it), with
+// no scenes or nodes yet.
+json triangle_gltf_with_external_buffer(const std::string& bin_name) {
   const std::vector<float> pos = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const std::vector<uint32_t> idx = {0, 1, 2};
   std::string bin(reinterpret_cast<const char*>(pos.data()), 36);
   bin.append(reinterpret_cast<const char*>(idx.data()), 12);
-  write_file(tmp_path("tri.bin"), bin);
-  json gltf = {{"asset", {{"version", "2.0"}}},
-               {"buffers", {{{"uri", "tri.bin"}, {"byteLength", 48}}}},
-               {"bufferViews",
-                {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 36}},
-                 {{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 12}}}},
-               {"accessors",
-                {{{"bufferView", 0}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}},
-                 {{"bufferView", 1}, {"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}}}},
-               {"meshes", json::array({mesh_of(primitive(json::object({{"POSITION", 0}}), 1))})},
-               {"nodes", {{{"mesh", 0}}}}};  // no scenes: root nodes are used
+  write_file(tmp_path(bin_name), bin);
+  return {{"asset", {{"version", "2.0"}}},
+          {"buffers", {{{"uri", bin_name}, {"byteLength", 48}}}},
+          {"bufferViews",
+           {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 36}},
+            {{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 12}}}},
+          {"accessors",
+           {{{"bufferView", 0}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}},
+            {{"bufferView", 1}, {"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}}}},
+          {"meshes", json::array({mesh_of(primitive(json::object({{"POSITION", 0}}), 1))})}};
+}
+
+TEST(UnitMeshIo, AsciiGltfWithExternalBuffer) {
+  json gltf = triangle_gltf_with_external_buffer("tri.bin");
+  gltf["nodes"] = {{{"mesh", 0}}};  // no scenes: root nodes are used
   write_file(tmp_path("tri.gltf"), gltf.dump());
   const Mesh m = io::read_mesh(tmp_path("tri.gltf"));
   ASSERT_EQ(m.faces.size(), 1u);
@@ -724,3 +730,17 @@ TEST(UnitMeshIo, FuzzRegressionsAreReadOrRefused) {
 }
 
 }  // namespace
+
+// Nodes that each list the next one twice as a child: 2^40 paths through 41 nodes (a reader that
+// follows them all runs for days). Refused at the second visit of a node.
+TEST(UnitMeshIo, ANodeGraphThatReachesANodeTwiceIsCorruptAndRefusedAtOnce) {
+  json nodes = json::array();
+  for (int i = 0; i < 40; ++i) nodes.push_back({{"children", {i + 1, i + 1}}});
+  nodes.push_back({{"mesh", 0}});
+  json gltf = triangle_gltf_with_external_buffer("dag.bin");
+  gltf["scenes"] = {{{"nodes", {0}}}};
+  gltf["nodes"] = nodes;
+  write_file(tmp_path("dag.gltf"), gltf.dump());
+  vecset::testing::expect_error([] { io::read_mesh(tmp_path("dag.gltf")); }, ErrorCode::kCorrupt,
+                                "reached twice");
+}

@@ -136,6 +136,79 @@ TEST(UnitDit, CondRowTapEqualsARunOnTheCondRowAlone) {
   EXPECT_TRUE(torch::allclose(p[0], torch::full_like(p[0], 1.0 / 3), 1e-6, 1e-7));
 }
 
+TripoSGDiTConfig small_dit_config() {
+  TripoSGDiTConfig c;
+  c.num_attention_heads = 2;
+  c.width = 16;
+  c.in_channels = 4;
+  c.num_layers = 5;
+  c.cross_attention_dim = 6;
+  return c;
+}
+
+TEST(UnitDit, TheConditionCacheGivesTheSameVelocityBitForBitAndFollowsTheWeights) {
+  torch::manual_seed(22);
+  TripoSGDiT plain(small_dit_config());
+  torch::manual_seed(22);
+  TripoSGDiT cached(small_dit_config());  // the same weights
+  cached->set_context_cache(2);
+  torch::NoGradGuard ng;
+  auto x = torch::randn({2, 7, 4});
+  auto t = torch::tensor({400.f, 400.f});
+  auto c1 = torch::randn({2, 3, 6}), c2 = torch::randn({2, 3, 6}), c3 = torch::randn({2, 3, 6});
+  // Misses, then hits for equal conditions given as new tensors (as the CFG batch is built).
+  for (int round = 0; round < 2; ++round)
+    for (const auto& c : {c1, c2, c1.clone()})
+      EXPECT_TRUE(torch::equal(cached->forward(x, t, c), plain->forward(x, t, c)));
+  EXPECT_EQ(cached->context_cache_misses(), 2);
+  EXPECT_EQ(cached->context_cache_hits(), 4);
+  // A third condition evicts the least recently used (c2, since c1 was used last).
+  cached->forward(x, t, c3);
+  EXPECT_TRUE(torch::equal(cached->forward(x, t, c1), plain->forward(x, t, c1)));
+  EXPECT_EQ(cached->context_cache_misses(), 3);
+  cached->forward(x, t, c2);
+  EXPECT_EQ(cached->context_cache_misses(), 4);
+  // Changed weights (an optimizer's in-place update) are never served stale keys.
+  for (auto* m : {&plain, &cached}) (*m)->blocks[2]->attn2->to_k->weight.add_(0.25);
+  EXPECT_TRUE(torch::equal(cached->forward(x, t, c2), plain->forward(x, t, c2)));
+  EXPECT_EQ(cached->context_cache_misses(), 5);
+  // A condition differing in one value is a miss.
+  auto c4 = c2.clone();
+  c4[1][2][5] += 1e-6f;
+  EXPECT_TRUE(torch::equal(cached->forward(x, t, c4), plain->forward(x, t, c4)));
+  EXPECT_EQ(cached->context_cache_misses(), 6);
+  // Under autograd nothing is cached (training builds graphs through the projections).
+  {
+    torch::AutoGradMode on(true);
+    cached->forward(x, t, c1);
+  }
+  EXPECT_EQ(cached->context_cache_misses() + cached->context_cache_hits(), 11);  // as before
+}
+
+TEST(UnitDit, AnObserveOnlyForwardShowsTheSameTapsUpToItsLastBlock) {
+  torch::manual_seed(23);
+  TripoSGDiT dit(small_dit_config());
+  struct Keep : AttentionObserver {
+    std::vector<AttentionTap> taps;
+    void observe(const AttentionTap& t) override { taps.push_back(t); }
+  } full, partial;
+  torch::NoGradGuard ng;
+  auto x = torch::randn({1, 6, 4});
+  auto t = torch::tensor({700.f});
+  auto cond = torch::randn({1, 3, 6});
+  dit->forward(x, t, cond, &full);
+  dit->observe(x, t, cond, &partial, 2);
+  ASSERT_EQ(full.taps.size(), 10u);
+  ASSERT_EQ(partial.taps.size(), 6u);  // blocks 0, 1, 2
+  for (size_t i = 0; i < partial.taps.size(); ++i) {
+    EXPECT_EQ(partial.taps[i].block, full.taps[i].block);
+    EXPECT_TRUE(torch::equal(partial.taps[i].q, full.taps[i].q)) << i;
+    EXPECT_TRUE(torch::equal(partial.taps[i].k, full.taps[i].k)) << i;
+  }
+  vecset::testing::expect_error([&] { dit->observe(x, t, cond, nullptr, 2); },
+                                vecset::ErrorCode::kUsage, "observer");
+}
+
 TEST(UnitDit, SkipsArePairedLastInFirstOut) {
   TripoSGDiTConfig c;
   c.num_attention_heads = 1;

@@ -474,8 +474,10 @@ TEST_F(E2EPipelineCli, RoundtripWritesTheDecodedMeshInTheInputFrame) {
   const std::string report = dir_ + "/bench_report.json";
   io::write_glb(in, geometry::make_icosphere(3, 0.4f));
   stdfs::remove(out);
+  // fp32: the figures below are the frame mapping's, to fp32's precision (bf16 moves the
+  // decoded surface by about 1%).
   auto r = run_cli("roundtrip --model " + model_folder() + " --mesh " + in + " -o " + out +
-                   " --surface-points 3000 --resolution 64 --report " + report);
+                   " --dtype fp32 --surface-points 3000 --resolution 64 --report " + report);
   ASSERT_EQ(r.code, 0) << r.out;
   Mesh m = io::read_mesh(out);
   // Bench frame: decoded in the model frame (axis radius 0.6), divided by 2 on the way out.
@@ -494,7 +496,7 @@ TEST_F(E2EPipelineCli, RoundtripWritesTheDecodedMeshInTheInputFrame) {
   const std::string box = dir_ + "/box.glb", box_out = dir_ + "/box_out.glb";
   io::write_glb(box, geometry::make_box(Vec3(2, 2, 2), Vec3(6, 6, 6)));
   r = run_cli("roundtrip --model " + model_folder() + " --mesh " + box + " -o " + box_out +
-              " --surface-points 3000 --resolution 64 --seed 9");
+              " --dtype fp32 --surface-points 3000 --resolution 64 --seed 9");
   ASSERT_EQ(r.code, 0) << r.out;
   auto bb = geometry::bounds(io::read_mesh(box_out));
   EXPECT_LT((bb.center() - Vec3(4, 4, 4)).norm(), 1e-2f);

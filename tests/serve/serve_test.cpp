@@ -486,7 +486,7 @@ TEST_F(E2EServe, TheWholeEditUnderConcurrentClientsEqualsTheLibrarysEdit) {
   f.mask = dir + "/mask.png";
   f.output = dir + "/result.glb";
   f.settings.seed = 7;
-  Engine engine(EngineOptions{kModel, Device{}, Dtype::kFp32});
+  Engine engine(EngineOptions{kModel, Device{}, Dtype::kAuto});  // the server's default
   engine.edit(f);
   EXPECT_EQ(read_file(f.output), result) << "the server's edit differs from the library's";
 }

@@ -30,6 +30,9 @@ vecset::lab::Registrar reg("bench_runtime", [](CLI::App& root) {
       ->check(CLI::Range(int64_t(1), int64_t(1) << 26));
   cmd->add_flag("--skip-dit", args->opts.skip_dit, "leave out the DiT forward");
   cmd->add_flag("--skip-vae", args->opts.skip_vae, "leave out the VAE");
+  cmd->add_option("--dtypes", args->opts.dtypes,
+                  "DiT forwards in these dtypes, one after the other (fp32, bf16; default fp32)")
+      ->delimiter(',');
   cmd->callback([args] {
     const auto j = vecset::sampling::run_runtime_bench(args->opts);
     if (!args->json.empty()) vecset::fs::write_json_atomic(args->json, j);

@@ -24,6 +24,7 @@ struct DemoArgs {
   // vecset-tiny sees the 64 px view as 8 x 8 patches, so a small edit covers no patch by half:
   // a patch counts from a quarter masked.
   float mask_threshold = 0.25f;
+  std::string dtype = "auto";
 };
 
 void run(const DemoArgs& a) {
@@ -44,7 +45,9 @@ void run(const DemoArgs& a) {
   // The job comes from the case in memory (inputs made here, so no file checks are needed).
   const edit::EditJob job = eval::toy_edit_job(c, eval::ToyMask::kRegion, a.out);
 
-  sampling::Pipeline pipe(a.model);
+  sampling::PipelineOptions po;
+  po.dtype = sampling::parse_dtype(a.dtype, po.device);
+  sampling::Pipeline pipe(a.model, po);
   edit::EditOptions opt;
   opt.params = edit::preset_params(pipe, edit::parse_preset(a.preset));
   opt.frame = sampling::FrameMode::kBench;
@@ -78,6 +81,8 @@ vecset::lab::Registrar reg("demo", [](CLI::App& root) {
   c->add_option("--model", a->model, "model folder");
   c->add_option("--seed", a->seed, "toy case seed");
   c->add_option("--preset", a->preset, "paper | official");
+  c->add_option("--dtype", a->dtype,
+                "auto (bf16 on a CPU with native bf16, else fp32) | fp32 | bf16");
   c->add_option("--size", a->image_size, "view size in pixels");
   c->add_option("--mask-threshold", a->mask_threshold, "share of a patch the mask must cover")
       ->check(CLI::Range(0.0f, 0.99f));

@@ -1,0 +1,31 @@
+// Internal to the glTF writers: the numbers of the GLB container and the glTF enums they use, and
+// the little-endian helpers of its chunks.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace vecset::io::detail {
+
+constexpr uint32_t kGlbMagic = 0x46546C67;                        // "glTF"
+constexpr uint32_t kChunkJson = 0x4E4F534A;                       // "JSON"
+constexpr uint32_t kChunkBin = 0x004E4942;                        // "BIN\0"
+constexpr int kFloat = 5126, kUint = 5125;                        // accessor component types
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;  // bufferView targets
+
+// Pads `v` to a multiple of 4 bytes (chunks and buffer views are 4-byte aligned).
+inline void pad4(std::vector<uint8_t>& v, uint8_t fill) {
+  while (v.size() % 4) v.push_back(fill);
+}
+
+inline void put_u32(std::vector<uint8_t>& v, uint32_t x) {
+  for (int i = 0; i < 4; ++i) v.push_back(static_cast<uint8_t>((x >> (8 * i)) & 0xff));
+}
+
+inline uint32_t get_u32(const std::vector<uint8_t>& b, size_t at) {
+  return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8 | uint32_t(b[at + 2]) << 16 |
+         uint32_t(b[at + 3]) << 24;
+}
+
+}  // namespace vecset::io::detail

@@ -1,0 +1,34 @@
+// A TripoSG model folder with seeded random weights, at the released sizes or at small ones, for
+// timing the whole edit where the released weights cannot be downloaded (`vecset bench edit-time`).
+//
+// The weights are each module's own initialisation under the seed, with one change: the VAE
+// decoder's output is made a sphere's field. A random decoder's field crosses zero everywhere, so a
+// coarse-to-fine extraction would refine every cell (a dense 504^3 decode); a real decoder refines
+// near one surface. So the final cross block's output maps (attention out-projection, feed-forward
+// out) are zero, proj_query writes +-x, +-y, +-z and a constant into six channels, and proj_out
+// reads the constant's channel after the LayerNorm: field = 1/sqrt(1 + r^2) - 1/sqrt(1 + r0^2),
+// positive inside radius r0. Every product of the decoder still runs (zeros multiply like any
+// other weights), so the timing is that of a real decode of a surface of that size.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace vecset::train {
+
+struct RandomModelOptions {
+  bool quick = false;           // small configs (seconds) instead of the released ones
+  uint64_t seed = 0;            // torch::manual_seed before each module is built
+  double sphere_radius = 0.6;   // r0 of the decoder's field, model frame
+  std::string weights = "f16";  // f16 or f32 on disk (the loader converts to the run's dtype)
+};
+
+// Writes the folder (vae, transformer, image_encoder_dinov2, feature_extractor_dinov2, scheduler,
+// model_index.json; no vecset_defaults.json, so the folder reads as a TripoSG download) and
+// random_model.json (the options and the parameter counts) last. A folder whose random_model.json
+// states the same options is left as it is. Returns random_model.json's content.
+nlohmann::json write_random_model(const std::string& dir, const RandomModelOptions& options);
+
+}  // namespace vecset::train
