@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "geometry/mesh.h"
+
 namespace vecset::io::detail {
 
 constexpr uint32_t kGlbMagic = 0x46546C67;                        // "glTF"
@@ -26,6 +28,25 @@ inline void put_u32(std::vector<uint8_t>& v, uint32_t x) {
 inline uint32_t get_u32(const std::vector<uint8_t>& b, size_t at) {
   return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8 | uint32_t(b[at + 2]) << 16 |
          uint32_t(b[at + 3]) << 24;
+}
+
+// A mesh's vertex positions as the float triples of a POSITION accessor, with the bounds that the
+// specification requires beside them (`mesh` has at least one vertex).
+struct FlatPositions {
+  std::vector<float> xyz;
+  Eigen::Vector3f lo, hi;
+};
+inline FlatPositions flat_positions(const geometry::Mesh& mesh) {
+  FlatPositions p;
+  const size_t nv = mesh.vertices.size();
+  p.xyz.resize(nv * 3);
+  p.lo = p.hi = mesh.vertices[0];
+  for (size_t i = 0; i < nv; ++i) {
+    for (int k = 0; k < 3; ++k) p.xyz[i * 3 + k] = mesh.vertices[i][k];
+    p.lo = p.lo.cwiseMin(mesh.vertices[i]);
+    p.hi = p.hi.cwiseMax(mesh.vertices[i]);
+  }
+  return p;
 }
 
 }  // namespace vecset::io::detail

@@ -339,13 +339,9 @@ std::vector<uint8_t> GltfScene::write_glb_with(
     const bool colors = !texture && mesh.has_colors();
     const size_t nv = mesh.vertices.size();
 
-    std::vector<float> pos(nv * 3);
-    Eigen::Vector3f lo = mesh.vertices[0], hi = mesh.vertices[0];
-    for (size_t i = 0; i < nv; ++i) {
-      for (int k = 0; k < 3; ++k) pos[i * 3 + k] = mesh.vertices[i][k];
-      lo = lo.cwiseMin(mesh.vertices[i]);
-      hi = hi.cwiseMax(mesh.vertices[i]);
-    }
+    const FlatPositions fp = flat_positions(mesh);
+    const auto& pos = fp.xyz;
+    const Eigen::Vector3f &lo = fp.lo, &hi = fp.hi;
     json attributes = json::object();
     attributes["POSITION"] =
         add_accessor({{"bufferView", add_view(pos.data(), pos.size() * 4, kArrayBuffer)},

@@ -56,13 +56,9 @@ std::vector<uint8_t> encode_glb_parts(const std::vector<const Mesh*>& parts,
     const size_t nv = mesh.vertices.size();
 
     // POSITION with min/max (required by the specification).
-    std::vector<float> pos(nv * 3);
-    Eigen::Vector3f lo = mesh.vertices[0], hi = mesh.vertices[0];
-    for (size_t i = 0; i < nv; ++i) {
-      for (int k = 0; k < 3; ++k) pos[i * 3 + k] = mesh.vertices[i][k];
-      lo = lo.cwiseMin(mesh.vertices[i]);
-      hi = hi.cwiseMax(mesh.vertices[i]);
-    }
+    const FlatPositions fp = flat_positions(mesh);
+    const auto& pos = fp.xyz;
+    const Eigen::Vector3f &lo = fp.lo, &hi = fp.hi;
     accessors.push_back({{"bufferView", add_view(pos.data(), pos.size() * 4, kArrayBuffer)},
                          {"componentType", kFloat},
                          {"count", nv},

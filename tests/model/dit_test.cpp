@@ -97,15 +97,20 @@ TEST_F(ParityDit, AnEpsSizedErrorInTheOutputFailsWithoutARelativeTerm) {
               find(dit_report(), "a.output").max_abs);
 }
 
-TEST(UnitDit, CondRowTapEqualsARunOnTheCondRowAlone) {
-  torch::manual_seed(21);
+// A small DiT: 2 heads of width 16, 4 latent channels, a 6-wide condition.
+TripoSGDiTConfig small_dit_config(int64_t layers = 5) {
   TripoSGDiTConfig c;
   c.num_attention_heads = 2;
   c.width = 16;
   c.in_channels = 4;
-  c.num_layers = 3;
+  c.num_layers = layers;
   c.cross_attention_dim = 6;
-  TripoSGDiT dit(c);
+  return c;
+}
+
+TEST(UnitDit, CondRowTapEqualsARunOnTheCondRowAlone) {
+  torch::manual_seed(21);
+  TripoSGDiT dit(small_dit_config(3));
   struct Keep : AttentionObserver {
     std::vector<AttentionTap> taps;
     void observe(const AttentionTap& t) override { taps.push_back(t); }
@@ -134,16 +139,6 @@ TEST(UnitDit, CondRowTapEqualsARunOnTheCondRowAlone) {
                &all);
   auto p = attention_probs(all.taps[1]);  // block 0 cross, [2, H, 6, 3]
   EXPECT_TRUE(torch::allclose(p[0], torch::full_like(p[0], 1.0 / 3), 1e-6, 1e-7));
-}
-
-TripoSGDiTConfig small_dit_config() {
-  TripoSGDiTConfig c;
-  c.num_attention_heads = 2;
-  c.width = 16;
-  c.in_channels = 4;
-  c.num_layers = 5;
-  c.cross_attention_dim = 6;
-  return c;
 }
 
 TEST(UnitDit, TheConditionCacheGivesTheSameVelocityBitForBitAndFollowsTheWeights) {
