@@ -127,6 +127,16 @@ bool reset_peak_rss() {
   return static_cast<bool>(out);
 }
 
+model::TripoSGVAEConfig quick_vae_config() {
+  model::TripoSGVAEConfig vc;
+  vc.width_encoder = 128;
+  vc.width_decoder = 256;
+  vc.num_layers_encoder = 2;
+  vc.num_layers_decoder = 4;
+  vc.num_attention_heads = 4;
+  return vc;
+}
+
 double dit_forward_flops(int64_t batch, int64_t tokens, int64_t cond_tokens, int64_t width,
                          int64_t layers, int64_t in_channels, int64_t cond_dim) {
   const double L = double(tokens) + 1.0, D = double(width), M = double(cond_tokens);
@@ -289,11 +299,7 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
     model::TripoSGVAEConfig vc;  // released: 8 heads, 512/1024 wide, 8/16 layers, 64 ch
     int64_t points = o.vae_points, queries = o.vae_queries, num_tokens = 2048;
     if (o.quick) {
-      vc.width_encoder = 128;
-      vc.width_decoder = 256;
-      vc.num_layers_encoder = 2;
-      vc.num_layers_decoder = 4;
-      vc.num_attention_heads = 4;
+      vc = quick_vae_config();
       points = std::min<int64_t>(points, 20000);
       queries = std::min<int64_t>(queries, 8192);
       num_tokens = 512;

@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/config.h"
+
 namespace vecset::sampling {
 
 struct RuntimeBenchOptions {
@@ -26,6 +28,10 @@ struct RuntimeBenchOptions {
   // figures are also the report's top-level dit_* keys.
   std::vector<std::string> dtypes = {"fp32"};
 };
+
+// The small VAE of the --quick runs (128/256 wide, 2/4 layers, 4 heads; the released one's latent
+// channels), shared by `bench runtime --quick` and `bench edit-time --quick`.
+model::TripoSGVAEConfig quick_vae_config();
 
 // DiT FLOPs of one forward as in docs (2 FLOPs per multiply-accumulate): per block self-attention
 // projections 8 L D^2 and core 4 L^2 D, cross-attention Q/O 4 L D^2, K/V 4 M Dc D and core

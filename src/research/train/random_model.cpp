@@ -5,6 +5,7 @@
 #include "core/fs.h"
 #include "core/log.h"
 #include "io/state_dict.h"
+#include "sampling/runtime_bench.h"
 #include "train/export.h"
 
 namespace vecset::train {
@@ -73,11 +74,7 @@ nlohmann::json write_random_model(const std::string& dir, const RandomModelOptio
   model::Dinov2Config ic;
   int64_t tokens = 0;  // the released folder states none (TripoSG's 2048)
   if (o.quick) {
-    vc.width_encoder = 128;
-    vc.width_decoder = 256;
-    vc.num_layers_encoder = 2;
-    vc.num_layers_decoder = 4;
-    vc.num_attention_heads = 4;
+    vc = sampling::quick_vae_config();
     dc.num_attention_heads = 4;
     dc.width = 256;
     dc.num_layers = 5;
