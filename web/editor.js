@@ -29,7 +29,10 @@ const state = {
   hoverPainter: null, // the painting under the pointer, which they act on first
   historyPage: 50, // jobs per page of GET /jobs
   historyNext: null, // the `next` of the last page shown (null: the last page)
+  keptViews: [], // views kept for a several-view edit: { azimuth, elevation, maskBlob, editedBlob, url }
 };
+
+const MAX_VIEWS = 9; // the request's own view and at most 8 more (inputs.more_views)
 
 // ---------------------------------------------------------------- messages and formatting
 
@@ -333,6 +336,7 @@ function clearResult() {
 }
 
 async function showSource(mesh, bytes) {
+  if (!state.mesh || state.mesh.id !== mesh.id) dropKeptViews(); // kept views belong to their mesh
   const object = await parseMesh(bytes, mesh.format);
   state.mesh = mesh;
   state.sourceObject = object;
@@ -732,25 +736,94 @@ async function jobEnded(job) {
   }
 }
 
+// The painted view as a view of a several-view edit.
+async function currentView() {
+  const [maskBlob, editedBlob] = await Promise.all([mask.toBlob(), edited.toBlob()]);
+  return { azimuth: state.view.azimuth, elevation: state.view.elevation, maskBlob, editedBlob };
+}
+
+// Keeps the painted view for the next run and clears the painting for another view.
+async function keepView() {
+  if (!state.picture || !state.view) throw new Error('render the edit view first (step 2)');
+  if (mask.coverage() === 0) throw new Error('the mask is empty: paint the part to change (step 3)');
+  if (state.keptViews.length + 1 >= MAX_VIEWS)
+    throw new Error(`an edit takes at most ${MAX_VIEWS} views`);
+  const view = await currentView();
+  view.url = URL.createObjectURL(view.editedBlob);
+  state.keptViews.push(view);
+  mask.clear();
+  edited.reset();
+  showKeptViews();
+}
+
+function dropKeptViews() {
+  for (const v of state.keptViews) URL.revokeObjectURL(v.url);
+  state.keptViews = [];
+  showKeptViews();
+}
+
+// The kept views as thumbnails (their edited views), in the order they run, each with a button
+// that drops it.
+function showKeptViews() {
+  $('kept-views').replaceChildren(
+    ...state.keptViews.map((v, i) => {
+      const figure = document.createElement('figure');
+      const img = document.createElement('img');
+      img.src = v.url;
+      img.alt = `view ${i + 1}: the edited view`;
+      const caption = document.createElement('figcaption');
+      caption.textContent = `${i + 1}: azimuth ${v.azimuth}°, elevation ${v.elevation}°`;
+      const drop = document.createElement('button');
+      drop.type = 'button';
+      drop.className = 'icon';
+      drop.textContent = '×';
+      drop.title = `Drop view ${i + 1}`;
+      drop.setAttribute('aria-label', `Drop view ${i + 1}`);
+      drop.addEventListener('click', () => {
+        URL.revokeObjectURL(v.url);
+        state.keptViews.splice(i, 1);
+        showKeptViews();
+      });
+      figure.append(img, caption, drop);
+      return figure;
+    }),
+  );
+  const n = state.keptViews.length;
+  $('kept-count').textContent = n
+    ? `${n} view${n > 1 ? 's' : ''} kept: they run first, in order, then the view painted now (if any)`
+    : '';
+}
+
 async function runEdit() {
   if (!state.mesh) throw new Error('load an object first (step 1)');
   if (!state.picture || !state.view) throw new Error('render the edit view first (step 2)');
-  if (mask.coverage() === 0) throw new Error('the mask is empty: paint the part to change (step 3)');
+  if (mask.coverage() === 0 && state.keptViews.length === 0)
+    throw new Error('the mask is empty: paint the part to change (step 3)');
   const seed = checkedNumber($('seed'), 'seed', state.schemaParams.seed || { type: 'integer', min: 0 });
   const edit = advancedParams();
   $('state').textContent = 'uploading';
   $('job-error').hidden = true;
   try {
-    const [maskBlob, editedBlob] = await Promise.all([mask.toBlob(), edited.toBlob()]);
-    const maskAsset = await api.uploadAsset(maskBlob, 'mask.png');
-    const editedAsset = await api.uploadAsset(editedBlob, 'edited_view.png');
+    const views = [...state.keptViews];
+    if (mask.coverage() > 0) views.push(await currentView());
+    const uploaded = [];
+    for (const [i, v] of views.entries()) {
+      const suffix = i === 0 ? '' : `_${i + 1}`;
+      const maskAsset = await api.uploadAsset(v.maskBlob, `mask${suffix}.png`);
+      const editedAsset = await api.uploadAsset(v.editedBlob, `edited_view${suffix}.png`);
+      uploaded.push({ azimuth: v.azimuth, elevation: v.elevation, mask: maskAsset.id, edited_view: editedAsset.id });
+    }
+    const [first, ...more] = uploaded;
+    const inputs = { mesh: state.mesh.id, edited_view: first.edited_view, mask: first.mask };
+    if (more.length) inputs.more_views = more;
     const body = {
       kind: 'edit',
-      inputs: { mesh: state.mesh.id, edited_view: editedAsset.id, mask: maskAsset.id },
+      inputs,
       params: {
-        azimuth: state.view.azimuth,
-        elevation: state.view.elevation,
+        azimuth: first.azimuth,
+        elevation: first.elevation,
         preset: $('preset').value,
+        schedule: $('schedule').value,
         seed,
         texture: $('texture').checked,
         diagnostics: true,
@@ -1033,6 +1106,8 @@ async function loadJob(id) {
     setViewInputs(az, el);
     if (params.preset && [...$('preset').options].some((o) => o.value === params.preset))
       $('preset').value = params.preset;
+    if (params.schedule && [...$('schedule').options].some((o) => o.value === params.schedule))
+      $('schedule').value = params.schedule;
     if (Number.isInteger(params.seed)) $('seed').value = params.seed;
     if (typeof params.texture === 'boolean') $('texture').checked = params.texture;
     fillAdvanced(params.edit && typeof params.edit === 'object' ? params.edit : {});
@@ -1062,6 +1137,7 @@ function updateControls() {
   }
   for (const box of document.querySelectorAll('.canvas-box')) box.classList.toggle('disabled', !hasPicture);
   $('render-view').disabled = !state.mesh;
+  $('keep-view').disabled = !hasPicture || Boolean(active);
   $('run').disabled =
     !(state.mesh && hasPicture) || Boolean(active) || $('state').textContent === 'uploading';
   $('cancel').disabled = !active || Boolean(state.job.cancel_requested);
@@ -1090,6 +1166,9 @@ async function loadSchema() {
   select.replaceChildren(...presets.map((p) => new Option(p, p)));
   const def = (name) => params[name] && params[name].default;
   if (def('preset') && presets.includes(def('preset'))) select.value = def('preset');
+  const schedules = schema.schedules && schema.schedules.length ? schema.schedules : ['preset'];
+  $('schedule').replaceChildren(...schedules.map((p) => new Option(p, p)));
+  if (def('schedule') && schedules.includes(def('schedule'))) $('schedule').value = def('schedule');
   if (Number.isInteger(def('seed'))) $('seed').value = def('seed');
   if (typeof def('texture') === 'boolean') $('texture').checked = def('texture');
   for (const [name, input] of [
@@ -1109,6 +1188,7 @@ async function loadSchema() {
   }
   for (const [name, el] of [
     ['preset', select],
+    ['schedule', $('schedule')],
     ['texture', $('texture')],
   ]) {
     if (params[name] && params[name].help) el.title = params[name].help;
@@ -1262,6 +1342,7 @@ function bind() {
   );
 
   $('run').addEventListener('click', (e) => action(e.currentTarget, 'starting the edit', runEdit));
+  $('keep-view').addEventListener('click', (e) => action(e.currentTarget, 'keeping the view', keepView));
   $('cancel').addEventListener('click', (e) => action(e.currentTarget, 'cancelling the job', cancelJob));
   $('copy-command').addEventListener('click', (e) =>
     action(e.currentTarget, 'copying the command', copyCommand),

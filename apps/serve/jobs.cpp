@@ -323,8 +323,14 @@ std::set<std::string> JobQueue::referenced_assets() const {
     if (!j->request.is_object() || !j->request.contains("inputs") ||
         !j->request["inputs"].is_object())
       continue;
-    for (const auto& v : j->request["inputs"])
+    for (const auto& v : j->request["inputs"]) {
       if (v.is_string()) out.insert(v.get<std::string>());
+      if (v.is_array())  // inputs.more_views: each view's image assets
+        for (const auto& view : v)
+          if (view.is_object())
+            for (const auto& id : view)
+              if (id.is_string()) out.insert(id.get<std::string>());
+    }
   }
   return out;
 }

@@ -76,6 +76,15 @@ const std::vector<KindDef>& kinds() {
                            to_string(EditSettings{}.preset),
                            "parameter preset (docs/edit-presets.md)",
                            {to_string(Preset::kOfficial), to_string(Preset::kPaper)}});
+    edit.params.push_back(
+        {"schedule",
+         "string",
+         0,
+         0,
+         to_string(EditSettings{}.schedule),
+         "shorter diffusion schedules for CPUs: fast 20 / 20 / 25 and faster 10 / 10 / 15 seeding "
+         "/ gating / edit steps (docs/benchmarks.md); step parameters in params.edit win",
+         {to_string(Schedule::kPreset), to_string(Schedule::kFast), to_string(Schedule::kFaster)}});
     edit.params.push_back({"seed", "integer", 0, kMaxSeed, static_cast<double>(EditSettings{}.seed),
                            "seed of every random draw"});
     edit.params.push_back(
@@ -226,6 +235,8 @@ nlohmann::json JobKinds::schema() const {
                    {"help", e.help}});
   out["edit_parameters"] = eps;
   out["presets"] = {to_string(Preset::kOfficial), to_string(Preset::kPaper)};
+  out["schedules"] = {to_string(Schedule::kPreset), to_string(Schedule::kFast),
+                      to_string(Schedule::kFaster)};
   return out;
 }
 
@@ -243,6 +254,7 @@ nlohmann::json JobKinds::accept(const nlohmann::json& body) const {
   const auto& inputs = object_field(body, "inputs", "inputs", true);
   std::vector<std::string> names;
   for (const auto& i : k.inputs) names.push_back(i.name);
+  if (k.name == "edit") names.push_back("more_views");
   no_unknown_keys(inputs, names, "inputs");
   std::map<std::string, nlohmann::json> infos;
   for (const auto& i : k.inputs) {
@@ -314,23 +326,74 @@ nlohmann::json JobKinds::accept(const nlohmann::json& body) const {
     }
     out["params"]["edit"] = accepted;
     // Sizes that can be checked from the assets' records: the views and the mask.
-    const auto& ev = infos.at("edited_view");
-    const auto& mask = infos.at("mask");
-    const double a_view = ev["width"].get<double>() / ev["height"].get<double>();
-    const double a_mask = mask["width"].get<double>() / mask["height"].get<double>();
-    if (std::abs(a_view - a_mask) > 0.01 * a_view)
-      throw Error(ErrorCode::kShape, "inputs.mask: " + std::to_string(mask["width"].get<int>()) +
-                                         "x" + std::to_string(mask["height"].get<int>()) +
-                                         " has another aspect ratio than inputs.edited_view (" +
-                                         std::to_string(ev["width"].get<int>()) + "x" +
-                                         std::to_string(ev["height"].get<int>()) + ")");
-    if (infos.count("source_view")) {
-      const auto& sv = infos.at("source_view");
-      if (sv["width"] != ev["width"] || sv["height"] != ev["height"])
-        throw Error(ErrorCode::kShape, "inputs.source_view must have inputs.edited_view's size (" +
-                                           std::to_string(ev["width"].get<int>()) + "x" +
-                                           std::to_string(ev["height"].get<int>()) + ")");
+    check_view_sizes(infos.at("edited_view"), infos.at("mask"),
+                     infos.count("source_view") ? &infos.at("source_view") : nullptr, "inputs.");
+    if (inputs.contains("more_views")) out["inputs"]["more_views"] = accept_views(inputs);
+  }
+  return out;
+}
+
+void JobKinds::check_view_sizes(const nlohmann::json& ev, const nlohmann::json& mask,
+                                const nlohmann::json* sv, const std::string& prefix) const {
+  const double a_view = ev["width"].get<double>() / ev["height"].get<double>();
+  const double a_mask = mask["width"].get<double>() / mask["height"].get<double>();
+  if (std::abs(a_view - a_mask) > 0.01 * a_view)
+    throw Error(ErrorCode::kShape, prefix + "mask: " + std::to_string(mask["width"].get<int>()) +
+                                       "x" + std::to_string(mask["height"].get<int>()) +
+                                       " has another aspect ratio than " + prefix +
+                                       "edited_view (" + std::to_string(ev["width"].get<int>()) +
+                                       "x" + std::to_string(ev["height"].get<int>()) + ")");
+  if (sv && ((*sv)["width"] != ev["width"] || (*sv)["height"] != ev["height"]))
+    throw Error(ErrorCode::kShape, prefix + "source_view must have " + prefix +
+                                       "edited_view's size (" +
+                                       std::to_string(ev["width"].get<int>()) + "x" +
+                                       std::to_string(ev["height"].get<int>()) + ")");
+}
+
+nlohmann::json JobKinds::accept_views(const nlohmann::json& inputs) const {
+  const auto& list = inputs["more_views"];
+  if (!list.is_array())
+    throw Error(ErrorCode::kUsage,
+                "inputs.more_views: expected an array of views ({azimuth, elevation, "
+                "edited_view, mask, source_view}), got " +
+                    type_name(list));
+  if (list.size() > kMaxMoreViews)
+    throw Error(ErrorCode::kUsage, "inputs.more_views: at most " + std::to_string(kMaxMoreViews) +
+                                       " views, got " + std::to_string(list.size()));
+  const CameraLimits l = camera_limits();
+  nlohmann::json out = nlohmann::json::array();
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string field = "inputs.more_views[" + std::to_string(i) + "]";
+    const auto& v = list[i];
+    if (!v.is_object())
+      throw Error(ErrorCode::kUsage, field + ": expected an object, got " + type_name(v));
+    no_unknown_keys(v, {"azimuth", "elevation", "edited_view", "mask", "source_view"}, field);
+    nlohmann::json a = {
+        {"azimuth", v.contains("azimuth")
+                        ? number_field(v["azimuth"], field + ".azimuth", -l.max_abs_azimuth_deg,
+                                       l.max_abs_azimuth_deg, false)
+                        : 0.0},
+        {"elevation", v.contains("elevation")
+                          ? number_field(v["elevation"], field + ".elevation",
+                                         -l.max_abs_elevation_deg, l.max_abs_elevation_deg, false)
+                          : 0.0}};
+    std::map<std::string, nlohmann::json> infos;
+    for (const char* name : {"edited_view", "mask", "source_view"}) {
+      const std::string f = field + "." + name;
+      if (!v.contains(name) || v[name].is_null()) {
+        if (std::string(name) != "source_view")
+          throw Error(ErrorCode::kUsage, f + " is required: an asset id (POST /api/v1/assets)");
+        continue;
+      }
+      if (!v[name].is_string())
+        throw Error(ErrorCode::kUsage,
+                    f + ": expected an asset id string, got " + type_name(v[name]));
+      infos[name] = assets_.require(v[name].get<std::string>(), "image", f);
+      a[name] = v[name];
     }
+    check_view_sizes(infos.at("edited_view"), infos.at("mask"),
+                     infos.count("source_view") ? &infos.at("source_view") : nullptr, field + ".");
+    out.push_back(a);
   }
   return out;
 }
@@ -357,6 +420,15 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
   if (kind == "edit") {
     if (in.contains("source_view")) c += " --source-view " + asset("source_view");
     c += " --edited-view " + asset("edited_view") + " --mask " + asset("mask");
+    for (const auto& v : in.value("more_views", nlohmann::json::array())) {
+      auto path = [&](const char* name) {
+        return sfs::absolute(assets_.path(v[name])).lexically_normal().string();
+      };
+      std::string view = number_text(v["azimuth"]) + "," + number_text(v["elevation"]) + "," +
+                         path("edited_view") + "," + path("mask");
+      if (v.contains("source_view")) view += "," + path("source_view");
+      c += " --view " + shell_quote(view);
+    }
   }
   if (kind == "edit" || kind == "bake") {
     c += " --azimuth " + number_text(p["azimuth"]) + " --elevation " + number_text(p["elevation"]);
@@ -371,6 +443,8 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
   }
   if (kind == "edit") {
     c += " --preset " + p["preset"].get<std::string>();
+    const std::string schedule = p.value("schedule", to_string(Schedule::kPreset));
+    if (schedule != to_string(Schedule::kPreset)) c += " --schedule " + schedule;
     if (p["texture"].get<bool>()) c += " --texture";
     if (p["diagnostics"].get<bool>()) c += " --diagnostics " + shell_quote(dir);
     for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
@@ -410,7 +484,19 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
       f.settings.diagnostics = true;
     }
     f.camera = camera_of(p);
+    for (const auto& v : in.value("more_views", nlohmann::json::array())) {
+      EditViewFiles view;
+      view.camera = f.camera;
+      view.camera.azimuth_deg = v["azimuth"].get<float>();
+      view.camera.elevation_deg = v["elevation"].get<float>();
+      view.edited_view = assets_.path(v["edited_view"]);
+      view.mask = assets_.path(v["mask"]);
+      if (v.contains("source_view")) view.source_view = assets_.path(v["source_view"]);
+      f.more_views.push_back(view);
+    }
     f.settings.preset = parse_preset(p["preset"].get<std::string>(), "params.preset");
+    f.settings.schedule =
+        parse_schedule(p.value("schedule", to_string(Schedule::kPreset)), "params.schedule");
     f.settings.seed = p["seed"].get<uint64_t>();
     f.settings.texture = p["texture"];
     for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)

@@ -28,6 +28,12 @@ class JobKinds {
            const JobControl& control) const;
 
  private:
+  // inputs.more_views of an edit: each view's angles and image assets, checked.
+  nlohmann::json accept_views(const nlohmann::json& inputs) const;
+  // A view's mask has its edited view's aspect ratio, its source view its size (asset records).
+  void check_view_sizes(const nlohmann::json& edited_view, const nlohmann::json& mask,
+                        const nlohmann::json* source_view, const std::string& prefix) const;
+  static constexpr size_t kMaxMoreViews = 8;
   AssetStore& assets_;
   std::vector<EditParameter> edit_params_;
   std::string model_dir_;

@@ -212,7 +212,7 @@ struct Server::Impl {
 
   explicit Impl(const ServeOptions& o)
       : options(checked(o)),
-        engine(EngineOptions{o.model_dir, o.device, o.dtype}),
+        engine(EngineOptions{o.model_dir, o.device, o.dtype, o.adaptive_kv}),
         assets(o.data_dir + "/assets", o.mesh_slots) {
     if (o.max_upload_bytes <= 0) throw Error(ErrorCode::kUsage, "--max-upload-mb must be positive");
     if (o.max_data_bytes < 0) throw Error(ErrorCode::kUsage, "--max-data-gb must be positive");

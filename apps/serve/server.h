@@ -23,6 +23,7 @@ struct ServeOptions {
   std::string model_dir;
   Device device;
   Dtype dtype = Dtype::kAuto;
+  float adaptive_kv = 0.f;  // EngineOptions::adaptive_kv
   std::string host = "127.0.0.1";
   int port = 8080;  // 0: any free port
   std::string data_dir = "vecset-data";

@@ -25,6 +25,12 @@ void add_model_options(CLI::App* cmd, EngineOptions& o) {
   add_choice(cmd, "--dtype", o.dtype, parse_dtype,
              "auto (bf16 on a CPU with native bf16, else fp32) | fp32 | fp16 (CUDA) | bf16")
       ->group(g);
+  cmd->add_option("--adaptive-kv", o.adaptive_kv,
+                  "decode with FlashVDM's adaptive KV selection: the share of latent tokens each "
+                  "sub-volume attends to (0: all, the reference)")
+      ->check(CLI::Range(0.0f, 1.0f))
+      ->capture_default_str()
+      ->group(g);
 }
 
 void add_camera_options(CLI::App* cmd, ViewCamera& c, CameraFlags& f, bool required_angles) {

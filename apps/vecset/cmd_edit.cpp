@@ -1,6 +1,8 @@
 // vecset edit: VecSet-Edit from the command line (a thin layer over vecset::Engine::edit).
+#include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cli.h"
 
@@ -16,6 +18,34 @@ void run(const cli::ModelJob<EditFiles>& a) {
                                  std::to_string(r.source_tokens) + " tokens editable, " +
                                  std::to_string(r.pruned_tokens) + " pruned, " +
                                  std::to_string(r.seconds) + " s");
+}
+
+// --view AZ,EL,EDITED,MASK[,SOURCE]: a later view, with the first view's projection.
+EditViewFiles parse_view(const std::string& text, const ViewCamera& first) {
+  std::vector<std::string> f;
+  size_t start = 0;
+  for (size_t comma; (comma = text.find(',', start)) != std::string::npos; start = comma + 1)
+    f.push_back(text.substr(start, comma - start));
+  f.push_back(text.substr(start));
+  if (f.size() != 4 && f.size() != 5)
+    throw Error(ErrorCode::kUsage,
+                "--view '" + text + "': expected AZIMUTH,ELEVATION,EDITED_VIEW,MASK[,SOURCE_VIEW]");
+  auto angle = [&](const std::string& v, const char* what) {
+    char* end = nullptr;
+    const float x = std::strtof(v.c_str(), &end);
+    if (v.empty() || !end || *end != '\0')
+      throw Error(ErrorCode::kUsage,
+                  "--view '" + text + "': the " + what + " '" + v + "' is not a number");
+    return x;
+  };
+  EditViewFiles v;
+  v.camera = first;
+  v.camera.azimuth_deg = angle(f[0], "azimuth");
+  v.camera.elevation_deg = angle(f[1], "elevation");
+  v.edited_view = f[2];
+  v.mask = f[3];
+  if (f.size() == 5) v.source_view = f[4];
+  return v;
 }
 
 }  // namespace
@@ -37,12 +67,21 @@ void add_edit_command(CLI::App& root) {
       ->required();
   auto cam = std::make_shared<cli::CameraFlags>();
   cli::add_camera_options(c, f.camera, *cam);
+  auto views = std::make_shared<std::vector<std::string>>();
+  c->add_option(
+      "--view", *views,
+      "AZ,EL,EDITED,MASK[,SOURCE]: one more view, applied after the first (repeatable, in "
+      "order; each view's edit starts from the previous result; the first view's "
+      "projection)");
   c->add_option("-o,--out,--output", f.output, "edited mesh (.glb)")->required();
   c->add_option("--report", f.report,
                 "JSON report (token counts, thresholds, timings, parameters)");
   c->add_option("--diagnostics", f.diagnostics,
                 "folder for token overlay, V_E/V_P meshes, side-by-side PNG");
   cli::add_choice(c, "--preset", s.preset, parse_preset, "official | paper (docs/edit-presets.md)");
+  cli::add_choice(c, "--schedule", s.schedule, parse_schedule,
+                  "preset | fast (20 / 20 / 25 seeding / gating / edit steps) | faster (10 / 10 / "
+                  "15): shorter schedules for CPUs, their cost in docs/benchmarks.md");
   c->add_option("--seed", s.seed, "seed of every random draw");
   cli::add_edit_param_options(c, s.params);
   c->add_flag("--texture", s.texture,
@@ -56,8 +95,9 @@ void add_edit_command(CLI::App& root) {
   cli::add_choice(c, "--frame", s.frame, parse_frame, "auto | bench | normalize | model");
   cli::add_encode_options(c, s.encode);
   cli::add_extract_options(c, s.extract);
-  c->callback([a, cam] {
+  c->callback([a, cam, views] {
     cli::finish_camera(a->files.camera, *cam);
+    for (const auto& v : *views) a->files.more_views.push_back(parse_view(v, a->files.camera));
     a->files.settings.diagnostics = !a->files.diagnostics.empty();
     run(*a);
   });

@@ -62,6 +62,7 @@ void add_serve_command(CLI::App& root) {
     o->model_dir = engine->model_dir;
     o->device = engine->device;
     o->dtype = engine->dtype;
+    o->adaptive_kv = engine->adaptive_kv;
     o->max_upload_bytes = static_cast<int64_t>(*upload_mb * 1024 * 1024);
     o->max_data_bytes = static_cast<int64_t>(*data_gb * 1024 * 1024 * 1024);
     if (o->token.empty())

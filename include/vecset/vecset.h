@@ -93,6 +93,12 @@ enum class RenderPass { kColor, kNormal, kDepth, kMask, kFace, kView };
 // How the texture bake finds the changed surface: by distance to the source, or by six-view
 // position masks as the authors' code does.
 enum class ChangeDetection { kDistance, kRender };
+// Shorter diffusion schedules of an edit, for CPUs: the seeding / gating / edit-loop steps.
+// preset: the preset's own (official: 50 / 50 / 50, 81 DiT forwards); fast: 20 / 20 / 25 (38
+// forwards); faster: 10 / 10 / 15 (22 forwards). What each costs in accuracy on the toy benchmark
+// is in docs/benchmarks.md ("Fewer steps"); `steps`, `seeding-steps` and `gating-steps` given as
+// parameters win over the schedule.
+enum class Schedule { kPreset, kFast, kFaster };
 
 VECSET_API const char* to_string(Preset preset);         // "official", "paper"
 VECSET_API const char* to_string(Frame frame);           // "auto", "bench", "normalize", "model"
@@ -100,7 +106,11 @@ VECSET_API const char* to_string(Dtype dtype);           // "fp32", "fp16", "bf1
 VECSET_API std::string to_string(const Device& device);  // "cpu", "cuda:0"
 VECSET_API const char* to_string(RenderPass pass);       // "color", ... "view"
 VECSET_API const char* to_string(ChangeDetection detection);  // "distance", "render"
+VECSET_API const char* to_string(Schedule schedule);          // "preset", "fast", "faster"
 VECSET_API Preset parse_preset(const std::string& name, const std::string& what = "preset");
+VECSET_API Schedule parse_schedule(const std::string& name, const std::string& what = "schedule");
+// The step parameters a schedule sets ({} for preset): steps, seeding-steps, gating-steps.
+VECSET_API std::map<std::string, double> schedule_params(Schedule schedule);
 VECSET_API Frame parse_frame(const std::string& name, const std::string& what = "frame");
 VECSET_API Dtype parse_dtype(const std::string& name, const std::string& what = "dtype");
 // The dtype that `dtype` means on `device` (auto resolved; the others as they are).
@@ -276,8 +286,9 @@ VECSET_API std::vector<EditParameter> edit_parameters(int transformer_blocks = 0
 
 struct EditSettings {
   Preset preset = Preset::kOfficial;
-  std::map<std::string, double> params;  // on top of the preset (edit_parameters(); switches 1)
-  uint64_t seed = 42;                    // every random draw of the job
+  Schedule schedule = Schedule::kPreset;  // shorter step counts on top of the preset
+  std::map<std::string, double> params;   // on top of both (edit_parameters(); switches 1)
+  uint64_t seed = 42;                     // every random draw of the job
   Frame frame = Frame::kAuto;
   float mask_threshold = -1.f;   // share of an image patch the mask must cover (< 0: the model's,
                                  // TripoSG: 0.5)
@@ -288,8 +299,25 @@ struct EditSettings {
   bool diagnostics = false;  // token overlay, V_E / V_P meshes, side-by-side picture
 };
 
+// One more view of an edit (EditRequest::more_views): its camera, the view edited and its mask;
+// its source view may be empty (then rendered from the mesh as it is when this view's turn
+// comes). Its size may differ from the other views'.
+struct EditView {
+  ViewCamera camera;
+  ImageBuffer source_view;
+  ImageBuffer edited_view;
+  ImageBuffer mask;
+};
+
 // VecSet-Edit: the source mesh, one view of it (rendered from the camera when empty), that view
 // edited, and a 2-D mask of the edit (white = edit; the views' aspect ratio).
+//
+// Several views: `more_views` are applied one after the other, after the request's own view; each
+// view's edit starts from the previous one's result (with the source kept outside each change),
+// in that view's own frame, its camera placed about the mesh as given (the views were rendered
+// from it). View i (from 0) draws from the seed settings.seed + i. Every view's inputs are checked
+// before the first edit runs; an error names the view. The report is the last view's, with
+// "views" listing each view's own report (tokens selected, region changed).
 struct EditRequest {
   MeshBuffer mesh;
   ImageBuffer source_view;
@@ -297,6 +325,13 @@ struct EditRequest {
   ImageBuffer mask;
   ViewCamera camera;
   EditSettings settings;
+  std::vector<EditView> more_views;
+};
+
+// A later view from files (EditFiles::more_views); source_view may be empty.
+struct EditViewFiles {
+  ViewCamera camera;
+  std::string source_view, edited_view, mask;
 };
 
 // The same job from files; outputs are written only when the job succeeds (report and diagnostics
@@ -305,9 +340,10 @@ struct EditFiles {
   std::string mesh, source_view, edited_view, mask;  // source_view may be empty
   std::string output;                                // edited mesh (.glb)
   std::string report;                                // JSON report (optional)
-  std::string diagnostics;                           // folder (optional)
+  std::string diagnostics;                           // folder (optional; the last view's)
   ViewCamera camera;
   EditSettings settings;
+  std::vector<EditViewFiles> more_views;  // applied after the first, in order (EditRequest)
 };
 
 struct EditResult {
@@ -376,6 +412,10 @@ struct EngineOptions {
   std::string model_dir;  // a TripoSG folder as downloaded, or vecset-tiny
   Device device = {};     // (initialised, so that Engine engine({dir}) is warning-free)
   Dtype dtype = Dtype::kAuto;
+  // FlashVDM's adaptive KV selection in the VAE decoder: each sub-volume's queries attend over
+  // this share of the latent tokens (per head, the ones its probe queries score highest). 0: full
+  // attention, the reference's. Its error and speed: docs/benchmarks.md.
+  float adaptive_kv = 0.f;
 };
 
 class VECSET_API Engine {

@@ -35,6 +35,44 @@ struct Control {
   }
 };
 
+// "view 2 of 3 (azimuth 90, elevation 0; more_views[1])": how a later view's errors and log
+// lines name it (`where`: its field or its files).
+std::string view_name(size_t index, size_t count, const ViewCamera& c, const std::string& where) {
+  return str("view ", index + 1, " of ", count, " (azimuth ", c.azimuth_deg, ", elevation ",
+             c.elevation_deg, "; ", where, ")");
+}
+
+// Runs f, naming the view in any error it throws (the code kept).
+template <typename F>
+auto for_view(const std::string& name, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const Error& e) {
+    throw Error(e.code(), name + ": " + e.what());
+  }
+}
+
+// A later view of a several-view edit, its inputs read and checked.
+struct LaterView {
+  std::string name;
+  edit::EditInputs inputs;
+  Image source_view, edited_view, mask;
+};
+
+// Each view's report, for the several-view report's "views".
+nlohmann::json view_entry(const std::string& name, const edit::EditJob& job,
+                          const nlohmann::json& report) {
+  nlohmann::json j = report;
+  j.erase("views");
+  j["view"] = {{"name", name},
+               {"azimuth_deg", job.inputs.azimuth_deg},
+               {"elevation_deg", job.inputs.elevation_deg},
+               {"width", job.edited_view.width},
+               {"height", job.edited_view.height},
+               {"source_rendered", job.source_rendered}};
+  return j;
+}
+
 bool is_mesh_output(const std::string& path) {
   const std::string ext = fs::extension_lower(path);
   return ext == ".glb" || ext == ".ply" || ext == ".obj";
@@ -102,6 +140,10 @@ struct Engine::Impl {
   explicit Impl(const EngineOptions& o) : options(o) {
     pipeline_options.device = api::to_internal(o.device);
     pipeline_options.dtype = api::to_internal(o.dtype, o.device);
+    VECSET_CHECK(o.adaptive_kv >= 0.f && o.adaptive_kv <= 1.f, ErrorCode::kUsage,
+                 "adaptive_kv: expected a share of the tokens in [0, 1] (0: full attention), got ",
+                 o.adaptive_kv);
+    pipeline_options.adaptive_kv.keep = o.adaptive_kv;
     VECSET_CHECK(!o.model_dir.empty(), ErrorCode::kUsage, "the model folder is empty");
     const auto d = api::model_defaults(o.model_dir);
     camera = api::to_public(d.camera);
@@ -184,7 +226,9 @@ struct Engine::Impl {
     edit::EditOptions opt;
     opt.params = edit::preset_params(pipe(), preset);
     opt.params.edit_seed = s.seed;
-    edit::set_params(opt.params, s.params);
+    auto params = schedule_params(s.schedule);  // the explicit parameters win
+    for (const auto& [name, value] : s.params) params[name] = value;
+    edit::set_params(opt.params, params);
     opt.frame = api::to_internal(s.frame);
     opt.encode = encode_options(s.encode, s.seed, d);
     opt.extract.resolutions = api::extract_resolutions(s.extract, d);
@@ -209,6 +253,48 @@ struct Engine::Impl {
       out.report["texture"] = edit::bake_edit_result(job, &out).to_json();
       c.report("texture", 1, 1);
     }
+    return out;
+  }
+
+  // The later views of a several-view edit, checked against the mesh as given (each is checked
+  // again, against the mesh of its turn, when it runs).
+  LaterView later_view(const edit::EditJob& first, const std::string& name, const ViewCamera& c,
+                       const EditSettings& s, Image source, Image edited, Image mask) const {
+    LaterView v;
+    v.name = name;
+    v.inputs = inputs(c, s);
+    v.source_view = std::move(source);
+    v.edited_view = std::move(edited);
+    v.mask = std::move(mask);
+    for_view(v.name, [&] {
+      return edit::make_edit_job(v.inputs, first.mesh, v.source_view, v.edited_view, v.mask);
+    });
+    return v;
+  }
+
+  // EditRequest::more_views: each view's edit starts from the previous one's result.
+  edit::EditOutput run_views(const edit::EditJob& first, const std::vector<LaterView>& later,
+                             const EditSettings& s, const Control& c) {
+    const size_t count = later.size() + 1;
+    if (count > 1) log::info("edit: view 1 of ", count);
+    auto out = run_edit(first, s, c);
+    if (later.empty()) return out;
+    nlohmann::json views = nlohmann::json::array();
+    views.push_back(view_entry(str("view 1 of ", count), first, out.report));
+    for (size_t i = 0; i < later.size(); ++i) {
+      const LaterView& v = later[i];
+      log::info("edit: ", v.name);
+      EditSettings si = s;
+      si.seed = s.seed + i + 1;
+      out = for_view(v.name, [&] {
+        const auto job = edit::make_edit_job(v.inputs, out.edited, v.source_view, v.edited_view,
+                                             v.mask, &first.mesh);
+        auto o = run_edit(job, si, c);
+        views.push_back(view_entry(v.name, job, o.report));
+        return o;
+      });
+    }
+    out.report["views"] = views;
     return out;
   }
 };
@@ -254,7 +340,17 @@ EditResult Engine::edit(const EditRequest& r, const JobControl& control) try {
       impl_->inputs(r.camera, r.settings), api::to_mesh(r.mesh, "mesh"),
       api::to_image(r.source_view, "source_view"), api::to_image(r.edited_view, "edited_view"),
       api::to_image(r.mask, "mask"));
-  return to_result(impl_->run_edit(job, r.settings, c));
+  std::vector<LaterView> later;
+  for (size_t i = 0; i < r.more_views.size(); ++i) {
+    const EditView& v = r.more_views[i];
+    const std::string field = str("more_views[", i, "].");
+    later.push_back(impl_->later_view(
+        job, view_name(i + 1, r.more_views.size() + 1, v.camera, str("more_views[", i, "]")),
+        v.camera, r.settings, api::to_image(v.source_view, field + "source_view"),
+        api::to_image(v.edited_view, field + "edited_view"),
+        api::to_image(v.mask, field + "mask")));
+  }
+  return to_result(impl_->run_views(job, later, r.settings, c));
 }
 VECSET_API_CATCH
 
@@ -271,11 +367,33 @@ EditResult Engine::edit(const EditFiles& f, const JobControl& control) try {
   in.edited_view_path = f.edited_view;
   in.mask_path = f.mask;
   // Before the edit runs (and again when writing): no output may be one of the inputs.
-  const std::vector<std::string> inputs{f.mesh, f.source_view, f.edited_view, f.mask};
+  std::vector<std::string> inputs{f.mesh, f.source_view, f.edited_view, f.mask};
+  for (const auto& v : f.more_views)
+    inputs.insert(inputs.end(), {v.source_view, v.edited_view, v.mask});
   fs::check_not_input(f.output, inputs);
   if (!f.report.empty()) fs::check_not_input(f.report, inputs);
   const auto job = edit::load_edit_job(in);
-  const auto out = impl_->run_edit(job, f.settings, c);
+  std::vector<LaterView> later;
+  const size_t count = f.more_views.size() + 1;
+  for (size_t i = 0; i < f.more_views.size(); ++i) {
+    const EditViewFiles& v = f.more_views[i];
+    const std::string name =
+        view_name(i + 1, count, v.camera,
+                  str("edited view ", v.edited_view, ", mask ", v.mask,
+                      v.source_view.empty() ? std::string() : ", source view " + v.source_view));
+    auto read = [&](const std::string& path, const char* what) {
+      return for_view(name, [&] {
+        fs::require_file(path, what);
+        return read_image(path, str(what, " ", path));
+      });
+    };
+    Image source = v.source_view.empty() ? Image() : read(v.source_view, "source view");
+    Image edited = read(v.edited_view, "edited view");
+    Image mask = read(v.mask, "mask");
+    later.push_back(impl_->later_view(job, name, v.camera, f.settings, std::move(source),
+                                      std::move(edited), std::move(mask)));
+  }
+  const auto out = impl_->run_views(job, later, f.settings, c);
   c.check();  // the last chance to stop before anything is written
   edit::write_edit_outputs(out, job, f.output, f.report, f.diagnostics);
   return to_result(out);

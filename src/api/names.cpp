@@ -27,6 +27,7 @@ constexpr Dtype kDtypes[] = {Dtype::kFp32, Dtype::kFp16, Dtype::kBf16, Dtype::kA
 constexpr RenderPass kPasses[] = {RenderPass::kColor, RenderPass::kNormal, RenderPass::kDepth,
                                   RenderPass::kMask,  RenderPass::kFace,   RenderPass::kView};
 constexpr ChangeDetection kDetections[] = {ChangeDetection::kDistance, ChangeDetection::kRender};
+constexpr Schedule kSchedules[] = {Schedule::kPreset, Schedule::kFast, Schedule::kFaster};
 constexpr Projection kProjections[] = {Projection::kModel, Projection::kPerspective,
                                        Projection::kOrthographic};
 
@@ -42,6 +43,17 @@ CameraLimits camera_limits() {
 
 const char* to_string(Preset p) {
   return edit::preset_name(api::to_internal(p));
+}
+const char* to_string(Schedule s) {
+  switch (s) {
+    case Schedule::kPreset:
+      return "preset";
+    case Schedule::kFast:
+      return "fast";
+    case Schedule::kFaster:
+      return "faster";
+  }
+  return "preset";
 }
 const char* to_string(Frame f) {
   return sampling::frame_mode_name(api::to_internal(f));
@@ -102,6 +114,21 @@ const char* to_string(Projection p) {
 
 Preset parse_preset(const std::string& name, const std::string& what) {
   return parse_name<Preset>(name, what, kPresets, to_string);
+}
+Schedule parse_schedule(const std::string& name, const std::string& what) {
+  return parse_name<Schedule>(name, what, kSchedules, to_string);
+}
+std::map<std::string, double> schedule_params(Schedule s) {
+  // The rows of docs/benchmarks.md's table "Fewer steps: what each schedule costs".
+  switch (s) {
+    case Schedule::kPreset:
+      return {};
+    case Schedule::kFast:
+      return {{"seeding-steps", 20}, {"gating-steps", 20}, {"steps", 25}};
+    case Schedule::kFaster:
+      return {{"seeding-steps", 10}, {"gating-steps", 10}, {"steps", 15}};
+  }
+  return {};
 }
 Frame parse_frame(const std::string& name, const std::string& what) {
   return parse_name<Frame>(name, what, kFrames, to_string);

@@ -245,7 +245,7 @@ void check_edit_camera(const EditInputs& in) {
 }
 
 EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_view,
-                      Image edited_view, Image mask_image) {
+                      Image edited_view, Image mask_image, const geometry::Mesh* place_about) {
   // Inputs are named by their option and file, or by their field when they came from memory.
   auto label = [](const char* option, const char* field, const std::string& path) {
     return path.empty() ? std::string(field) : str(option, " ", path);
@@ -258,7 +258,9 @@ EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_vi
   job.inputs = in;
   job.mesh = std::move(mesh);
   geometry::validate(job.mesh, mesh_name);
-  if (in.model_camera) place_model_camera(job.inputs, job.mesh, *in.model_camera, in.frame);
+  if (in.model_camera)
+    place_model_camera(job.inputs, place_about ? *place_about : job.mesh, *in.model_camera,
+                       in.frame);
   job.edited_view = std::move(edited_view);
   const int W = job.edited_view.width, H = job.edited_view.height;
   VECSET_CHECK(W > 0 && H > 0 && !job.edited_view.empty(), ErrorCode::kInvalidInput, edited_name,

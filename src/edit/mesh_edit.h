@@ -106,9 +106,11 @@ struct EditOutput {
 // resolution differs), a mask that is empty, full, or touches no part of the object.
 EditJob load_edit_job(const EditInputs& inputs, int render_size = 512);
 // The same checks on inputs already in memory (an empty source view: rendered from the camera);
-// the paths in `inputs` may be empty and only name the inputs in messages.
+// the paths in `inputs` may be empty and only name the inputs in messages. The model's camera is
+// placed about `place_about` when given (a later view of a several-view edit: the views were
+// rendered about the mesh as it was given), else about `mesh`.
 EditJob make_edit_job(const EditInputs& inputs, geometry::Mesh mesh, Image source_view,
-                      Image edited_view, Image mask);
+                      Image edited_view, Image mask, const geometry::Mesh* place_about = nullptr);
 // Throws kUsage naming the option for a camera that cannot be (non-finite angles, |elevation| >=
 // 90, a non-positive distance, field of view or orthographic half height).
 void check_edit_camera(const EditInputs& inputs);

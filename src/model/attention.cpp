@@ -83,19 +83,29 @@ torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k,
           torch::bmm(softmax(torch::bmm(q2.narrow(1, i, std::min(chunk, Lq - i)), kt)), v2));
     out = parts.size() == 1 ? parts[0] : torch::cat(parts, 1);
   } else {
-    // Inference: the scores of `chunk` queries at a time in one buffer reused across chunks, each
-    // chunk's values written straight into the output (no concatenation). The products and the
-    // softmax are the same calls, so the result is the same bit for bit; at the DiT's released size
-    // (2 x 16 heads x 2,049 tokens) it is about 30% faster on a CPU.
+    // Inference: one head at a time, `chunk` queries at a time (the same rows as the training
+    // path), in score buffers reused across chunks, each chunk's values written straight into
+    // the output. Per head, a chunk's scores stay in the cache between the two products and the
+    // softmax. The products are the same per head and row, so fp32 results are the training
+    // path's bit for bit (the released DiT's attention core on this project's 2-core CPU: fp32
+    // 1.87 -> 1.44 s, bf16 2.36 -> 0.23 s; docs/benchmarks.md).
     out = torch::empty({B * H, Lq, dv}, q.options());
-    auto scores = torch::empty({B * H, chunk, Lk}, q.options());
-    for (int64_t i = 0; i < Lq; i += chunk) {
-      const int64_t r = std::min(chunk, Lq - i);
-      auto s = scores.narrow(1, 0, r);  // [BH, r, Lk]
-      torch::bmm_out(s, q2.narrow(1, i, r), kt);
-      s.copy_(softmax(s));
-      auto o = out.narrow(1, i, r);  // [BH, r, dv]
-      torch::bmm_out(o, s, v2);
+    auto scores = torch::empty({1, chunk, Lk}, q.options());
+    auto probs = torch::empty({1, chunk, Lk}, q.options());
+    for (int64_t h = 0; h < B * H; ++h) {
+      const auto qh = q2.narrow(0, h, 1), kh = kt.narrow(0, h, 1), vh = v2.narrow(0, h, 1);
+      auto oh = out.narrow(0, h, 1);
+      for (int64_t i = 0; i < Lq; i += chunk) {
+        const int64_t r = std::min(chunk, Lq - i);
+        auto s = scores.narrow(1, 0, r), p = probs.narrow(1, 0, r);  // [1, r, Lk]
+        torch::bmm_out(s, qh.narrow(1, i, r), kh);
+        if (half)
+          p.copy_(torch::softmax(s, -1, torch::kFloat32));  // fp32 softmax, rounded once
+        else
+          at::_softmax_out(p, s, -1, false);
+        auto o = oh.narrow(1, i, r);  // [1, r, dv]
+        torch::bmm_out(o, p, vh);
+      }
     }
   }
   return out.view({B, H, Lq, dv});
@@ -168,7 +178,7 @@ std::pair<torch::Tensor, torch::Tensor> AttentionImpl::project_kv(const torch::T
 
 torch::Tensor AttentionImpl::attend(const torch::Tensor& x,
                                     const std::pair<torch::Tensor, torch::Tensor>& kv,
-                                    const TapPoint& tap) {
+                                    const TapPoint& tap, const KeySelection& select) {
   VECSET_CHECK(x.dim() == 3 && x.size(2) == opts_.query_dim, ErrorCode::kShape,
                "Attention: expected x [B, L, ", opts_.query_dim, "], got ", x.sizes());
   const int64_t B = x.size(0), L = x.size(1), H = opts_.heads, d = head_dim_;
@@ -176,7 +186,21 @@ torch::Tensor AttentionImpl::attend(const torch::Tensor& x,
                " of the queries differs from batch ", kv.first.size(0), " of the keys");
   auto q = to_q(x).view({B, L, H, d});
   if (norm_q) q = norm_q(q);
-  return finish(q.transpose(1, 2), kv.first, kv.second, AttentionKind::kCross, tap, B, L);
+  q = q.transpose(1, 2);  // [B, H, L, d]
+  const int64_t M = kv.first.size(2);
+  if (select.keep <= 0 || select.keep >= M || L == 0)
+    return finish(q, kv.first, kv.second, AttentionKind::kCross, tap, B, L);
+  VECSET_CHECK(select.probe_stride >= 1, ErrorCode::kUsage,
+               "Attention: the key selection's probe stride must be >= 1, got ",
+               select.probe_stride);
+  // Each head's keys ranked by their mean score over the probe queries (fp32 scores).
+  const auto probe = q.slice(2, 0, L, select.probe_stride).to(torch::kFloat32);  // [B, H, P, d]
+  const auto score =
+      torch::matmul(probe, kv.first.to(torch::kFloat32).transpose(-1, -2)).mean(2);  // [B, H, M]
+  const auto best = std::get<1>(score.topk(select.keep, -1));                        // [B, H, k]
+  const auto index = best.unsqueeze(-1).expand({B, H, select.keep, d});
+  return finish(q, kv.first.gather(2, index), kv.second.gather(2, index), AttentionKind::kCross,
+                tap, B, L);
 }
 
 torch::Tensor AttentionImpl::finish(const torch::Tensor& q, const torch::Tensor& k,

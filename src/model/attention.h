@@ -6,7 +6,8 @@
 //       to_out.0 [C, C] + bias.
 //   forward(x [B, L, C], context [B, M, Cc] or undefined for self-attention, tap) -> [B, L, C]
 //   project_kv(context) -> per-head {k, v} [B, H, M, d] for reuse across query chunks
-//   attend(x, kv, tap)  cross-attention against precomputed keys/values
+//   attend(x, kv, tap, select)  cross-attention against precomputed keys/values, optionally over
+//       each head's best keys only (KeySelection: FlashVDM's adaptive KV selection)
 //
 // THE HEAD SPLIT IS INTERLEAVED (the checkpoint was trained with it):
 //   self:  cat(to_q x, to_k x, to_v x) viewed [B, L, H, 3d]; per head q | k | v.
@@ -75,6 +76,16 @@ torch::Tensor scaled_dot_product(const torch::Tensor& q, const torch::Tensor& k,
                                  const torch::Tensor& v, double scale,
                                  int64_t max_scores = int64_t(1) << 25);
 
+// FlashVDM's adaptive KV selection (Lai et al. 2025, "Unleashing Vecset Diffusion Model for Fast
+// Shape Generation"): the scores of every `probe_stride`-th query against all keys, averaged over
+// those queries per head, pick each head's `keep` best keys, and every query of the call attends
+// over those only. The queries of one call should be one sub-volume (TripoSGVAE::query_adaptive).
+// keep 0, or at least the number of keys: full attention.
+struct KeySelection {
+  int64_t keep = 0;
+  int64_t probe_stride = 100;
+};
+
 struct AttentionOptions {
   int64_t query_dim = 0;
   int64_t heads = 1;
@@ -92,7 +103,7 @@ class AttentionImpl : public torch::nn::Module {
   // Keys and values of a context for cross-attention: {k, v}, each [B, H, M, d].
   std::pair<torch::Tensor, torch::Tensor> project_kv(const torch::Tensor& context);
   torch::Tensor attend(const torch::Tensor& x, const std::pair<torch::Tensor, torch::Tensor>& kv,
-                       const TapPoint& tap = {});
+                       const TapPoint& tap = {}, const KeySelection& select = {});
 
   bool is_cross() const { return cross_; }
   int64_t heads() const { return opts_.heads; }

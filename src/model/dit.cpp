@@ -48,7 +48,8 @@ torch::Tensor DiTBlockImpl::forward(torch::Tensor x, const torch::Tensor& contex
 }
 
 torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x, const KeyValue& kv,
-                                       const torch::Tensor& skip, const TapPoint& tap) {
+                                       const torch::Tensor& skip, const TapPoint& tap,
+                                       const KeySelection& select) {
   if (skip_linear) {
     VECSET_CHECK(skip.defined(), ErrorCode::kUsage, "DiTBlock ", tap.block, ": missing skip input");
     // Skip first, then Linear, then the norm ("skip_norm_last" upstream, as trained).
@@ -58,7 +59,7 @@ torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x, const KeyValue& kv,
   if (attn2) {
     VECSET_CHECK(kv.first.defined() && kv.second.defined(), ErrorCode::kUsage, "DiTBlock ",
                  tap.block, ": cross-attention needs keys and values");
-    x = x + attn2->attend(norm2(x), kv, tap);
+    x = x + attn2->attend(norm2(x), kv, tap, select);
   }
   return x + ff(norm3(x));
 }

@@ -58,9 +58,9 @@ class DiTBlockImpl : public torch::nn::Module {
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& context = {},
                         const torch::Tensor& skip = {}, const TapPoint& tap = {});
   // Cross-attention against keys/values from attn2->project_kv (the VAE decoder's cached context,
-  // the DiT's cached condition).
+  // the DiT's cached condition), optionally over each head's best keys (KeySelection).
   torch::Tensor forward_kv(torch::Tensor x, const KeyValue& kv, const torch::Tensor& skip = {},
-                           const TapPoint& tap = {});
+                           const TapPoint& tap = {}, const KeySelection& select = {});
   const DiTBlockOptions& options() const { return opts_; }
 
   FP32LayerNorm norm1{nullptr};      // [W]

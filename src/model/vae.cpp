@@ -2,6 +2,7 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -226,6 +227,49 @@ torch::Tensor TripoSGVAEImpl::query(const DecoderCache& cache, const torch::Tens
     (*trace)["logits"] = out;
   }
   return out;
+}
+
+torch::Tensor TripoSGVAEImpl::query_adaptive(const DecoderCache& cache, const torch::Tensor& points,
+                                             const AdaptiveKv& a) {
+  VECSET_CHECK(a.keep >= 0 && a.keep <= 1, ErrorCode::kUsage,
+               "VAE: the adaptive KV share must be in [0, 1], got ", a.keep);
+  VECSET_CHECK(a.group >= 1 && a.probe_stride >= 1 && a.bins >= 1, ErrorCode::kUsage,
+               "VAE: adaptive KV group, probe stride and bins must be >= 1");
+  VECSET_CHECK(cache.kv_cache.defined(), ErrorCode::kUsage, "VAE: query needs a prepared cache");
+  const int64_t B = cache.kv_cache.size(0), T = cache.k.size(2);
+  const int64_t keep = std::min<int64_t>(T, static_cast<int64_t>(std::ceil(a.keep * double(T))));
+  if (a.keep == 0 || keep >= T) return query(cache, points, a.group);
+  VECSET_CHECK(points.dim() == 3 && points.size(0) == B && points.size(2) == 3, ErrorCode::kShape,
+               "VAE: expected query points [", B, ", Q, 3], got ", points.sizes());
+  const int64_t Q = points.size(1), L = config_.num_layers_decoder;
+  auto& cross = decoder->blocks[L];
+  const KeySelection select{keep, a.probe_stride};
+  std::vector<torch::Tensor> items;
+  for (int64_t b = 0; b < B; ++b) {
+    const auto p = points[b].to(torch::kFloat32);  // [Q, 3]
+    if (Q == 0) {
+      items.push_back(torch::zeros({0, 1}, cache.kv_cache.options()));
+      continue;
+    }
+    // Sub-volume of each point in its bounding box, and the points sorted by it (stable).
+    const auto lo = std::get<0>(p.min(0)), hi = std::get<0>(p.max(0));
+    const auto cell = (hi - lo).clamp_min(1e-12) / double(a.bins);
+    const auto ijk = ((p - lo) / cell).floor().clamp(0, double(a.bins - 1)).to(torch::kLong);
+    const auto key = (ijk.select(1, 0) * a.bins + ijk.select(1, 1)) * a.bins + ijk.select(1, 2);
+    const auto order = std::get<1>(key.sort(/*stable=*/true, 0, false));
+    const auto sorted = points[b].index_select(0, order).unsqueeze(0);  // [1, Q, 3]
+    const KeyValue kv{cache.k.narrow(0, b, 1), cache.v.narrow(0, b, 1)};
+    std::vector<torch::Tensor> logits;
+    for (int64_t s = 0; s < Q; s += a.group) {
+      auto g = sorted.narrow(1, s, std::min(a.group, Q - s));  // [1, q, 3]
+      auto e = embed(g).to(decoder->proj_query->weight.scalar_type());
+      auto h = cross->forward_kv(decoder->proj_query(e), kv, {}, {}, select);  // [1, q, Wd]
+      logits.push_back(-decoder->proj_out(decoder->norm_out(h)).squeeze(0));   // [q, 1]
+    }
+    const auto in_order = logits.size() == 1 ? logits[0] : torch::cat(logits, 0);
+    items.push_back(torch::empty_like(in_order).index_copy_(0, order, in_order));
+  }
+  return torch::stack(items, 0);  // [B, Q, 1]
 }
 
 torch::Tensor TripoSGVAEImpl::decode(const torch::Tensor& latent, const torch::Tensor& points,

@@ -15,6 +15,10 @@
 //                                  final cross block
 //     query(cache, points [B, Q, 3], chunk)  -> [B, Q, 1], NEGATED proj_out: positive inside
 //     decode(latent, points, chunk)          prepare + query
+//     query_adaptive(cache, points, AdaptiveKv)  query with FlashVDM's adaptive KV selection: the
+//                                  points grouped by sub-volume, each group attending over each
+//                                  head's best share of the tokens (an approximation; off when
+//                                  keep is 0 or 1)
 //   Posterior::sample(seed) / sample_with(eps) / mode()   logvar clamped to [-30, 20]
 //
 // Observer taps carry site kVaeEncoder / kVaeDecoder and the index in that module's `blocks`
@@ -80,6 +84,17 @@ struct DecoderCache {
   torch::Tensor k, v;      // [B, H, T, d] keys/values of the cross block (after norm_cross)
 };
 
+// The decoder's adaptive KV selection (FlashVDM): the points are sorted by sub-volume (a `bins`^3
+// split of their bounding box), then cut into groups of at most `group` points; each group's
+// cross-attention runs over the ceil(keep T) tokens that its every `probe_stride`-th point scores
+// highest, per head (KeySelection).
+struct AdaptiveKv {
+  double keep = 0;  // share of the T tokens kept, in (0, 1]; 0 or 1: full attention
+  int64_t group = 10000;
+  int64_t probe_stride = 100;
+  int64_t bins = 6;
+};
+
 class TripoSGVAEImpl : public torch::nn::Module {
  public:
   explicit TripoSGVAEImpl(const TripoSGVAEConfig& config, const torch::TensorOptions& options = {});
@@ -107,6 +122,9 @@ class TripoSGVAEImpl : public torch::nn::Module {
   // Trace: query_embed, cross_block.out, logits (chunks concatenated).
   torch::Tensor query(const DecoderCache& cache, const torch::Tensor& points, int64_t chunk = 50000,
                       AttentionObserver* observer = nullptr, TensorTrace* trace = nullptr);
+  // The same as query() with the decoder's adaptive KV selection; `a.keep` 0 or 1 is query().
+  torch::Tensor query_adaptive(const DecoderCache& cache, const torch::Tensor& points,
+                               const AdaptiveKv& a);
   torch::Tensor decode(const torch::Tensor& latent, const torch::Tensor& points,
                        int64_t chunk = 50000, AttentionObserver* observer = nullptr);
 

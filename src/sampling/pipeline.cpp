@@ -192,6 +192,7 @@ nlohmann::json DecodeResult::to_json() const {
   j["query_seconds"] = query_seconds;
   j["marching_seconds"] = marching_seconds;
   j["seconds"] = seconds;
+  j["adaptive_kv"] = adaptive_kv;
   nlohmann::json lv = nlohmann::json::array();
   for (const auto& l : levels)
     lv.push_back({{"cells", l.cells}, {"queries", l.queries}, {"seconds", l.seconds}});
@@ -423,13 +424,14 @@ geometry::FieldFn Pipeline::make_field(const torch::Tensor& latents,
   stats->prepare_seconds += seconds_since(t0);
   const torch::Device device = options_.device;
   const int64_t chunk = options_.decode_chunk;
-  return [v, cache, stats, device, chunk](const float* xyz, int64_t n, float* out) mutable {
+  const model::AdaptiveKv akv = options_.adaptive_kv;
+  return [v, cache, stats, device, chunk, akv](const float* xyz, int64_t n, float* out) mutable {
     if (n <= 0) return;
     const auto t1 = Clock::now();
     torch::NoGradGuard no_grad;
     auto pts = torch::from_blob(const_cast<float*>(xyz), {1, n, 3}, torch::kFloat32).to(device);
-    auto f =
-        v->query(*cache, pts, chunk).reshape({n}).to(torch::kCPU, torch::kFloat32).contiguous();
+    auto q = akv.keep > 0 ? v->query_adaptive(*cache, pts, akv) : v->query(*cache, pts, chunk);
+    auto f = q.reshape({n}).to(torch::kCPU, torch::kFloat32).contiguous();
     std::memcpy(out, f.data_ptr<float>(), sizeof(float) * size_t(n));
     stats->queries += n;
     stats->seconds += seconds_since(t1);
@@ -452,6 +454,7 @@ DecodeResult Pipeline::decode_to_mesh(const torch::Tensor& latents,
   d.query_seconds = r.query_seconds;
   d.marching_seconds = r.marching_seconds;
   d.seconds = seconds_since(t0);
+  d.adaptive_kv = options_.adaptive_kv.keep;
   std::string ladder;
   for (const auto& l : d.levels) ladder += (ladder.empty() ? "" : "->") + std::to_string(l.cells);
   log::info("decode: ladder ", ladder, ", ", d.queries, " SDF queries, ", d.mesh.vertices.size(),

@@ -57,6 +57,7 @@ struct PipelineOptions {
   torch::ScalarType dtype = torch::kFloat32;  // kFloat32, kFloat16 (CUDA only), kBFloat16
   bool preload = false;                       // load every component in the constructor
   int64_t decode_chunk = 50000;               // query points per VAE decoder call (reference)
+  model::AdaptiveKv adaptive_kv;  // FlashVDM's adaptive KV selection in the decoder (keep 0: off)
 };
 
 // "cpu", "cuda", "cuda:1". Throws kUsage for a malformed name and kUnsupported when CUDA is asked
@@ -157,6 +158,7 @@ struct DecodeResult {
   double query_seconds = 0;    // inside the field
   double marching_seconds = 0;
   double seconds = 0;              // total
+  double adaptive_kv = 0;          // the decoder's adaptive KV share (0: full attention)
   nlohmann::json to_json() const;  // the numbers above and the mesh size
 };
 

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace {
 namespace stdfs = std::filesystem;
 using namespace vecset;
@@ -44,14 +46,30 @@ std::string model_dir() {
 }
 
 // The views an edit on vecset-tiny reads: its own camera (model_camera), as a host renders them.
-RenderSettings front_view(RenderPass pass) {
+RenderSettings front_view(RenderPass pass, float elevation = 15.f, int size = 128) {
   RenderSettings s;
   s.camera.azimuth_deg = 0.f;
-  s.camera.elevation_deg = 15.f;
+  s.camera.elevation_deg = elevation;
   s.model = model_camera(model_dir());
-  s.size = 128;
+  s.size = size;
   s.pass = pass;
   return s;
+}
+
+// Where two renders' masks differ, grown by `grow` pixels.
+ImageBuffer difference_mask(const ImageBuffer& a, const ImageBuffer& b, int grow) {
+  ImageBuffer mask{a.width, a.height, 1, std::vector<uint8_t>(a.pixels.size(), 0)};
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      bool on = false;
+      for (int dy = -grow; dy <= grow && !on; ++dy)
+        for (int dx = -grow; dx <= grow && !on; ++dx) {
+          const int u = std::clamp(x + dx, 0, a.width - 1), v = std::clamp(y + dy, 0, a.height - 1);
+          on = a.pixels[v * a.width + u] != b.pixels[v * a.width + u];
+        }
+      mask.pixels[y * a.width + x] = on ? 255 : 0;
+    }
+  return mask;
 }
 
 class E2EApi : public ::testing::Test {
@@ -62,22 +80,9 @@ class E2EApi : public ::testing::Test {
     req.mesh = source;
     req.source_view = render_view(source, front_view(RenderPass::kColor));
     req.edited_view = render_view(target, front_view(RenderPass::kColor));
-    // The mask: where the two views' silhouettes differ, grown by 3 pixels, plus the old block.
-    const ImageBuffer a = render_view(source, front_view(RenderPass::kMask)),
-                      b = render_view(target, front_view(RenderPass::kMask));
-    ImageBuffer mask{a.width, a.height, 1, std::vector<uint8_t>(a.pixels.size(), 0)};
-    for (int y = 0; y < a.height; ++y)
-      for (int x = 0; x < a.width; ++x) {
-        bool on = false;
-        for (int dy = -3; dy <= 3 && !on; ++dy)
-          for (int dx = -3; dx <= 3 && !on; ++dx) {
-            const int u = std::clamp(x + dx, 0, a.width - 1),
-                      v = std::clamp(y + dy, 0, a.height - 1);
-            on = a.pixels[v * a.width + u] != b.pixels[v * a.width + u];
-          }
-        mask.pixels[y * a.width + x] = on ? 255 : 0;
-      }
-    req.mask = mask;
+    // The mask: where the two views' silhouettes differ, grown by 3 pixels.
+    req.mask = difference_mask(render_view(source, front_view(RenderPass::kMask)),
+                               render_view(target, front_view(RenderPass::kMask)), 3);
     req.camera = front_view(RenderPass::kColor).camera;
     req.settings.frame = Frame::kBench;
     req.settings.seed = 7;
@@ -153,6 +158,93 @@ TEST_F(E2EApi, AnEditFromBuffersReportsProgressAndEqualsTheSameEditFromFiles) {
   ASSERT_TRUE(stdfs::exists(f.report));
   const MeshBuffer written = load_mesh(f.output);
   EXPECT_EQ(written.triangle_count(), r.mesh.triangle_count());
+}
+
+TEST_F(E2EApi, AScheduleSetsTheStepsOfEveryPassAndAGivenStepCountWins) {
+  Engine engine({model_dir()});
+  req.settings.schedule = Schedule::kFaster;
+  req.settings.params["steps"] = 12;  // wins over the schedule's 15
+  int edit_steps = 0;
+  JobControl ctl;
+  ctl.on_progress = [&](const Progress& p) {
+    if (p.stage == "edit") edit_steps = p.steps;
+  };
+  const EditResult r = engine.edit(req, ctl);
+  const auto report = nlohmann::json::parse(r.report_json);
+  const auto& params = report.at("params");
+  EXPECT_EQ(params.at("num_steps").get<int>(), 12);
+  EXPECT_EQ(params.at("seeding_pass").at("num_steps").get<int>(), 10);
+  EXPECT_EQ(params.at("gating_pass").at("num_steps").get<int>(), 10);
+  // The edit loop runs its share (strength 0.9) of the 12 steps, not of the preset's 50.
+  EXPECT_GT(edit_steps, 0);
+  EXPECT_LE(edit_steps, 12);
+}
+
+// A second view (level, 96 pixels where the first is 128) of the same edit.
+EditView level_view(const MeshBuffer& source, const MeshBuffer& target) {
+  EditView v;
+  v.camera.elevation_deg = 0.f;
+  v.edited_view = render_view(target, front_view(RenderPass::kColor, 0.f, 96));
+  v.mask = difference_mask(render_view(source, front_view(RenderPass::kMask, 0.f, 96)),
+                           render_view(target, front_view(RenderPass::kMask, 0.f, 96)), 2);
+  return v;
+}
+
+TEST_F(E2EApi, TwoViewsAreTwoEditsOneAfterTheOtherEachInItsOwnFrameAndSize) {
+  Engine engine({model_dir()});
+  EditRequest two = req;
+  two.more_views.push_back(level_view(source, target));
+  const EditResult both = engine.edit(two);
+
+  // The same by hand: the first view's edit, then the second view's on its result (its source
+  // view rendered from that result, the next seed).
+  const EditResult first = engine.edit(req);
+  EditRequest second = req;
+  second.mesh = first.mesh;
+  second.camera = two.more_views[0].camera;
+  second.source_view = {};
+  second.edited_view = two.more_views[0].edited_view;
+  second.mask = two.more_views[0].mask;
+  second.settings.seed = req.settings.seed + 1;
+  const EditResult by_hand = engine.edit(second);
+  EXPECT_EQ(both.mesh.positions, by_hand.mesh.positions);
+  EXPECT_EQ(both.mesh.triangles, by_hand.mesh.triangles);
+  EXPECT_NE(both.mesh.positions, first.mesh.positions);  // the second view did something
+
+  // The report: the last view's, and every view's own in order.
+  const auto report = nlohmann::json::parse(both.report_json);
+  ASSERT_TRUE(report.contains("views"));
+  ASSERT_EQ(report["views"].size(), 2u);
+  EXPECT_EQ(report["views"][0]["view"]["elevation_deg"].get<double>(), 15.0);
+  EXPECT_EQ(report["views"][0]["view"]["width"].get<int>(), 128);
+  EXPECT_EQ(report["views"][1]["view"]["elevation_deg"].get<double>(), 0.0);
+  EXPECT_EQ(report["views"][1]["view"]["width"].get<int>(), 96);
+  EXPECT_TRUE(report["views"][1]["view"]["source_rendered"].get<bool>());
+  EXPECT_EQ(report["views"][1]["edit"]["tokens"],
+            nlohmann::json::parse(by_hand.report_json)["edit"]["tokens"]);
+  EXPECT_EQ(report["views"][0]["edit"]["tokens"],
+            nlohmann::json::parse(first.report_json)["edit"]["tokens"]);
+}
+
+TEST_F(E2EApi, ALaterViewWhoseMaskCoversNothingIsRefusedByNameBeforeAnyEditRuns) {
+  Engine engine({model_dir()});
+  EditRequest two = req;
+  two.more_views.push_back(level_view(source, target));
+  std::fill(two.more_views[0].mask.pixels.begin(), two.more_views[0].mask.pixels.end(), 0);
+  std::vector<std::string> stages;
+  JobControl ctl;
+  ctl.on_progress = [&](const Progress& p) { stages.push_back(p.stage); };
+  try {
+    engine.edit(two, ctl);
+    FAIL() << "an empty mask of the second view was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidInput);
+    const std::string m = e.what();
+    EXPECT_NE(m.find("view 2 of 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("more_views[0]"), std::string::npos) << m;
+    EXPECT_NE(m.find("mask is empty"), std::string::npos) << m;
+  }
+  EXPECT_TRUE(std::find(stages.begin(), stages.end(), "edit") == stages.end());
 }
 
 TEST_F(E2EApi, ACancelledEditThrowsTheCancelCodeAndWritesNothing) {
@@ -265,6 +357,8 @@ TEST(UnitApi, EveryClosedSetHasOneSpellingThatParsesBack) {
     EXPECT_EQ(parse_change_detection(to_string(v)), v);
   for (Projection v : {Projection::kModel, Projection::kPerspective, Projection::kOrthographic})
     EXPECT_EQ(parse_projection(to_string(v)), v);
+  for (Schedule v : {Schedule::kPreset, Schedule::kFast, Schedule::kFaster})
+    EXPECT_EQ(parse_schedule(to_string(v)), v);
   EXPECT_EQ(to_string(parse_device("cpu")), "cpu");
   EXPECT_EQ(to_string(parse_device("cuda")), "cuda:0");
   const Device d = parse_device("cuda:3");
@@ -285,6 +379,25 @@ TEST(UnitApi, EveryClosedSetHasOneSpellingThatParsesBack) {
     EXPECT_NE(error_of([&] { parse_device(bad, "--device"); }, ErrorCode::kUsage).find("--device"),
               std::string::npos)
         << bad;
+}
+
+TEST(UnitApi, ASchedulesStepsAreTheBenchmarkTablesRowsAndPresetLeavesThePresets) {
+  EXPECT_TRUE(schedule_params(Schedule::kPreset).empty());
+  const std::map<std::string, double> fast = {
+      {"seeding-steps", 20}, {"gating-steps", 20}, {"steps", 25}};
+  EXPECT_EQ(schedule_params(Schedule::kFast), fast);
+  const std::map<std::string, double> faster = {
+      {"seeding-steps", 10}, {"gating-steps", 10}, {"steps", 15}};
+  EXPECT_EQ(schedule_params(Schedule::kFaster), faster);
+  // Every name a schedule sets is an edit parameter.
+  const auto table = edit_parameters();
+  for (const auto& [name, value] : faster)
+    EXPECT_TRUE(std::any_of(table.begin(), table.end(), [&](const EditParameter& p) {
+      return p.name == name;
+    })) << name;
+  EXPECT_NE(error_of([] { parse_schedule("quick", "--schedule"); }, ErrorCode::kUsage)
+                .find("--schedule: 'quick' is not one of preset, fast or faster"),
+            std::string::npos);
 }
 
 TEST(UnitApi, TheLibrarysVersionIsTheHeadersAndShellWordsAreQuoted) {

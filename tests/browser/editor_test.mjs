@@ -7,7 +7,8 @@
 // view drops it; an advanced parameter (from the schema's edit parameters) refused out of its
 // range and then set, run the edit, wait for it, and check that the parameter reached the job,
 // the 3-D view, the result download, the report (its warnings shown), the model's camera and
-// toy-model notice, the job history a page at a time, files dropped on the page (a broken mesh
+// toy-model notice, the job history a page at a time, a two-view edit (the view kept, a second
+// painted at elevation 15, both in the job), files dropped on the page (a broken mesh
 // refused with its error shown, a GLB opened, a picture as the mask), the 50 undo steps, and the
 // console.
 // Usage: node tests/browser/editor_test.mjs <server-url> <artefact-dir>
@@ -490,6 +491,61 @@ async function checkOverlay(page, shotName) {
   await page.click('#overlay-toggle');
 }
 
+// Clicks Run and follows the job until it is done and its result is shown; returns the job id
+// (`previous`: the id of the result shown before, which the new one must replace).
+async function runUntilDone(page, runningShotName, previous = '') {
+  await page.click('#run');
+  await page.waitForFunction(
+    () =>
+      ['queued', 'running', 'done', 'failed', 'cancelled'].includes(
+        document.querySelector('#state').textContent.trim(),
+      ) || !document.querySelector('#message').hidden,
+    { timeout: STEP_TIMEOUT_MS },
+  );
+  const shown = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
+  check(!shown, `error shown: ${shown}`);
+  const deadline = Date.now() + JOB_TIMEOUT_MS;
+  let lastReport = 0;
+  let state = '';
+  let runningShot = false;
+  for (;;) {
+    state = await text(page, '#state');
+    if (['done', 'failed', 'cancelled'].includes(state)) break;
+    if (runningShotName && !runningShot && state === 'running' && (await text(page, '#step-count'))) {
+      runningShot = true;
+      await shot(page, runningShotName, '#step-run');
+    }
+    if (Date.now() > deadline)
+      throw new Error(`the job is still ${state} after ${JOB_TIMEOUT_MS / 60000} min`);
+    if (Date.now() - lastReport > 15000) {
+      lastReport = Date.now();
+      const [stage, steps, eta, progress] = await page.evaluate(() => [
+        document.querySelector('#stage').textContent,
+        document.querySelector('#step-count').textContent,
+        document.querySelector('#eta').textContent,
+        document.querySelector('#progress').value,
+      ]);
+      log(
+        `job ${state}: stage ${stage} ${steps} ETA ${eta} progress ${(Number(progress) * 100).toFixed(0)} %`,
+      );
+    }
+    await new Promise((r) => setTimeout(r, 1000));
+  }
+  if (state !== 'done') {
+    const err = await page.$eval('#job-error', (e) => e.textContent.trim());
+    throw new Error(`the job ended ${state}: ${err}`);
+  }
+  await page.waitForFunction(
+    (prev) => {
+      const id = document.querySelector('#results').dataset.loaded;
+      return Boolean(id) && id !== prev;
+    },
+    { timeout: STEP_TIMEOUT_MS },
+    previous,
+  );
+  return page.$eval('#results', (e) => e.dataset.loaded);
+}
+
 async function main() {
   const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
   const browser = await step('start chromium', () =>
@@ -835,51 +891,7 @@ async function main() {
       await shot(page, 'advanced.png', '#step-run');
     });
 
-    const jobId = await step('run the edit until it is done', async () => {
-      await page.click('#run');
-      await page.waitForFunction(
-        () =>
-          ['queued', 'running', 'done', 'failed', 'cancelled'].includes(
-            document.querySelector('#state').textContent.trim(),
-          ) || !document.querySelector('#message').hidden,
-        { timeout: STEP_TIMEOUT_MS },
-      );
-      const shown = await page.$eval('#message', (e) => (e.hidden ? '' : e.textContent.trim()));
-      check(!shown, `error shown: ${shown}`);
-      const deadline = Date.now() + JOB_TIMEOUT_MS;
-      let lastReport = 0;
-      let state = '';
-      let runningShot = false;
-      for (;;) {
-        state = await text(page, '#state');
-        if (['done', 'failed', 'cancelled'].includes(state)) break;
-        if (!runningShot && state === 'running' && (await text(page, '#step-count'))) {
-          runningShot = true;
-          await shot(page, 'running.png', '#step-run');
-        }
-        if (Date.now() > deadline)
-          throw new Error(`the job is still ${state} after ${JOB_TIMEOUT_MS / 60000} min`);
-        if (Date.now() - lastReport > 15000) {
-          lastReport = Date.now();
-          const [stage, steps, eta, progress] = await page.evaluate(() => [
-            document.querySelector('#stage').textContent,
-            document.querySelector('#step-count').textContent,
-            document.querySelector('#eta').textContent,
-            document.querySelector('#progress').value,
-          ]);
-          log(
-            `job ${state}: stage ${stage} ${steps} ETA ${eta} progress ${(Number(progress) * 100).toFixed(0)} %`,
-          );
-        }
-        await new Promise((r) => setTimeout(r, 1000));
-      }
-      if (state !== 'done') {
-        const err = await page.$eval('#job-error', (e) => e.textContent.trim());
-        throw new Error(`the job ended ${state}: ${err}`);
-      }
-      await page.waitForSelector('#results[data-loaded]', { timeout: STEP_TIMEOUT_MS });
-      return page.$eval('#results', (e) => e.dataset.loaded);
-    });
+    const jobId = await step('run the edit until it is done', () => runUntilDone(page, 'running.png'));
 
     await step("the advanced parameter reached the job's request", async () => {
       const job = await page.evaluate(async (id) => (await fetch(`/api/v1/jobs/${id}`)).json(), jobId);
@@ -1084,6 +1096,44 @@ async function main() {
         window.vecsetEditor.state.historyPage = 50;
       });
       await shot(page, 'history.png', '#step-history');
+    });
+
+    await step('two views: keep this one, paint a second at elevation 15, run both', async () => {
+      await page.click('#keep-view');
+      await page.waitForFunction(() => document.querySelectorAll('#kept-views figure').length === 1, {
+        timeout: STEP_TIMEOUT_MS,
+      });
+      const caption = await text(page, '#kept-views figcaption');
+      check(/azimuth 0°, elevation 0°/.test(caption), `the kept view says "${caption}"`);
+      const coverage = parseFloat(await text(page, '#mask-coverage'));
+      check(coverage === 0, `the mask was not cleared for the next view (${coverage} %)`);
+      await renderAt(page, 0, 15);
+      const top = await objectTop(page, '#mask-canvas');
+      check(top, 'the second view shows no object');
+      // Below the first view's mask: this view runs on the first one's result, whose top is gone.
+      const box = { x0: top.x0 - 6, x1: top.x1 + 6, y0: top.top + 40, y1: top.top + 70 };
+      await page.click('#tool-brush');
+      await paintBox(page, '#mask-canvas', box);
+      await page.click('#color-white');
+      await paintBox(page, '#edited-canvas', box);
+      await shot(page, 'two-views.png', '#step-run');
+      const id = await runUntilDone(page, '', jobId);
+      const job = await page.evaluate(async (j) => (await fetch(`/api/v1/jobs/${j}`)).json(), id);
+      const more = job.request.inputs.more_views || [];
+      log(`job ${id}: first view at elevation ${job.request.params.elevation}, more views ${JSON.stringify(more)}`);
+      check(job.request.params.elevation === 0, `the first view is at elevation ${job.request.params.elevation}`);
+      check(more.length === 1 && more[0].elevation === 15, `inputs.more_views is ${JSON.stringify(more)}`);
+      check(/--view 0,15,/.test(job.command || ''), `the command lacks --view 0,15,...: ${job.command}`);
+      const report = await page.evaluate(
+        async (j) => (await fetch(`/api/v1/jobs/${j}/files/report.json`)).json(),
+        id,
+      );
+      check(report.views && report.views.length === 2, `the report lists ${report.views && report.views.length} views`);
+      await page.click('#kept-views button');
+      check((await page.$$('#kept-views figure')).length === 0, 'the kept view was not dropped');
+      // The painting the later steps keep is this view's now.
+      painted.mask = await signature(page, 'mask');
+      painted.edited = await signature(page, 'edited');
     });
 
     await step('files dropped on the page: a broken mesh refused, a GLB opened', async () => {

@@ -126,6 +126,31 @@ TEST_F(E2EEditCli, BadParameterValueIsAUsageErrorBeforeAnythingIsLoaded) {
                  "strength: 2 is out of range");
 }
 
+TEST_F(E2EEditCli, TwoViewsEditAndReportEachViewInOrder) {
+  const auto r = run(args("cube.glb", "mask.png",
+                          "--seed 3 --view 0,10," + path("view.png") + "," + path("mask.png")));
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream rf(path("report.json"));
+  const auto report = nlohmann::json::parse(rf);
+  ASSERT_EQ(report.at("views").size(), 2u);
+  EXPECT_EQ(report["views"][0]["view"]["elevation_deg"].get<double>(), 0.0);
+  EXPECT_EQ(report["views"][1]["view"]["elevation_deg"].get<double>(), 10.0);
+  EXPECT_NE(r.out.find("view 2 of 2"), std::string::npos) << r.out;
+}
+TEST_F(E2EEditCli, ALaterViewsBadMaskOrMalformedViewIsNamed) {
+  // Its mask covers nothing: refused with the view and its files named, nothing written.
+  expect_failure(run(args("cube.glb", "mask.png",
+                          "--view 30,0," + path("view.png") + "," + path("empty.png"))),
+                 6, "view 2 of 2 (azimuth 30, elevation 0; edited view");
+  expect_failure(
+      run(args("cube.glb", "mask.png", "--view 30,0," + path("view.png") + "," + path("nope.png"))),
+      3, "nope.png");
+  expect_failure(run(args("cube.glb", "mask.png", "--view 30,up," + path("view.png") + ",m.png")),
+                 2, "the elevation 'up' is not a number");
+  expect_failure(run(args("cube.glb", "mask.png", "--view 30,0," + path("view.png"))), 2,
+                 "AZIMUTH,ELEVATION,EDITED_VIEW,MASK");
+}
+
 }  // namespace
 
 namespace {

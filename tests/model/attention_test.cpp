@@ -24,8 +24,10 @@ torch::Tensor rms(const torch::Tensor& x, const torch::Tensor& w) {
 // Written from the spec's row formula: head h of W_qkv = cat(Wq, Wk, Wv) uses rows
 // [3d h, 3d h + d) for Q, [3d h + d, 3d h + 2d) for K and [3d h + 2d, 3d (h + 1)) for V
 // (cross: Q rows [d h, d (h + 1)) of Wq, K/V rows [2d h, 2d h + d) / [2d h + d, 2d (h + 1)) of
-// cat(Wk, Wv)). In float64, one head at a time.
-torch::Tensor naive_attention(AttentionImpl& a, const torch::Tensor& x, const torch::Tensor& ctx) {
+// cat(Wk, Wv)). In float64, one head at a time. keep > 0: each head attends over the `keep` keys
+// whose scores, averaged over the queries 0, stride, 2 stride, ..., are highest (FlashVDM).
+torch::Tensor naive_attention(AttentionImpl& a, const torch::Tensor& x, const torch::Tensor& ctx,
+                              int64_t keep = 0, int64_t stride = 1) {
   auto D = [](const torch::Tensor& t) { return t.detach().to(torch::kFloat64); };
   const int64_t H = a.heads(), d = a.head_dim();
   auto xd = D(x);
@@ -52,6 +54,12 @@ torch::Tensor naive_attention(AttentionImpl& a, const torch::Tensor& x, const to
     if (a.norm_q) {
       q = rms(q, D(a.norm_q->weight));
       k = rms(k, D(a.norm_k->weight));
+    }
+    if (keep > 0) {  // one batch item
+      auto score = q.slice(-2, 0, q.size(-2), stride).matmul(k.transpose(-2, -1)).mean(-2);
+      auto idx = std::get<1>(score.topk(keep, -1)).reshape({-1});
+      k = k.index_select(-2, idx);
+      v = v.index_select(-2, idx);
     }
     auto p = torch::softmax(q.matmul(k.transpose(-2, -1)) / std::sqrt(double(d)), -1);
     heads.push_back(p.matmul(v));
@@ -105,6 +113,33 @@ TEST(UnitAttention, CrossAttentionSplitsOnlyKeysAndValuesInterleaved) {
     // Precomputed keys/values give the same result.
     EXPECT_TRUE(torch::allclose(a->attend(x, a->project_kv(ctx)), a(x, ctx), 1e-6, 1e-7));
   }
+}
+
+TEST(UnitAttention, AKeySelectionAttendsOverEachHeadsBestKeysByTheProbeQueriesMeanScore) {
+  torch::manual_seed(8);
+  AttentionOptions o;
+  o.query_dim = 16;
+  o.heads = 4;
+  o.context_dim = 16;
+  o.qk_norm = true;
+  o.norm_cross = true;
+  Attention a(o);
+  randomise(*a, 0.5);
+  auto x = torch::randn({1, 41, 16}), ctx = torch::randn({1, 30, 16});
+  torch::NoGradGuard ng;
+  const auto kv = a->project_kv(ctx);
+  for (int64_t stride : {1, 10}) {
+    const auto got = a->attend(x, kv, {}, KeySelection{10, stride}).to(torch::kFloat64);
+    const auto want = naive_attention(*a, x, ctx, 10, stride);
+    EXPECT_LT((got - want).abs().max().item<double>(), 1e-5) << "stride " << stride;
+    // It is an approximation: the full attention differs.
+    EXPECT_GT((got - naive_attention(*a, x, ctx)).abs().max().item<double>(), 1e-3);
+  }
+  // Keeping every key (or more) is the full attention, bit for bit.
+  for (int64_t keep : {0, 30, 31})
+    EXPECT_TRUE(torch::equal(a->attend(x, kv, {}, KeySelection{keep, 7}), a->attend(x, kv)))
+        << "keep " << keep;
+  EXPECT_THROW(a->attend(x, kv, {}, KeySelection{5, 0}), vecset::Error);
 }
 
 TEST(UnitAttention, KeysFollowTheDiffusersRegistrationOrder) {

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <set>
 
+#include "core/error.h"
 #include "core/fs.h"
 #include "golden_util.h"
 #include "io/safetensors.h"
@@ -100,6 +103,46 @@ TEST_F(UnitVaePaths, CachedKeysAndValuesEqualRecomputation) {
   // The cache is the output of the self-attention stack and the cross block's keys/values.
   EXPECT_EQ(cache.kv_cache.sizes(), (std::vector<int64_t>{2, 64, 96}));
   EXPECT_EQ(cache.k.sizes(), (std::vector<int64_t>{2, 4, 64, 24}));
+}
+
+TEST_F(UnitVaePaths, AdaptiveKvKeepingEveryTokenIsTheQueryAndItsAnswersComeBackInOrder) {
+  torch::NoGradGuard ng;
+  auto cache = vae_->prepare(latent_);
+  AdaptiveKv all;
+  all.group = 100;
+  for (double keep : {0.0, 1.0}) {
+    all.keep = keep;
+    EXPECT_TRUE(torch::equal(vae_->query_adaptive(cache, xyz_, all), vae_->query(cache, xyz_, 100)))
+        << "keep " << keep;
+  }
+  // One group probed by every point: the selection does not depend on the points' order, so the
+  // answers, scattered back to the input order, are the same for the reversed points.
+  AdaptiveKv one;
+  one.keep = 1.0 / 3.0;
+  one.group = xyz_.size(1);
+  one.probe_stride = 1;
+  one.bins = 1;
+  const auto a = vae_->query_adaptive(cache, xyz_, one);
+  const auto b = vae_->query_adaptive(cache, xyz_.flip({1}), one).flip({1});
+  EXPECT_LT((a - b).abs().max().item<double>(), 1e-5);
+  // Sub-volumes of 32 points, a third of the 64 tokens: an approximation of the golden field
+  // (random weights: attention spread over many tokens, the selection's worst case). The field's
+  // error relative to its spread, stated in docs/benchmarks.md.
+  AdaptiveKv third;
+  third.keep = 1.0 / 3.0;
+  third.group = 32;
+  third.probe_stride = 4;
+  const auto full = vae_->query(cache, xyz_, 100);
+  const auto approx = vae_->query_adaptive(cache, xyz_, third);
+  ASSERT_EQ(approx.sizes(), full.sizes());
+  const double err = (approx - full).abs().max().item<double>();
+  const double spread = (full.max() - full.min()).item<double>();
+  std::printf("adaptive KV, a third of 64 tokens: max |field error| %.4g, field range %.4g\n", err,
+              spread);
+  EXPECT_TRUE(std::isfinite(err));
+  EXPECT_GT(err, 0.0);
+  EXPECT_LT(err, spread);
+  EXPECT_THROW(vae_->query_adaptive(cache, xyz_, AdaptiveKv{1.5}), vecset::Error);
 }
 
 TEST_F(UnitVaePaths, SeededQuerySelectionIsDeterministicAndDistinct) {

@@ -69,7 +69,7 @@ serve::ServeOptions options_for(const std::string& data, int64_t max_upload = 8l
 struct EditPictures {
   ImageBuffer view, mask, edited;
 };
-EditPictures hat_removal(const MeshBuffer& mesh, int size) {
+EditPictures hat_removal(const MeshBuffer& mesh, int size, int share_percent = 20) {
   RenderSettings rs;
   rs.camera = ViewCamera{};
   rs.size = size;
@@ -83,7 +83,7 @@ EditPictures hat_removal(const MeshBuffer& mesh, int size) {
         bottom = std::max(bottom, y);
       }
   EXPECT_LT(top, bottom) << "the demo object is not in view";
-  const int cut = top + (bottom - top) / 5;
+  const int cut = top + (bottom - top) * share_percent / 100;
   rs.pass = RenderPass::kView;
   EditPictures p;
   p.view = render_view(mesh, rs);
@@ -293,6 +293,11 @@ TEST_F(E2EServe, BadJobsAreRefusedBeforeAnythingIsQueued) {
       png_bytes(ImageBuffer{256, 128, 1, std::vector<uint8_t>(256 * 128, 255)}), "wide.png");
   const size_t before = json::parse(c.get("/api/v1/jobs")->body)["jobs"].size();
   const json inputs = {{"mesh", mesh}, {"edited_view", view}, {"mask", mask}};
+  auto with_views = [&](const json& views) {
+    json in = inputs;
+    in["more_views"] = views;
+    return in;
+  };
   struct Bad {
     json body;
     int status;
@@ -341,6 +346,32 @@ TEST_F(E2EServe, BadJobsAreRefusedBeforeAnythingIsQueued) {
       {{{"kind", "edit"}, {"inputs", inputs}, {"params", {{"edit", {{"no-gating", 1}}}}}},
        400,
        "params.edit.no-gating"},
+      {{{"kind", "edit"}, {"inputs", inputs}, {"params", {{"schedule", "quick"}}}},
+       400,
+       "params.schedule"},
+      {{{"kind", "edit"}, {"inputs", with_views(view)}}, 400, "inputs.more_views"},
+      {{{"kind", "edit"}, {"inputs", with_views(json::array({{{"edited_view", view}}}))}},
+       400,
+       "inputs.more_views[0].mask"},
+      {{{"kind", "edit"},
+        {"inputs", with_views(json::array({{{"edited_view", view}, {"mask", wide}}}))}},
+       422,
+       "inputs.more_views[0].mask"},
+      {{{"kind", "edit"},
+        {"inputs",
+         with_views(json::array({{{"edited_view", view}, {"mask", mask}, {"elevation", 120}}}))}},
+       400,
+       "inputs.more_views[0].elevation"},
+      {{{"kind", "edit"},
+        {"inputs", with_views(json::array({{{"edited_view", view}, {"mask", mask}},
+                                           {{"edited_view", mesh}, {"mask", mask}}}))}},
+       400,
+       "inputs.more_views[1].edited_view"},
+      {{{"kind", "edit"},
+        {"inputs",
+         with_views(json::array({{{"edited_view", view}, {"mask", mask}, {"zoom", 2}}}))}},
+       400,
+       "inputs.more_views[0]"},
       {{{"kind", "generate"}, {"inputs", {{"image", mesh}}}}, 400, "inputs.image"},
       {{{"kind", "generate"}, {"inputs", {{"image", view}}}, {"params", {{"steps", 5000}}}},
        400,
@@ -512,6 +543,36 @@ TEST_F(E2EServe, DiagnosticsBecomeFilesOfTheJob) {
     EXPECT_EQ(r->get_header_value("Content-Type"), "image/png") << name;
   }
   EXPECT_NE(j["command"].get<std::string>().find(" --steps 20"), std::string::npos) << j["command"];
+}
+
+TEST_F(E2EServe, ASecondViewAndAScheduleRunInTheJobAndItsCommand) {
+  Client c(server_->port());
+  const auto mesh = load_mesh(kDemo);
+  const auto first = hat_removal(mesh, 128), second = hat_removal(mesh, 96, 40);
+  const std::string id =
+      json::parse(c.post("/api/v1/jobs",
+                         {{"kind", "edit"},
+                          {"inputs",
+                           {{"mesh", c.asset(read_file(kDemo), "snowman.glb")},
+                            {"edited_view", c.asset(png_bytes(first.edited), "edited.png")},
+                            {"mask", c.asset(png_bytes(first.mask), "mask.png")},
+                            {"more_views",
+                             {{{"azimuth", 0},
+                               {"elevation", 0},
+                               {"edited_view", c.asset(png_bytes(second.edited), "edited2.png")},
+                               {"mask", c.asset(png_bytes(second.mask), "mask2.png")}}}}}},
+                          {"params", {{"schedule", "faster"}}}})
+                      ->body)["id"];
+  const auto j = c.wait_ended(id);
+  ASSERT_EQ(j["state"], "done") << j;
+  const std::string command = j["command"];
+  EXPECT_NE(command.find(" --schedule faster"), std::string::npos) << command;
+  EXPECT_NE(command.find(" --view "), std::string::npos) << command;
+  EXPECT_NE(command.find("0,0,"), std::string::npos) << command;
+  const auto report = json::parse(c.get("/api/v1/jobs/" + id + "/files/report.json")->body);
+  ASSERT_EQ(report.at("views").size(), 2u) << report;
+  EXPECT_EQ(report["views"][1]["view"]["width"], 96);
+  EXPECT_EQ(report["params"]["num_steps"], 15);  // the faster schedule
 }
 
 TEST_F(E2EServe, QueuedAndRunningJobsCanBeCancelled) {

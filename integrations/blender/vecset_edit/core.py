@@ -633,8 +633,8 @@ def _edit_plan(context):
         raise RuntimeError("the mask is empty: paint it white where the mesh should change")
     plan = {"folder": work_dir(), "mask": mask, "edited_path": None, "edited": None,
             "mesh": s.mesh_id, "azimuth": s.azimuth, "elevation": s.elevation,
-            "params": {"preset": s.preset, "seed": s.seed, "texture": s.texture,
-                       "diagnostics": False}}
+            "params": {"preset": s.preset, "schedule": s.schedule, "seed": s.seed,
+                       "texture": s.texture, "diagnostics": False}}
     if s.steps > 0:
         plan["params"]["edit"] = {"steps": s.steps}
     if s.edited_source == "FILE":

@@ -64,6 +64,13 @@ class VecsetSettings(bpy.types.PropertyGroup):
                                 description="The edited view (PNG or JPEG, the view's framing)")
     preset: EnumProperty(name="Preset", items=[("official", "official", ""),
                                                ("paper", "paper", "")], default="official")
+    schedule: EnumProperty(
+        name="Schedule",
+        items=[("preset", "preset", "The preset's own steps (official: 50 / 50 / 50)"),
+               ("fast", "fast", "20 / 20 / 25 seeding / gating / edit steps: about half the time"),
+               ("faster", "faster", "10 / 10 / 15 steps: about a quarter of the time")],
+        default="preset",
+        description="Shorter diffusion schedules for CPUs (their cost: docs/benchmarks.md)")
     seed: IntProperty(name="Seed", default=42, min=0)
     steps: IntProperty(name="Steps", default=0, min=0, max=10000,
                        description="Diffusion steps (0: the preset's)")
@@ -301,6 +308,7 @@ class VECSET_PT_panel(bpy.types.Panel):
         box = layout.box()
         row = box.row(align=True)
         row.prop(s, "preset", text="")
+        row.prop(s, "schedule", text="")
         row.prop(s, "seed")
         row = box.row(align=True)
         row.prop(s, "steps")

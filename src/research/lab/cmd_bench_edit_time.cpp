@@ -29,7 +29,7 @@ using Clock = std::chrono::steady_clock;
 
 struct EditTimeArgs {
   std::string sample, work = "edit-time", json;
-  std::string dtype = "auto", preset = "official";
+  std::string dtype = "auto", preset = "official", schedule = "preset";
   std::vector<std::string> params;  // NAME=VALUE on top of the preset
   bool quick = false, no_texture = false;
   float azimuth = 0.f, elevation = 0.f;
@@ -88,6 +88,7 @@ nlohmann::json run(const EditTimeArgs& a) {
   f.camera.azimuth_deg = a.azimuth;
   f.camera.elevation_deg = a.elevation;
   f.settings.preset = parse_preset(a.preset, "--preset");
+  f.settings.schedule = parse_schedule(a.schedule, "--schedule");
   f.settings.params = parse_params(a.params);
   f.settings.params["pin-mask-tokens"] = 1;
   f.settings.texture = !a.no_texture;
@@ -126,6 +127,7 @@ nlohmann::json run(const EditTimeArgs& a) {
   j["cpu_features"] = cpu_features().names();
   j["torch_version"] = TORCH_VERSION;
   j["preset"] = a.preset;
+  j["schedule"] = a.schedule;
   j["params"] = f.settings.params;
   j["edit_seconds"] = edit_seconds;  // model load included (the weights load on first use)
   j["stage_seconds"] = report.value("seconds", nlohmann::json::object());
@@ -159,6 +161,8 @@ vecset::lab::Registrar reg("bench_edit_time", [](CLI::App& root) {
   cmd->add_flag("--quick", a->quick, "small model sizes and a coarse extraction (under a minute)");
   cmd->add_option("--dtype", a->dtype, "auto | fp32 | bf16")->capture_default_str();
   cmd->add_option("--preset", a->preset, "official | paper")->capture_default_str();
+  cmd->add_option("--schedule", a->schedule, "preset | fast | faster (vecset edit --schedule)")
+      ->capture_default_str();
   cmd->add_option("--param", a->params,
                   "NAME=VALUE: an edit parameter on top of the preset (vecset edit's options "
                   "without their dashes, e.g. seeding-steps=20); repeatable");
@@ -166,6 +170,11 @@ vecset::lab::Registrar reg("bench_edit_time", [](CLI::App& root) {
   cmd->add_option("--azimuth", a->azimuth, "the views' azimuth (the sample's: 0)");
   cmd->add_option("--elevation", a->elevation, "the views' elevation (the sample's: 0)");
   cmd->add_option("--weights", a->model.weights, "f16 | f32 on disk")->capture_default_str();
+  cmd->add_option("--sphere-band", a->model.sphere_band,
+                  "half-width of the decoder field's |v| < 0.95 shell about its sphere, model "
+                  "units (how much the extraction refines; a real decoder's is unmeasured)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->callback([a] {
     const auto j = run(*a);
     if (!a->json.empty()) fs::write_json_atomic(a->json, j);

@@ -44,6 +44,10 @@ vecset::lab::Registrar reg("eval", [](CLI::App& root) {
   t->add_option("--steps", a->o.steps, "sampler steps");
   t->add_option("--guidance", a->o.guidance, "CFG scale");
   t->add_option("--sample-seed", a->o.sample_seed, "seed of the sampler noise");
+  t->add_option("--adaptive-kv", a->o.adaptive_kv,
+                "also decode each round trip with the decoder's adaptive KV selection at this "
+                "share of the tokens, compared with the full attention")
+      ->check(CLI::Range(0.0, 1.0));
   t->add_option("--ladder", a->o.ladder, "extraction cells per level (each twice the previous)")
       ->delimiter(',');
   t->add_option("--truth-resolution", a->o.truth_resolution, "mesher grid of the truth meshes");

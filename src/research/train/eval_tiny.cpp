@@ -1,5 +1,6 @@
 #include "train/eval_tiny.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -42,10 +43,15 @@ nlohmann::json TinyEvalOptions::to_json() const {
           {"max_yaw_deg", max_yaw_deg},
           {"min_tilt_deg", min_tilt_deg},
           {"max_tilt_deg", max_tilt_deg},
-          {"azimuth_buckets", azimuth_buckets}};
+          {"azimuth_buckets", azimuth_buckets},
+          {"adaptive_kv", adaptive_kv}};
 }
 
 namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 geometry::ExtractOptions extract_options(const std::vector<int>& ladder) {
   geometry::ExtractOptions eo;
@@ -109,12 +115,13 @@ class TopPatchObserver : public model::AttentionObserver {
 }  // namespace
 
 geometry::Mesh decode_mesh(model::TripoSGVAEImpl& vae, const torch::Tensor& latent,
-                           const std::vector<int>& ladder) {
+                           const std::vector<int>& ladder, const model::AdaptiveKv& kv) {
   torch::NoGradGuard no_grad;
   auto cache = vae.prepare(latent);
   geometry::FieldFn field = [&](const float* xyz, int64_t n, float* out) {
     auto pts = torch::from_blob(const_cast<float*>(xyz), {1, n, 3}, torch::kFloat32);
-    auto v = vae.query(cache, pts, 32768).reshape({n}).contiguous();
+    auto q = kv.keep > 0 ? vae.query_adaptive(cache, pts, kv) : vae.query(cache, pts, 32768);
+    auto v = q.reshape({n}).contiguous();
     std::memcpy(out, v.data_ptr<float>(), sizeof(float) * n);
   };
   return geometry::extract_mesh(field, extract_options(ladder)).mesh;
@@ -166,7 +173,8 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
   std::vector<int> bucket_of(o.count, 0);
 
   nlohmann::json per_shape = nlohmann::json::array();
-  std::vector<double> vae_cd, gen_cd, floor_cd;
+  std::vector<double> vae_cd, gen_cd, floor_cd, akv_cd, akv_to_full;
+  double full_seconds = 0, akv_seconds = 0;
   std::vector<geometry::Mesh> truth_b(o.count), gen_b(o.count);
   std::vector<Image> cells;
   // Locality accumulators: per sigma, per block.
@@ -199,10 +207,23 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
     // VAE round trip.
     torch::Tensor qpts;
     auto post = encode_shapes(*vae, d, {0}, o.surface_points, o.num_tokens, seed, &qpts);
+    auto t_decode = std::chrono::steady_clock::now();
     const geometry::Mesh recon = decode_mesh(*vae, post.mean, o.ladder);
+    full_seconds += seconds_since(t_decode);
     const double cd_vae = chamfer_or_nan(truth_b[i], to_bench(recon), seed);
     vae_cd.push_back(cd_vae);
     entry["vae_roundtrip_chamfer"] = cd_vae;
+    if (o.adaptive_kv > 0) {
+      model::AdaptiveKv kv;
+      kv.keep = o.adaptive_kv;
+      t_decode = std::chrono::steady_clock::now();
+      const geometry::Mesh approx = decode_mesh(*vae, post.mean, o.ladder, kv);
+      akv_seconds += seconds_since(t_decode);
+      akv_cd.push_back(chamfer_or_nan(truth_b[i], to_bench(approx), seed));
+      akv_to_full.push_back(chamfer_or_nan(to_bench(recon), to_bench(approx), seed + 1));
+      entry["adaptive_kv_roundtrip_chamfer"] = akv_cd.back();
+      entry["adaptive_kv_chamfer_to_full"] = akv_to_full.back();
+    }
 
     // Extraction floor: the analytic truncated field.
     {
@@ -344,6 +365,20 @@ nlohmann::json evaluate_tiny(const std::string& model_dir, const TinyEvalOptions
   out["vae_roundtrip_chamfer"] = sv.mean;
   out["vae_roundtrip"] = sv.to_json();
   out["extraction_floor_chamfer"] = sf.mean;
+  if (o.adaptive_kv > 0) {
+    const Summary sa = summarise(akv_cd), st = summarise(akv_to_full);
+    // The finest level's cell in the bench frame (half the model frame), for scale.
+    const double cell = (2.01 / double(o.ladder.back())) / 2.0;
+    out["adaptive_kv"] = {
+        {"keep", o.adaptive_kv},
+        {"roundtrip_chamfer", sa.to_json()},
+        {"chamfer_to_full", st.to_json()},
+        {"max_chamfer_to_full",
+         akv_to_full.empty() ? NAN : *std::max_element(akv_to_full.begin(), akv_to_full.end())},
+        {"finest_cell_bench", cell},
+        {"decode_seconds_full", full_seconds},
+        {"decode_seconds_adaptive", akv_seconds}};
+  }
   std::vector<double> truth_pair;
   for (int i = 0; i < o.count; ++i)
     truth_pair.push_back(chamfer_or_nan(truth_b[i], truth_b[(i + 1) % o.count], 7000 + i));

@@ -58,13 +58,16 @@ struct TinyEvalOptions {
   float min_tilt_deg = 0.f;
   float max_tilt_deg = 0.f;
   int azimuth_buckets = 8;
+  // > 0: each round trip also decoded with the decoder's adaptive KV selection at this share
+  // (model::AdaptiveKv), its surface compared with the full attention's (Chamfer, bench frame).
+  double adaptive_kv = 0;
 
   nlohmann::json to_json() const;
 };
 
 // Marching-cubes mesh of a latent [1, T, C] (model frame).
 geometry::Mesh decode_mesh(model::TripoSGVAEImpl& vae, const torch::Tensor& latent,
-                           const std::vector<int>& ladder);
+                           const std::vector<int>& ladder, const model::AdaptiveKv& kv = {});
 
 // Runs the evaluation on the model folder; fills `sheet` (when non-null) with the first
 // sheet_count shapes: input image | truth | VAE round trip | generated (front) | generated.

@@ -1,7 +1,10 @@
 #include "train/random_model.h"
 
+#include <cmath>
+
 #include <torch/torch.h>
 
+#include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
 #include "io/state_dict.h"
@@ -16,11 +19,12 @@ nlohmann::json options_json(const RandomModelOptions& o) {
   return {{"quick", o.quick},
           {"seed", o.seed},
           {"sphere_radius", o.sphere_radius},
+          {"sphere_band", o.sphere_band},
           {"weights", o.weights}};
 }
 
-// The decoder's field becomes 1/sqrt(1 + r^2) - 1/sqrt(1 + r0^2) (see the header).
-void make_sphere_field(model::TripoSGVAEImpl& vae, double r0) {
+// The decoder's field becomes s (1/sqrt(1 + r^2) - 1/sqrt(1 + r0^2)) (see the header).
+void make_sphere_field(model::TripoSGVAEImpl& vae, double r0, double band) {
   torch::NoGradGuard ng;
   auto& dec = *vae.decoder;
   auto& cross = dec.blocks.back();
@@ -42,10 +46,23 @@ void make_sphere_field(model::TripoSGVAEImpl& vae, double r0) {
   dec.norm_out->weight.fill_(1.0);
   dec.norm_out->bias.zero_();
   const double wd = static_cast<double>(pq->weight.size(0));
+  const double s = sphere_field_scale(r0, band);
   dec.proj_out->weight.zero_();
-  dec.proj_out->weight[0][6] = -1.0 / std::sqrt(wd / 2.0);
-  dec.proj_out->bias.fill_(1.0 / std::sqrt(1.0 + r0 * r0));  // query() negates proj_out
+  dec.proj_out->weight[0][6] = -s / std::sqrt(wd / 2.0);
+  dec.proj_out->bias.fill_(s / std::sqrt(1.0 + r0 * r0));  // query() negates proj_out
 }
+
+}  // namespace
+
+double sphere_field_scale(double r0, double band) {
+  VECSET_CHECK(r0 > 0 && band > 0, ErrorCode::kUsage, "random model: sphere radius ", r0,
+               " and band ", band, " must be positive");
+  // |d/dr (1 + r^2)^(-1/2)| at r0, so that |field| = 0.95 about `band` from the surface.
+  const double slope = r0 / std::pow(1.0 + r0 * r0, 1.5);
+  return 0.95 / (band * slope);
+}
+
+namespace {
 
 int64_t count(torch::nn::Module& m) {
   int64_t n = 0;
@@ -88,7 +105,7 @@ nlohmann::json write_random_model(const std::string& dir, const RandomModelOptio
     log::info("random model: VAE");
     torch::manual_seed(o.seed);
     model::TripoSGVAE vae(vc);
-    make_sphere_field(*vae, o.sphere_radius);
+    make_sphere_field(*vae, o.sphere_radius, o.sphere_band);
     j["vae_parameters"] = count(*vae);
     write_vae(dir, *vae, dtype, tokens);
   }

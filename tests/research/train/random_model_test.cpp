@@ -31,18 +31,28 @@ TEST(UnitRandomModel, TheDecoderFieldIsTheStatedSphereAndTheFolderLoads) {
   auto vae = vecset::model::load_vae(folder, torch::TensorOptions().dtype(torch::kFloat32));
   auto dit = vecset::model::load_transformer(folder, torch::TensorOptions());
   EXPECT_EQ(dit->config().cross_attention_dim, 128);
-  // Any latent: the field depends on the query point alone, 1/sqrt(1 + r^2) - 1/sqrt(1 + r0^2).
+  // Any latent: the field depends on the query point alone, s (1/sqrt(1 + r^2) - 1/sqrt(1 + r0^2)),
+  // s making the |field| < 0.95 shell o.sphere_band wide.
+  const double s = vecset::train::sphere_field_scale(0.6, o.sphere_band);
   auto cache = vae->prepare(torch::randn({1, 512, 64}));
-  const std::vector<float> radii = {0.0f, 0.3f, 0.55f, 0.65f, 0.9f};
+  const float band = static_cast<float>(o.sphere_band);
+  const std::vector<float> radii = {
+      0.0f,           0.3f, 0.55f, 0.65f, 0.9f, 0.6f - 2 * band, 0.6f + 2 * band, 0.6f - band / 2,
+      0.6f + band / 2};
   std::vector<float> xyz;
   for (float r : radii) xyz.insert(xyz.end(), {r * 0.6f, -r * 0.8f, 0.0f});
   auto pts = torch::from_blob(xyz.data(), {1, int64_t(radii.size()), 3}, torch::kFloat32).clone();
   auto f = vae->query(cache, pts, 16).reshape({-1});
   for (size_t i = 0; i < radii.size(); ++i) {
     const double r = radii[i];
-    const double expected = 1 / std::sqrt(1 + r * r) - 1 / std::sqrt(1 + 0.36);
-    EXPECT_NEAR(f[i].item<double>(), expected, 2e-3) << "r = " << r;
+    const double expected = s * (1 / std::sqrt(1 + r * r) - 1 / std::sqrt(1 + 0.36));
+    EXPECT_NEAR(f[i].item<double>(), expected, 2e-3 * s) << "r = " << r;
   }
+  // Outside the shell the near-surface test fails, inside it holds (the shell is thin).
+  EXPECT_GT(std::abs(f[5].item<double>()), 0.95);
+  EXPECT_GT(std::abs(f[6].item<double>()), 0.95);
+  EXPECT_LT(std::abs(f[7].item<double>()), 0.95);
+  EXPECT_LT(std::abs(f[8].item<double>()), 0.95);
   // The same options: the folder is left as it is.
   const auto t = std::filesystem::last_write_time(dir + "/transformer/config.json");
   vecset::train::write_random_model(dir, o);
