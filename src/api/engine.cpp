@@ -343,12 +343,12 @@ EditResult Engine::edit(const EditRequest& r, const JobControl& control) try {
   std::vector<LaterView> later;
   for (size_t i = 0; i < r.more_views.size(); ++i) {
     const EditView& v = r.more_views[i];
-    const std::string field = str("more_views[", i, "].");
-    later.push_back(impl_->later_view(
-        job, view_name(i + 1, r.more_views.size() + 1, v.camera, str("more_views[", i, "]")),
-        v.camera, r.settings, api::to_image(v.source_view, field + "source_view"),
-        api::to_image(v.edited_view, field + "edited_view"),
-        api::to_image(v.mask, field + "mask")));
+    const std::string where = str("more_views[", i, "]"), field = where + ".";
+    later.push_back(
+        impl_->later_view(job, view_name(i + 1, r.more_views.size() + 1, v.camera, where), v.camera,
+                          r.settings, api::to_image(v.source_view, field + "source_view"),
+                          api::to_image(v.edited_view, field + "edited_view"),
+                          api::to_image(v.mask, field + "mask")));
   }
   return to_result(impl_->run_views(job, later, r.settings, c));
 }

@@ -206,14 +206,12 @@ torch::Tensor TripoSGVAEImpl::query(const DecoderCache& cache, const torch::Tens
                "VAE: expected query points [", B, ", Q, 3], got ", points.sizes());
   VECSET_CHECK(chunk > 0, ErrorCode::kUsage, "VAE: chunk size must be positive");
   const int64_t Q = points.size(1), L = config_.num_layers_decoder;
-  auto& cross = decoder->blocks[L];
   const TapPoint tap{observer, AttentionSite::kVaeDecoder, int(L)};
   std::vector<torch::Tensor> logits, embeds, crosses;
   for (int64_t s = 0; s < Q || (Q == 0 && s == 0); s += chunk) {
-    auto p = points.narrow(1, s, std::min(chunk, Q - s));                             // [B, q, 3]
-    auto e = embed(p).to(decoder->proj_query->weight.scalar_type());                  // [B, q, F]
-    auto h = cross->forward_kv(decoder->proj_query(e), {cache.k, cache.v}, {}, tap);  // [B, q, Wd]
-    logits.push_back(-decoder->proj_out(decoder->norm_out(h)));                       // [B, q, 1]
+    auto p = points.narrow(1, s, std::min(chunk, Q - s));  // [B, q, 3]
+    torch::Tensor e, h;
+    logits.push_back(field_of(p, {cache.k, cache.v}, tap, {}, &e, &h));
     if (trace) {
       embeds.push_back(e);
       crosses.push_back(h);
@@ -229,6 +227,17 @@ torch::Tensor TripoSGVAEImpl::query(const DecoderCache& cache, const torch::Tens
   return out;
 }
 
+torch::Tensor TripoSGVAEImpl::field_of(const torch::Tensor& points, const KeyValue& kv,
+                                       const TapPoint& tap, const KeySelection& select,
+                                       torch::Tensor* embedded, torch::Tensor* crossed) {
+  auto e = embed(points).to(decoder->proj_query->weight.scalar_type());  // [B, q, F]
+  auto h = decoder->blocks[config_.num_layers_decoder]->forward_kv(decoder->proj_query(e), kv, {},
+                                                                   tap, select);  // [B, q, Wd]
+  if (embedded) *embedded = e;
+  if (crossed) *crossed = h;
+  return -decoder->proj_out(decoder->norm_out(h));  // [B, q, 1]
+}
+
 torch::Tensor TripoSGVAEImpl::query_adaptive(const DecoderCache& cache, const torch::Tensor& points,
                                              const AdaptiveKv& a) {
   VECSET_CHECK(a.keep >= 0 && a.keep <= 1, ErrorCode::kUsage,
@@ -241,8 +250,7 @@ torch::Tensor TripoSGVAEImpl::query_adaptive(const DecoderCache& cache, const to
   if (a.keep == 0 || keep >= T) return query(cache, points, a.group);
   VECSET_CHECK(points.dim() == 3 && points.size(0) == B && points.size(2) == 3, ErrorCode::kShape,
                "VAE: expected query points [", B, ", Q, 3], got ", points.sizes());
-  const int64_t Q = points.size(1), L = config_.num_layers_decoder;
-  auto& cross = decoder->blocks[L];
+  const int64_t Q = points.size(1);
   const KeySelection select{keep, a.probe_stride};
   std::vector<torch::Tensor> items;
   for (int64_t b = 0; b < B; ++b) {
@@ -261,10 +269,8 @@ torch::Tensor TripoSGVAEImpl::query_adaptive(const DecoderCache& cache, const to
     const KeyValue kv{cache.k.narrow(0, b, 1), cache.v.narrow(0, b, 1)};
     std::vector<torch::Tensor> logits;
     for (int64_t s = 0; s < Q; s += a.group) {
-      auto g = sorted.narrow(1, s, std::min(a.group, Q - s));  // [1, q, 3]
-      auto e = embed(g).to(decoder->proj_query->weight.scalar_type());
-      auto h = cross->forward_kv(decoder->proj_query(e), kv, {}, {}, select);  // [1, q, Wd]
-      logits.push_back(-decoder->proj_out(decoder->norm_out(h)).squeeze(0));   // [q, 1]
+      auto g = sorted.narrow(1, s, std::min(a.group, Q - s));    // [1, q, 3]
+      logits.push_back(field_of(g, kv, {}, select).squeeze(0));  // [q, 1]
     }
     const auto in_order = logits.size() == 1 ? logits[0] : torch::cat(logits, 0);
     items.push_back(torch::empty_like(in_order).index_copy_(0, order, in_order));

@@ -134,6 +134,12 @@ class TripoSGVAEImpl : public torch::nn::Module {
   Linear post_quant{nullptr};  // [Wd, C]
 
  private:
+  // The negated field at query points [B, q, 3] from the cross block's keys and values: the one
+  // path of query() and query_adaptive(); `embedded` / `crossed` receive the Fourier features and
+  // the cross block's output when given.
+  torch::Tensor field_of(const torch::Tensor& points, const KeyValue& kv, const TapPoint& tap,
+                         const KeySelection& select, torch::Tensor* embedded = nullptr,
+                         torch::Tensor* crossed = nullptr);
   TripoSGVAEConfig config_;
   FourierEmbedder embedder_;  // `embedder`: non-persistent frequencies, not in the checkpoint
 };
