@@ -92,6 +92,14 @@ const std::vector<KindDef>& kinds() {
          "bake the source's colours where unchanged and the edited view's where changed"});
     edit.params.push_back({"diagnostics", "boolean", 0, 1, true,
                            "token overlay, V_E / V_P meshes and a side-by-side picture"});
+    edit.params.push_back(
+        {"scene", "boolean", 0, 1, false,
+         "the mesh is a glTF scene of several objects and the view is of the whole scene: the "
+         "objects the mask covers are edited, the rest written back as they were "
+         "(docs/scenes.md; one view, no more_views)"});
+    edit.params.push_back({"scene_min_share", "number", 0.001, 1, SceneEditFiles{}.min_share,
+                           "with scene: the share of an object's visible pixels the mask must "
+                           "cover for the object to be edited"});
     t.push_back(edit);
     KindDef gen{"generate",
                 "image to 3D",
@@ -329,6 +337,10 @@ nlohmann::json JobKinds::accept(const nlohmann::json& body) const {
     check_view_sizes(infos.at("edited_view"), infos.at("mask"),
                      infos.count("source_view") ? &infos.at("source_view") : nullptr, "inputs.");
     if (inputs.contains("more_views")) out["inputs"]["more_views"] = accept_views(inputs);
+    if (out["params"]["scene"].get<bool>() && out["inputs"].contains("more_views"))
+      throw Error(ErrorCode::kUsage,
+                  "params.scene: a scene edit takes one view of the scene (no "
+                  "inputs.more_views)");
   }
   return out;
 }
@@ -442,6 +454,8 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
     if (kind == "bake") c += " --model " + shell_quote(model_dir_);
   }
   if (kind == "edit") {
+    if (p.value("scene", false))
+      c += " --scene --scene-min-share " + number_text(p["scene_min_share"]);
     c += " --preset " + p["preset"].get<std::string>();
     const std::string schedule = p.value("schedule", to_string(Schedule::kPreset));
     if (schedule != to_string(Schedule::kPreset)) c += " --schedule " + schedule;
@@ -458,6 +472,18 @@ std::string JobKinds::command(const nlohmann::json& a, const std::string& folder
   return c;
 }
 
+namespace {
+// The edit's settings from an accepted job's params.
+void edit_settings(const nlohmann::json& p, EditSettings& s) {
+  s.preset = parse_preset(p["preset"].get<std::string>(), "params.preset");
+  s.schedule = parse_schedule(p.value("schedule", to_string(Schedule::kPreset)), "params.schedule");
+  s.seed = p["seed"].get<uint64_t>();
+  s.texture = p["texture"];
+  for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
+    s.params[it.key()] = it.value().is_boolean() ? 1.0 : it.value().get<double>();
+}
+}  // namespace
+
 void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& folder,
                    const JobControl& control) const {
   const std::string kind = a["kind"];
@@ -471,7 +497,20 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
     return held.back().path;
   };
   held.reserve(2);
-  if (kind == "edit") {
+  if (kind == "edit" && p.value("scene", false)) {
+    SceneEditFiles f;
+    f.scene = mesh(in["mesh"], "mesh");
+    if (in.contains("source_view")) f.source_view = assets_.path(in["source_view"]);
+    f.edited_view = assets_.path(in["edited_view"]);
+    f.mask = assets_.path(in["mask"]);
+    f.output = output;
+    f.report = report;
+    if (p["diagnostics"].get<bool>()) f.diagnostics = folder;
+    f.camera = camera_of(p);
+    f.min_share = p["scene_min_share"].get<double>();
+    edit_settings(p, f.settings);
+    engine.edit_scene(f, control);
+  } else if (kind == "edit") {
     EditFiles f;
     f.mesh = mesh(in["mesh"], "mesh");
     f.edited_view = assets_.path(in["edited_view"]);
@@ -494,13 +533,7 @@ void JobKinds::run(Engine& engine, const nlohmann::json& a, const std::string& f
       if (v.contains("source_view")) view.source_view = assets_.path(v["source_view"]);
       f.more_views.push_back(view);
     }
-    f.settings.preset = parse_preset(p["preset"].get<std::string>(), "params.preset");
-    f.settings.schedule =
-        parse_schedule(p.value("schedule", to_string(Schedule::kPreset)), "params.schedule");
-    f.settings.seed = p["seed"].get<uint64_t>();
-    f.settings.texture = p["texture"];
-    for (auto it = p["edit"].begin(); it != p["edit"].end(); ++it)
-      f.settings.params[it.key()] = it.value().is_boolean() ? 1.0 : it.value().get<double>();
+    edit_settings(p, f.settings);
     engine.edit(f, control);
   } else if (kind == "generate") {
     GenerateFiles f;

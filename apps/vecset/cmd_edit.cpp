@@ -20,6 +20,33 @@ void run(const cli::ModelJob<EditFiles>& a) {
                                  std::to_string(r.seconds) + " s");
 }
 
+// --scene: the mesh is a glTF scene of several objects; the view is of the whole scene.
+void run_scene(const cli::ModelJob<EditFiles>& a, double min_share) {
+  const EditFiles& e = a.files;
+  if (!e.more_views.empty())
+    throw Error(ErrorCode::kUsage, "--view: a scene edit takes one view of the scene");
+  SceneEditFiles f;
+  f.scene = e.mesh;
+  f.source_view = e.source_view;
+  f.edited_view = e.edited_view;
+  f.mask = e.mask;
+  f.output = e.output;
+  f.report = e.report;
+  f.diagnostics = e.diagnostics;
+  f.camera = e.camera;
+  f.settings = e.settings;
+  f.settings.diagnostics = false;  // the scene's own diagnostics (its views, ids and result)
+  f.min_share = min_share;
+  Engine engine(a.engine);
+  if (engine.domain().is_toy()) write_log(LogLevel::kWarn, "note: " + engine.domain().notice);
+  const SceneEditResult r = engine.edit_scene(f);
+  std::string names;
+  for (const auto& n : r.edited_nodes) names += (names.empty() ? "" : ", ") + n;
+  write_log(LogLevel::kInfo, "edited " + std::to_string(r.edited_nodes.size()) + " object(s) of " +
+                                 e.mesh + " (" + names + ") -> " + e.output + ", " +
+                                 std::to_string(r.seconds) + " s");
+}
+
 // --view AZ,EL,EDITED,MASK[,SOURCE]: a later view, with the first view's projection.
 EditViewFiles parse_view(const std::string& text, const ViewCamera& first) {
   std::vector<std::string> f;
@@ -73,6 +100,15 @@ void add_edit_command(CLI::App& root) {
       "AZ,EL,EDITED,MASK[,SOURCE]: one more view, applied after the first (repeatable, in "
       "order; each view's edit starts from the previous result; the first view's "
       "projection)");
+  auto scene = std::make_shared<bool>(false);
+  auto min_share = std::make_shared<double>(0.05);
+  c->add_flag("--scene", *scene,
+              "the mesh is a glTF scene of several objects and the views are of the whole scene: "
+              "the objects the mask covers are edited, each in its own frame, the rest written "
+              "back as they were (docs/scenes.md)");
+  c->add_option("--scene-min-share", *min_share,
+                "with --scene: the share of an object's visible pixels the mask must cover for "
+                "the object to be edited (0.05)");
   c->add_option("-o,--out,--output", f.output, "edited mesh (.glb)")->required();
   c->add_option("--report", f.report,
                 "JSON report (token counts, thresholds, timings, parameters)");
@@ -95,11 +131,14 @@ void add_edit_command(CLI::App& root) {
   cli::add_choice(c, "--frame", s.frame, parse_frame, "auto | bench | normalize | model");
   cli::add_encode_options(c, s.encode);
   cli::add_extract_options(c, s.extract);
-  c->callback([a, cam, views] {
+  c->callback([a, cam, views, scene, min_share] {
     cli::finish_camera(a->files.camera, *cam);
     for (const auto& v : *views) a->files.more_views.push_back(parse_view(v, a->files.camera));
     a->files.settings.diagnostics = !a->files.diagnostics.empty();
-    run(*a);
+    if (*scene)
+      run_scene(*a, *min_share);
+    else
+      run(*a);
   });
 }
 

@@ -226,6 +226,15 @@ VECSET_API ImageBuffer load_image(const std::string& path, const std::string& wh
 VECSET_API void save_mesh(const std::string& path, const MeshBuffer& mesh);  // .glb, .obj or .ply
 // One .glb with one primitive per part (each with its own texture or colours).
 VECSET_API void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& parts);
+// A scene of several objects as one .glb (what `vecset edit --scene` edits): one root node per
+// object with its name, its local matrix (column-major, as glTF writes it; the identity is not
+// written) and its mesh, written as save_mesh writes a .glb.
+struct SceneObject {
+  std::string name;
+  MeshBuffer mesh;
+  double matrix[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+};
+VECSET_API void save_scene(const std::string& path, const std::vector<SceneObject>& objects);
 VECSET_API void save_png(const std::string& path, const ImageBuffer& image);
 VECSET_API std::vector<uint8_t> encode_png(const ImageBuffer& image);
 VECSET_API void save_text(const std::string& path, const std::string& text);
@@ -359,6 +368,35 @@ struct EditResult {
   std::map<std::string, MeshBuffer> meshes;   // diagnostics: editable_only, preserved_only
 };
 
+// Editing objects inside a glTF scene (docs/scenes.md): one view of the whole scene, that view
+// edited and a mask. The mask picks the objects it covers (an object-id render of the scene with
+// the view's camera: an object is edited when the mask covers at least `min_share` of its visible
+// pixels); each picked object is edited alone, in its own frame, seen from the side the scene
+// camera sees it from, with the edited view and the mask carried into its own view (a crop and
+// resample of the scene view about the object: edit/scene_edit.h); its edited mesh goes back
+// under its node. Every other part of the document (nodes, meshes, materials, transforms, names,
+// hierarchy, buffers) is written back as it was read (io/gltf_scene.h). Picked object i (from 0,
+// in the scene's node order) draws from the seed settings.seed + i.
+struct SceneEditFiles {
+  std::string scene;        // .glb or .gltf with one or more mesh nodes
+  std::string source_view;  // the scene's view before the edit (optional: each object's own
+                            // view is then rendered from it alone)
+  std::string edited_view;  // the scene's view, edited
+  std::string mask;         // white = edit, the view's aspect ratio
+  std::string output;       // .glb
+  std::string report;       // JSON (optional): the picks, and each edited object's report
+  std::string diagnostics;  // folder (optional): id render, each object's carried views, result
+  ViewCamera camera;        // the view's camera (kModel: placed about the whole scene, as
+                            // `vecset render` places it for the scene file)
+  EditSettings settings;
+  double min_share = 0.05;  // (0, 1]
+};
+struct SceneEditResult {
+  std::vector<std::string> edited_nodes;  // the picked nodes' names ("node N" when unnamed)
+  double seconds = 0.0;
+  std::string report_json;
+};
+
 // Image to 3D.
 struct GenerateSettings {
   int steps = 50;
@@ -430,6 +468,7 @@ class VECSET_API Engine {
 
   EditResult edit(const EditRequest& request, const JobControl& control = {});
   EditResult edit(const EditFiles& files, const JobControl& control = {});
+  SceneEditResult edit_scene(const SceneEditFiles& files, const JobControl& control = {});
   GenerateResult generate(const GenerateRequest& request, const JobControl& control = {});
   GenerateResult generate(const GenerateFiles& files, const JobControl& control = {});
   RoundtripResult roundtrip(const RoundtripRequest& request, const JobControl& control = {});

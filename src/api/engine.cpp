@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "api/convert.h"
+#include "api/scene_job.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "edit/bake_edit.h"
@@ -397,6 +398,23 @@ EditResult Engine::edit(const EditFiles& f, const JobControl& control) try {
   c.check();  // the last chance to stop before anything is written
   edit::write_edit_outputs(out, job, f.output, f.report, f.diagnostics);
   return to_result(out);
+}
+VECSET_API_CATCH
+
+SceneEditResult Engine::edit_scene(const SceneEditFiles& f, const JobControl& control) try {
+  const Control c{control};
+  c.check();
+  check_edit_settings(f.settings);  // parameters before any file is read or the model opened
+  api::SceneEditHooks hooks;
+  hooks.inputs = [&](const ViewCamera& camera) { return impl_->inputs(camera, f.settings); };
+  hooks.run = [&](const edit::EditJob& job, uint64_t seed) {
+    EditSettings s = f.settings;
+    s.seed = seed;
+    return impl_->run_edit(job, s, c);
+  };
+  hooks.check = [&] { c.check(); };
+  hooks.model_camera = api::to_model_camera(impl_->camera);
+  return api::run_scene_edit(f, hooks);
 }
 VECSET_API_CATCH
 

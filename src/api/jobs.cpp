@@ -91,6 +91,26 @@ void save_mesh_parts(const std::string& path, const std::vector<MeshBuffer>& par
   for (const auto& m : meshes) ptrs.push_back(&m);
   io::write_glb_parts(path, ptrs);
 }
+void save_scene(const std::string& path, const std::vector<SceneObject>& objects) try {
+  VECSET_CHECK(!objects.empty(), ErrorCode::kUsage, "save_scene: no objects");
+  VECSET_CHECK(fs::extension_lower(path) == ".glb", ErrorCode::kUsage, path,
+               ": a scene is written as a .glb file");
+  std::vector<geometry::Mesh> meshes;
+  for (size_t i = 0; i < objects.size(); ++i)
+    meshes.push_back(api::to_mesh(objects[i].mesh, str("objects[", i, "].mesh")));
+  std::vector<io::GlbNode> nodes(objects.size());
+  for (size_t i = 0; i < objects.size(); ++i) {
+    nodes[i].name = objects[i].name;
+    nodes[i].parts = {&meshes[i]};
+    for (int k = 0; k < 16; ++k) {
+      VECSET_CHECK(std::isfinite(objects[i].matrix[k]), ErrorCode::kInvalidInput, "objects[", i,
+                   "].matrix has a non-finite value");
+      nodes[i].matrix(k % 4, k / 4) = objects[i].matrix[k];
+    }
+  }
+  io::write_glb_scene(path, nodes);
+}
+VECSET_API_CATCH
 void save_png(const std::string& path, const ImageBuffer& image) {
   vecset::write_png(path, api::to_image(image, "image"));
 }

@@ -244,27 +244,7 @@ void check_edit_camera(const EditInputs& in) {
                ErrorCode::kUsage, "--ortho-half must be a positive number, got ", in.ortho_half);
 }
 
-EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_view,
-                      Image edited_view, Image mask_image, const geometry::Mesh* place_about) {
-  // Inputs are named by their option and file, or by their field when they came from memory.
-  auto label = [](const char* option, const char* field, const std::string& path) {
-    return path.empty() ? std::string(field) : str(option, " ", path);
-  };
-  const std::string mesh_name = label("--mesh", "mesh", in.mesh_path);
-  const std::string edited_name = label("--edited-view", "edited view", in.edited_view_path);
-  const std::string mask_name = label("--mask", "mask", in.mask_path);
-  check_edit_camera(in);
-  EditJob job;
-  job.inputs = in;
-  job.mesh = std::move(mesh);
-  geometry::validate(job.mesh, mesh_name);
-  if (in.model_camera)
-    place_model_camera(job.inputs, place_about ? *place_about : job.mesh, *in.model_camera,
-                       in.frame);
-  job.edited_view = std::move(edited_view);
-  const int W = job.edited_view.width, H = job.edited_view.height;
-  VECSET_CHECK(W > 0 && H > 0 && !job.edited_view.empty(), ErrorCode::kInvalidInput, edited_name,
-               " is empty");
+Image binary_mask(const Image& mask_image, int W, int H, const std::string& mask_name) {
   VECSET_CHECK(mask_image.width > 0 && mask_image.height > 0 && !mask_image.empty(),
                ErrorCode::kInvalidInput, mask_name, " is empty (no pixels)");
 
@@ -286,8 +266,35 @@ EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_vi
     v = v > 0.5f ? 1.f : 0.f;
     on += v > 0;
   }
-  job.mask = mask;
   if (on == 0) fail(ErrorCode::kInvalidInput, mask_name, " is empty: nothing to edit");
+  return mask;
+}
+
+EditJob make_edit_job(const EditInputs& in, geometry::Mesh mesh, Image source_view,
+                      Image edited_view, Image mask_image, const geometry::Mesh* place_about) {
+  // Inputs are named by their option and file, or by their field when they came from memory.
+  auto label = [](const char* option, const char* field, const std::string& path) {
+    return path.empty() ? std::string(field) : str(option, " ", path);
+  };
+  const std::string mesh_name = label("--mesh", "mesh", in.mesh_path);
+  const std::string edited_name = label("--edited-view", "edited view", in.edited_view_path);
+  const std::string mask_name = label("--mask", "mask", in.mask_path);
+  check_edit_camera(in);
+  EditJob job;
+  job.inputs = in;
+  job.mesh = std::move(mesh);
+  geometry::validate(job.mesh, mesh_name);
+  if (in.model_camera)
+    place_model_camera(job.inputs, place_about ? *place_about : job.mesh, *in.model_camera,
+                       in.frame);
+  job.edited_view = std::move(edited_view);
+  const int W = job.edited_view.width, H = job.edited_view.height;
+  VECSET_CHECK(W > 0 && H > 0 && !job.edited_view.empty(), ErrorCode::kInvalidInput, edited_name,
+               " is empty");
+  Image mask = binary_mask(mask_image, W, H, mask_name);
+  int64_t on = 0;
+  for (float v : mask.data) on += v > 0;
+  job.mask = mask;
   if (on == static_cast<int64_t>(W) * H)
     fail(ErrorCode::kInvalidInput, mask_name,
          " covers the whole view: a local edit needs a mask of part of the object (use "

@@ -114,6 +114,10 @@ EditJob make_edit_job(const EditInputs& inputs, geometry::Mesh mesh, Image sourc
 // Throws kUsage naming the option for a camera that cannot be (non-finite angles, |elevation| >=
 // 90, a non-positive distance, field of view or orthographic half height).
 void check_edit_camera(const EditInputs& inputs);
+// A mask image as the edit reads it: one channel (to_grey), resized to W x H (it must have that
+// aspect ratio: kShape), 1 where it is over 0.5, else 0. kInvalidInput naming `mask_name` for an
+// image of no pixels, non-finite values or no pixel on.
+Image binary_mask(const Image& mask_image, int W, int H, const std::string& mask_name);
 
 // The preset's parameters for the pipeline's own transformer (its block count resolved here, the
 // one place that reads it).

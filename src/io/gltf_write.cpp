@@ -28,9 +28,30 @@ std::vector<uint8_t> encode_glb(const Mesh& mesh, const GlbWriteOptions& options
 std::vector<uint8_t> encode_glb_parts(const std::vector<const Mesh*>& parts,
                                       const GlbWriteOptions& options) {
   VECSET_CHECK(!parts.empty(), ErrorCode::kUsage, "encode_glb_parts: no part to write");
+  GlbNode node;
+  node.parts = parts;
+  return encode_glb_scene({node}, options);
+}
+
+std::vector<uint8_t> encode_glb_scene(const std::vector<GlbNode>& nodes,
+                                      const GlbWriteOptions& options) {
+  VECSET_CHECK(!nodes.empty(), ErrorCode::kUsage, "encode_glb_scene: no node to write");
+  std::vector<const Mesh*> parts;
+  std::vector<size_t> node_of;  // per part
+  for (size_t n = 0; n < nodes.size(); ++n) {
+    VECSET_CHECK(!nodes[n].parts.empty(), ErrorCode::kUsage, "encode_glb_scene: node ", n, " (",
+                 nodes[n].name, ") has no part");
+    for (const Mesh* m : nodes[n].parts) {
+      VECSET_CHECK(m != nullptr, ErrorCode::kUsage, "encode_glb_scene: node ", n,
+                   " has a null part");
+      parts.push_back(m);
+      node_of.push_back(n);
+    }
+  }
   std::vector<uint8_t> bin;
   nlohmann::json views = nlohmann::json::array(), accessors = nlohmann::json::array();
-  nlohmann::json primitives = nlohmann::json::array(), materials = nlohmann::json::array();
+  std::vector<nlohmann::json> primitives(nodes.size(), nlohmann::json::array());
+  nlohmann::json materials = nlohmann::json::array();
   nlohmann::json images = nlohmann::json::array(), textures = nlohmann::json::array();
   auto add_view = [&](const void* data, size_t bytes, int target) {
     pad4(bin, 0);
@@ -114,7 +135,7 @@ std::vector<uint8_t> encode_glb_parts(const std::vector<const Mesh*>& parts,
     nlohmann::json material = {{"pbrMetallicRoughness", pbr}};
     if (mesh.base_color[3] < 1.f && !colors) material["alphaMode"] = "BLEND";
     materials.push_back(material);
-    primitives.push_back(
+    primitives[node_of[part]].push_back(
         {{"attributes", attributes}, {"indices", indices}, {"material", part}, {"mode", 4}});
   }
   // The images after every part's geometry.
@@ -125,10 +146,28 @@ std::vector<uint8_t> encode_glb_parts(const std::vector<const Mesh*>& parts,
     textures.push_back({{"source", t}, {"sampler", 0}});
   }
 
+  // One node and one mesh per GlbNode, every node a root of the one scene.
+  nlohmann::json gltf_nodes = nlohmann::json::array(), meshes = nlohmann::json::array();
+  nlohmann::json roots = nlohmann::json::array();
+  for (size_t n = 0; n < nodes.size(); ++n) {
+    nlohmann::json node = {{"mesh", n}};
+    if (!nodes[n].name.empty()) node["name"] = nodes[n].name;
+    if (!nodes[n].matrix.isIdentity(0.0)) {
+      nlohmann::json m = nlohmann::json::array();
+      for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) m.push_back(nodes[n].matrix(r, c));  // column-major
+      node["matrix"] = m;
+    }
+    gltf_nodes.push_back(node);
+    nlohmann::json mesh = {{"primitives", primitives[n]}};
+    if (!nodes[n].name.empty()) mesh["name"] = nodes[n].name;
+    meshes.push_back(mesh);
+    roots.push_back(n);
+  }
   nlohmann::json gltf = {{"asset", {{"version", "2.0"}, {"generator", options.generator}}},
                          {"scene", 0},
-                         {"scenes", {{{"nodes", {0}}}}},
-                         {"nodes", {{{"mesh", 0}}}}};
+                         {"scenes", {{{"nodes", roots}}}},
+                         {"nodes", gltf_nodes}};
   if (!images.empty()) {
     gltf["images"] = images;
     // Repeat wrap and linear filtering, as geometry::surface_color samples.
@@ -137,7 +176,7 @@ std::vector<uint8_t> encode_glb_parts(const std::vector<const Mesh*>& parts,
     gltf["textures"] = textures;
   }
   gltf["materials"] = materials;
-  gltf["meshes"] = {{{"primitives", primitives}}};
+  gltf["meshes"] = meshes;
   pad4(bin, 0);
   gltf["buffers"] = {{{"byteLength", bin.size()}}};
   gltf["bufferViews"] = views;
@@ -167,6 +206,12 @@ void write_glb(const std::string& path, const Mesh& mesh, const GlbWriteOptions&
 void write_glb_parts(const std::string& path, const std::vector<const Mesh*>& parts,
                      const GlbWriteOptions& options) {
   const std::vector<uint8_t> bytes = encode_glb_parts(parts, options);
+  fs::write_bytes_atomic(path, bytes.data(), bytes.size());
+}
+
+void write_glb_scene(const std::string& path, const std::vector<GlbNode>& nodes,
+                     const GlbWriteOptions& options) {
+  const std::vector<uint8_t> bytes = encode_glb_scene(nodes, options);
   fs::write_bytes_atomic(path, bytes.data(), bytes.size());
 }
 

@@ -41,6 +41,8 @@
 // unknown extension, a format this build was compiled without, or Draco/meshopt compression.
 #pragma once
 
+#include <Eigen/Core>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -86,6 +88,18 @@ std::vector<uint8_t> encode_glb(const geometry::Mesh& mesh, const GlbWriteOption
 std::vector<uint8_t> encode_glb_parts(const std::vector<const geometry::Mesh*>& parts,
                                       const GlbWriteOptions& options = {});
 void write_glb_parts(const std::string& path, const std::vector<const geometry::Mesh*>& parts,
+                     const GlbWriteOptions& options = {});
+// A scene of several objects: one root node per GlbNode (its name, its local matrix written as
+// "matrix" unless it is the identity) with one mesh of the node's parts, written as
+// encode_glb_parts writes parts (materials numbered over all nodes' parts in order).
+struct GlbNode {
+  std::string name;
+  std::vector<const geometry::Mesh*> parts;
+  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();  // node frame -> scene frame
+};
+std::vector<uint8_t> encode_glb_scene(const std::vector<GlbNode>& nodes,
+                                      const GlbWriteOptions& options = {});
+void write_glb_scene(const std::string& path, const std::vector<GlbNode>& nodes,
                      const GlbWriteOptions& options = {});
 // Writes encode_glb(mesh) atomically.
 void write_glb(const std::string& path, const geometry::Mesh& mesh,

@@ -515,4 +515,45 @@ TEST(UnitGltfScene, MissingAndCorruptFilesFailNamingTheFile) {
   EXPECT_EQ(code_of([&] { GltfScene::read(tmp_path("scene.obj")); }), ErrorCode::kUnsupported);
 }
 
+// encode_glb_scene: one root node per object with its name and matrix; read back, each node's mesh
+// in its own frame is the one written, its world matrix the one given, and a node with the
+// identity matrix writes none.
+TEST(UnitGltfScene, AWrittenSceneReadsBackNodeByNode) {
+  Mesh box = vecset::geometry::make_box(Vec3(-0.2f, -0.2f, -0.2f), Vec3(0.2f, 0.3f, 0.2f));
+  box.colors.assign(box.vertices.size(), Vec3(0.9f, 0.1f, 0.1f));
+  const Mesh tet = tetrahedron();
+  std::vector<vecset::io::GlbNode> nodes(2);
+  nodes[0].name = "box";
+  nodes[0].parts = {&box};
+  nodes[0].matrix = rows({0, 0, 2, 1.5, 0, 2, 0, -1, -2, 0, 0, 0.25, 0, 0, 0, 1});
+  nodes[1].name = "tet";
+  nodes[1].parts = {&tet, &box};
+  const std::string path = tmp_path("written_scene.glb");
+  vecset::io::write_glb_scene(path, nodes);
+  const GltfScene scene = GltfScene::read(path);
+  const auto listed = scene.mesh_nodes();
+  ASSERT_EQ(listed.size(), 2u);
+  EXPECT_EQ(listed[0].name, "box");
+  EXPECT_EQ(listed[1].name, "tet");
+  EXPECT_TRUE(listed[0].world.isApprox(nodes[0].matrix, 1e-12));
+  EXPECT_TRUE(listed[1].world.isIdentity(0.0));
+  const Mesh b = scene.node_mesh(listed[0].node, false);
+  EXPECT_EQ(b.vertices, box.vertices);
+  EXPECT_EQ(b.faces, box.faces);
+  ASSERT_EQ(b.colors.size(), box.colors.size());
+  EXPECT_LT((b.colors[0] - box.colors[0]).norm(), 1e-6f);
+  const Mesh w = scene.node_mesh(listed[0].node, true);
+  for (size_t i = 0; i < box.vertices.size(); ++i)
+    expect_near(w.vertices[i], apply(nodes[0].matrix, box.vertices[i]));
+  const Mesh t = scene.node_mesh(listed[1].node, false);  // both parts, merged
+  EXPECT_EQ(t.vertices.size(), tet.vertices.size() + box.vertices.size());
+  const json doc = parse_glb(read_file(path)).gltf;
+  EXPECT_TRUE(doc["nodes"][0].contains("matrix"));
+  EXPECT_FALSE(doc["nodes"][1].contains("matrix"));
+  EXPECT_EQ(doc["scenes"][0]["nodes"], json::array({0, 1}));
+  EXPECT_EQ(code_of([&] { vecset::io::encode_glb_scene({}); }), ErrorCode::kUsage);
+  EXPECT_EQ(code_of([&] { vecset::io::encode_glb_scene({vecset::io::GlbNode{}}); }),
+            ErrorCode::kUsage);
+}
+
 }  // namespace

@@ -350,6 +350,14 @@ TEST_F(E2EServe, BadJobsAreRefusedBeforeAnythingIsQueued) {
        400,
        "params.schedule"},
       {{{"kind", "edit"}, {"inputs", with_views(view)}}, 400, "inputs.more_views"},
+      {{{"kind", "edit"},
+        {"inputs", with_views(json::array({{{"edited_view", view}, {"mask", mask}}}))},
+        {"params", {{"scene", true}}}},
+       400,
+       "params.scene"},
+      {{{"kind", "edit"}, {"inputs", inputs}, {"params", {{"scene_min_share", 0}}}},
+       400,
+       "params.scene_min_share"},
       {{{"kind", "edit"}, {"inputs", with_views(json::array({{{"edited_view", view}}}))}},
        400,
        "inputs.more_views[0].mask"},
@@ -573,6 +581,66 @@ TEST_F(E2EServe, ASecondViewAndAScheduleRunInTheJobAndItsCommand) {
   ASSERT_EQ(report.at("views").size(), 2u) << report;
   EXPECT_EQ(report["views"][1]["view"]["width"], 96);
   EXPECT_EQ(report["params"]["num_steps"], 15);  // the faster schedule
+}
+
+// A scene job: the snowman and a box side by side as two nodes, the box's top painted away in a
+// view of the whole scene; only the box is edited.
+TEST_F(E2EServe, ASceneJobEditsTheObjectUnderTheMaskOnly) {
+  Client c(server_->port());
+  MeshBuffer box;
+  for (int i = 0; i < 8; ++i)
+    box.positions.insert(box.positions.end(),
+                         {i & 1 ? 0.3f : -0.3f, i & 2 ? 0.4f : -0.4f, i & 4 ? 0.3f : -0.3f});
+  box.triangles = {0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4,
+                   2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5};
+  std::vector<SceneObject> objects(2);
+  objects[0].name = "snowman";
+  objects[0].mesh = load_mesh(kDemo);
+  objects[0].matrix[12] = -0.6;
+  objects[1].name = "box";
+  objects[1].mesh = box;
+  objects[1].matrix[12] = 0.6;
+  const std::string scene_path = data_ + "/../scene_upload.glb";
+  save_scene(scene_path, objects);
+  RenderSettings rs;
+  rs.camera.projection = Projection::kOrthographic;
+  rs.camera.elevation_deg = 0;
+  rs.camera.distance = 3;
+  rs.camera.ortho_half = 1.2f;
+  rs.size = 96;
+  rs.pass = RenderPass::kView;
+  const ImageBuffer view = render_view(load_mesh(scene_path), rs);
+  ImageBuffer edited = view, mask{96, 96, 1, std::vector<uint8_t>(96 * 96, 0)};
+  for (int y = 0; y < 96; ++y)
+    for (int x = 0; x < 96; ++x) {
+      const float wx = (x + 0.5f - 48.f) / 40.f, wy = (48.f - y - 0.5f) / 40.f;
+      if (std::fabs(wx - 0.6f) < 0.35f && wy > 0.15f && wy < 0.45f) {
+        mask.pixels[size_t(y) * 96 + x] = 255;
+        for (int ch = 0; ch < edited.channels; ++ch)
+          edited.pixels[(size_t(y) * 96 + x) * edited.channels + ch] = 255;
+      }
+    }
+  const std::string id = json::parse(
+      c.post("/api/v1/jobs", {{"kind", "edit"},
+                              {"inputs",
+                               {{"mesh", c.asset(read_file(scene_path), "scene.glb")},
+                                {"edited_view", c.asset(png_bytes(edited), "edited.png")},
+                                {"mask", c.asset(png_bytes(mask), "mask.png")}}},
+                              {"params",
+                               {{"scene", true},
+                                {"projection", "orthographic"},
+                                {"distance", 3},
+                                {"ortho_half", 1.2},
+                                {"schedule", "faster"}}}})
+          ->body)["id"];
+  const auto j = c.wait_ended(id);
+  ASSERT_EQ(j["state"], "done") << j;
+  const std::string command = j["command"];
+  EXPECT_NE(command.find(" --scene --scene-min-share 0.05"), std::string::npos) << command;
+  const auto report = json::parse(c.get("/api/v1/jobs/" + id + "/files/report.json")->body);
+  EXPECT_EQ(report.at("edited"), json::array({"box"})) << report;
+  EXPECT_EQ(report["objects"][0]["picked"], false);
+  EXPECT_EQ(c.get("/api/v1/jobs/" + id + "/files/result.glb")->body.substr(0, 4), "glTF");
 }
 
 TEST_F(E2EServe, QueuedAndRunningJobsCanBeCancelled) {
