@@ -37,22 +37,6 @@ geometry::Mesh to_node_frame(geometry::Mesh m, const Eigen::Matrix4d& world,
   return m;
 }
 
-// Every object's mesh merged (positions, faces and vertex colours, a mesh without them in its base
-// colour): what the scene's camera is placed about, and the scene's pictures.
-geometry::Mesh merged(const std::vector<geometry::Mesh>& meshes) {
-  geometry::Mesh all;
-  for (const auto& m : meshes) {
-    const int base = static_cast<int>(all.vertices.size());
-    all.vertices.insert(all.vertices.end(), m.vertices.begin(), m.vertices.end());
-    for (const auto& f : m.faces) all.faces.emplace_back(f + geometry::Tri::Constant(base));
-    if (m.has_colors())
-      all.colors.insert(all.colors.end(), m.colors.begin(), m.colors.end());
-    else
-      all.colors.resize(all.vertices.size(), m.base_color.head<3>());
-  }
-  return all;
-}
-
 // The id render as colours (nothing white), for the diagnostics.
 Image id_picture(const std::vector<int>& ids, int w, int h) {
   Image im(w, h, 3, 1.f);
@@ -121,7 +105,8 @@ SceneEditResult run_scene_edit(const SceneEditFiles& f, const SceneEditHooks& ho
   }
   const render::Camera scene_camera = [&] {
     edit::EditInputs in = scene_inputs;
-    if (in.model_camera) edit::place_model_camera(in, merged(world), *in.model_camera, in.frame);
+    if (in.model_camera)
+      edit::place_model_camera(in, geometry::concatenated(world), *in.model_camera, in.frame);
     return edit::view_camera(in, W, H);
   }();
   const std::vector<int> ids = render::render_object_ids(objects, scene_camera);
@@ -251,9 +236,10 @@ SceneEditResult run_scene_edit(const SceneEditFiles& f, const SceneEditHooks& ho
       {"seconds", result.seconds}};
   if (!f.diagnostics.empty()) {
     write_png(fs::join(f.diagnostics, "scene_ids.png"), id_picture(ids, W, H));
-    const Image after = edit::render_shaded(merged(result_world), scene_camera);
-    const Image before =
-        scene_source.empty() ? edit::render_shaded(merged(world), scene_camera) : scene_source;
+    const Image after = edit::render_shaded(geometry::concatenated(result_world), scene_camera);
+    const Image before = scene_source.empty()
+                             ? edit::render_shaded(geometry::concatenated(world), scene_camera)
+                             : scene_source;
     write_png(fs::join(f.diagnostics, "scene_before_after.png"), hstack({before, edited, after}));
   }
   if (!f.report.empty()) fs::write_json_atomic(f.report, report);

@@ -107,4 +107,18 @@ void flip_faces(Mesh& mesh) {
   for (auto& f : mesh.faces) std::swap(f[1], f[2]);
 }
 
+Mesh concatenated(const std::vector<Mesh>& meshes) {
+  Mesh all;
+  for (const auto& m : meshes) {
+    const int base = static_cast<int>(all.vertices.size());
+    all.vertices.insert(all.vertices.end(), m.vertices.begin(), m.vertices.end());
+    for (const auto& f : m.faces) all.faces.emplace_back(f + Tri::Constant(base));
+    if (m.has_colors())
+      all.colors.insert(all.colors.end(), m.colors.begin(), m.colors.end());
+    else
+      all.colors.resize(all.vertices.size(), m.base_color.head<3>());
+  }
+  return all;
+}
+
 }  // namespace vecset::geometry

@@ -50,5 +50,8 @@ Vec3 surface_color(const Mesh& mesh, int face, float b1, float b2);
 // Applies v' = s * R v + t to every vertex.
 void transform(Mesh& mesh, const Eigen::Matrix3f& R, const Vec3& t, float s = 1.f);
 void flip_faces(Mesh& mesh);
+// Several meshes as one (positions, faces and per-vertex colours; a mesh without colours in its
+// base colour; no UVs or texture): a scene's objects seen together.
+Mesh concatenated(const std::vector<Mesh>& meshes);
 
 }  // namespace vecset::geometry

@@ -59,9 +59,55 @@ torch::Tensor DiTBlockImpl::forward_kv(torch::Tensor x, const KeyValue& kv,
   if (attn2) {
     VECSET_CHECK(kv.first.defined() && kv.second.defined(), ErrorCode::kUsage, "DiTBlock ",
                  tap.block, ": cross-attention needs keys and values");
-    x = x + attn2->attend(norm2(x), kv, tap, select);
+    x = x + cross(norm2(x), kv, tap, select);
   }
   return x + ff(norm3(x));
+}
+
+// A batch row whose values are all zero attends to nothing but zeros: whatever the softmax
+// weights, its attention output is exactly zero and attn2's output exactly to_out.0's bias. That
+// row is the unconditional one of a CFG batch (a zero condition, and the DiT's to_k / to_v have no
+// bias: triposg-spec 5.5), half of every guided forward's cross-attention; it is left out and gets
+// the bias, the other rows are attended alone. Row by row the same computation, but the matrix
+// multiplies of fewer rows round differently (about 1e-7 of the values in fp32: the GEMM kernels
+// depend on the row count), so fp32, the reference path, attends every row as before, bit for
+// bit; bf16 and fp16, whose own rounding is 1e-3, leave the zero rows out. An observer that reads
+// a kept row sees it at its place in the kept rows; one that reads a zero row or the whole batch
+// gets the whole batch attended.
+torch::Tensor DiTBlockImpl::cross(const torch::Tensor& x, const KeyValue& kv, const TapPoint& tap,
+                                  const KeySelection& select) {
+  const int64_t B = x.size(0);
+  if (!opts_.zero_rows || x.scalar_type() == torch::kFloat || B < 1 ||
+      !attn2->to_out0->bias.defined() || kv.second.size(0) != B)
+    return attn2->attend(x, kv, tap, select);
+  const torch::Tensor nonzero = kv.second.reshape({B, -1}).ne(0).any(1).to(torch::kCPU);
+  std::vector<int64_t> live;
+  for (int64_t b = 0; b < B; ++b)
+    if (nonzero[b].item<bool>()) live.push_back(b);
+  if (static_cast<int64_t>(live.size()) == B) return attn2->attend(x, kv, tap, select);
+  int64_t observed = -1;  // the observer's row among the kept ones
+  if (tap.observer) {
+    const auto it = std::find(live.begin(), live.end(), tap.observer->cond_batch_index);
+    if (it == live.end()) return attn2->attend(x, kv, tap, select);  // a zero row, or every row
+    observed = it - live.begin();
+  }
+  zero_rows_left_out_ += B - static_cast<int64_t>(live.size());
+  torch::Tensor out =
+      attn2->to_out0->bias.to(x.scalar_type()).view({1, 1, -1}).expand(x.sizes()).contiguous();
+  if (live.empty()) return out;
+  const auto rows = torch::tensor(live, torch::kLong).to(x.device());
+  struct Restore {  // the observer's own row index, whatever attend throws
+    AttentionObserver* o;
+    int64_t index;
+    ~Restore() {
+      if (o) o->cond_batch_index = index;
+    }
+  } restore{observed >= 0 ? tap.observer : nullptr,
+            tap.observer ? tap.observer->cond_batch_index : -1};
+  if (observed >= 0) tap.observer->cond_batch_index = observed;
+  const KeyValue kept{kv.first.index_select(0, rows), kv.second.index_select(0, rows)};
+  out.index_copy_(0, rows, attn2->attend(x.index_select(0, rows), kept, tap, select));
+  return out;
 }
 
 TripoSGDiTImpl::TripoSGDiTImpl(const TripoSGDiTConfig& config, const torch::TensorOptions& options)
@@ -77,6 +123,7 @@ TripoSGDiTImpl::TripoSGDiTImpl(const TripoSGDiTConfig& config, const torch::Tens
     b.cross_attention_dim = config.cross_attention_dim;
     b.qk_norm = true;
     b.skip = i > config.num_layers / 2;
+    b.zero_rows = true;
     blocks.push_back(DiTBlock(b, options));
     list->push_back(blocks.back());
   }

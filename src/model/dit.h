@@ -50,6 +50,7 @@ struct DiTBlockOptions {
   bool norm_cross = false;          // LayerNorm on the context (VAE cross blocks)
   bool qk_norm = false;             // RMS QK-norm (DiT)
   bool skip = false;                // long-skip input (skip_linear, skip_norm)
+  bool zero_rows = false;           // attn2 leaves out batch rows of all-zero values (the DiT)
 };
 
 class DiTBlockImpl : public torch::nn::Module {
@@ -62,6 +63,8 @@ class DiTBlockImpl : public torch::nn::Module {
   torch::Tensor forward_kv(torch::Tensor x, const KeyValue& kv, const torch::Tensor& skip = {},
                            const TapPoint& tap = {}, const KeySelection& select = {});
   const DiTBlockOptions& options() const { return opts_; }
+  void set_zero_rows(bool on) { opts_.zero_rows = on; }
+  int64_t zero_rows_left_out() const { return zero_rows_left_out_; }
 
   FP32LayerNorm norm1{nullptr};      // [W]
   Attention attn1{nullptr};          // self
@@ -73,7 +76,11 @@ class DiTBlockImpl : public torch::nn::Module {
   Linear skip_linear{nullptr};       // [W, 2W]
 
  private:
+  // attn2 over the rows whose values are not all zero; the others get to_out.0's bias.
+  torch::Tensor cross(const torch::Tensor& x, const KeyValue& kv, const TapPoint& tap,
+                      const KeySelection& select);
   DiTBlockOptions opts_;
+  int64_t zero_rows_left_out_ = 0;
 };
 TORCH_MODULE(DiTBlock);
 
@@ -96,6 +103,17 @@ class TripoSGDiTImpl : public torch::nn::Module {
   // and values) while the weights are unchanged (their version counters); only where autograd is
   // off. Off (0) by default; the pipeline turns it on for inference.
   void set_context_cache(int entries);
+  // Leaving out the cross-attention of batch rows with an all-zero condition in bf16 / fp16 (on by
+  // default; fp32 always attends every row: DiTBlockImpl::cross). Off: every row is attended.
+  void set_zero_row_shortcut(bool on) {
+    for (auto& b : blocks) b->set_zero_rows(on);
+  }
+  // Rows left out so far, over all blocks.
+  int64_t zero_rows_left_out() const {
+    int64_t n = 0;
+    for (const auto& b : blocks) n += b->zero_rows_left_out();
+    return n;
+  }
   int64_t context_cache_hits() const { return context_hits_; }
   int64_t context_cache_misses() const { return context_misses_; }
 

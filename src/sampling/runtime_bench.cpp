@@ -189,6 +189,8 @@ nlohmann::json dit_forward_bench(const RuntimeBenchOptions& o, torch::ScalarType
   auto x = torch::randn({o.batch, tokens, dc.in_channels}).to(dtype);
   auto t = torch::full({o.batch}, 980.f);
   auto cond = torch::randn({o.batch, cond_tokens, dc.cross_attention_dim}).to(dtype);
+  if (o.cfg_uncond && o.batch >= 2) cond[0].zero_();
+  j["dit_cfg_uncond"] = o.cfg_uncond && o.batch >= 2;
   j["dtype"] = dtype_label(dtype);
   const double flops = dit_forward_flops(o.batch, tokens, cond_tokens, dc.width, dc.num_layers,
                                          dc.in_channels, dc.cross_attention_dim);

@@ -22,6 +22,9 @@ struct RuntimeBenchOptions {
   int64_t vae_points = 204800;  // encoder surface points
   int64_t vae_queries = 32768;  // decoder query points timed (one chunk)
   int64_t sgemm_n = 4096;       // square matrix side of the SGEMM yardstick
+  // The batch's first row conditioned on zeros, as a guided step's unconditional row is (bf16
+  // leaves its cross-attention out: model/dit.h); off: every row a random condition.
+  bool cfg_uncond = false;
   bool skip_dit = false;
   bool skip_vae = false;
   // DiT forwards, one per dtype ("fp32", "bf16"), on the same random weights; the first one's

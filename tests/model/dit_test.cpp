@@ -180,6 +180,61 @@ TEST(UnitDit, TheConditionCacheGivesTheSameVelocityBitForBitAndFollowsTheWeights
   EXPECT_EQ(cached->context_cache_misses() + cached->context_cache_hits(), 11);  // as before
 }
 
+// The unconditional row of a CFG batch (an all-zero condition) skips its cross-attention in bf16
+// and gets to_out.0's bias: the velocity and every tap as attending every row, up to the matrix
+// multiplies' rounding for fewer rows; fp32 attends every row (the same bits with it on or off).
+TEST(UnitDit, LeavingOutTheZeroConditionRowsCrossAttentionKeepsTheVelocity) {
+  torch::manual_seed(24);
+  TripoSGDiT dit(small_dit_config());
+  torch::NoGradGuard ng;
+  for (auto& b : dit->blocks) b->attn2->to_out0->bias.normal_();  // a bias that is not zero
+  struct Keep : AttentionObserver {
+    std::vector<AttentionTap> taps;
+    void observe(const AttentionTap& t) override { taps.push_back(t); }
+  };
+  auto x = torch::randn({2, 6, 4});
+  auto t = torch::tensor({300.f, 300.f});
+  auto cond = torch::randn({1, 3, 6});
+  const auto zero = torch::zeros_like(cond);
+  for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
+    dit->to(dtype);
+    for (const auto& c0 : {torch::cat({zero, cond}), torch::cat({cond, zero}),
+                           torch::cat({zero, zero}), torch::cat({cond, cond})}) {
+      const auto c = c0.to(dtype);
+      for (int64_t row : {int64_t(-2), int64_t(0), int64_t(1), int64_t(-1)}) {  // -2: none
+        Keep on_taps, off_taps;
+        on_taps.cond_batch_index = off_taps.cond_batch_index = row;
+        dit->set_zero_row_shortcut(true);
+        const int64_t before = dit->zero_rows_left_out();
+        const auto on = dit->forward(x.to(dtype), t, c, row == -2 ? nullptr : &on_taps);
+        // Left out: in bf16, each block's zero rows, unless the observer reads one or them all.
+        const int64_t zeros = c.reshape({2, -1}).ne(0).any(1).logical_not().sum().item<int64_t>();
+        const bool reads_zero_or_all = row == -1 || (row >= 0 && !c[row].ne(0).any().item<bool>());
+        EXPECT_EQ(dit->zero_rows_left_out() - before,
+                  dtype == torch::kFloat || reads_zero_or_all ? 0 : zeros * 5)
+            << "row " << row;
+        dit->set_zero_row_shortcut(false);
+        const auto off = dit->forward(x.to(dtype), t, c, row == -2 ? nullptr : &off_taps);
+        if (dtype == torch::kFloat) {
+          EXPECT_TRUE(torch::equal(on, off)) << "row " << row;
+        } else {
+          const float scale = off.to(torch::kFloat).abs().max().item<float>();
+          EXPECT_LE((on - off).to(torch::kFloat).abs().max().item<float>(), 0.02f * scale)
+              << "row " << row;
+        }
+        ASSERT_EQ(on_taps.taps.size(), off_taps.taps.size());
+        for (size_t i = 0; i < on_taps.taps.size(); ++i) {
+          EXPECT_EQ(on_taps.taps[i].q.sizes(), off_taps.taps[i].q.sizes()) << i;
+          EXPECT_TRUE(torch::allclose(on_taps.taps[i].q.to(torch::kFloat),
+                                      off_taps.taps[i].q.to(torch::kFloat), 0.02, 0.02))
+              << i;
+        }
+        EXPECT_EQ(on_taps.cond_batch_index, row);  // restored
+      }
+    }
+  }
+}
+
 TEST(UnitDit, AnObserveOnlyForwardShowsTheSameTapsUpToItsLastBlock) {
   torch::manual_seed(23);
   TripoSGDiT dit(small_dit_config());

@@ -113,7 +113,14 @@ struct ViewInputs {
   render::Camera camera;
   Image edited, mask;
   int64_t mask_pixels = 0;
+  double object_share = 0.0;  // of the pixels either mesh covers, the masked share
 };
+
+// Chamfer of two point sets, NaN when either is empty (every point inside some mask).
+double chamfer_or_nan(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  if (a.empty() || b.empty()) return std::nan("");
+  return geometry::chamfer_distance(a, b);
+}
 
 // Samples of `mesh` that no view's mask sees (outside every mask's frustum).
 std::vector<Vec3> outside_masks(const std::vector<Vec3>& points,
@@ -154,7 +161,10 @@ void run(const CalibrateArgs& a) {
   constexpr int kViewsMax = 3;
   double sum_before = 0, sum_side = 0, sum_after[kViewsMax] = {0, 0, 0};
   double sum_out_before[kViewsMax] = {0, 0, 0}, sum_out_after[kViewsMax] = {0, 0, 0};
-  int n_after[kViewsMax] = {0, 0, 0}, n = 0, better_07 = 0, kept_outside = 0;
+  int n_after[kViewsMax] = {0, 0, 0}, n_out[kViewsMax] = {0, 0, 0};
+  int n = 0, better_07 = 0, kept_outside = 0;
+  double sum_share = 0.0;
+  int n_share = 0;
   for (int k = 0; k < a.count; ++k) {
     const uint64_t seed = a.seed_base + uint64_t(k);
     const std::string dir = fs::join(a.out, "shape_" + std::to_string(seed));
@@ -204,11 +214,21 @@ void run(const CalibrateArgs& a) {
         const auto rsrc = render::render(source, vi.camera, ro);
         vi.edited = rgb_over_white(rt);
         vi.mask = geometry_mask(rt, rsrc, a.depth_tolerance, a.dilate);
-        for (float p : vi.mask.data) vi.mask_pixels += p > 0.5f;
+        int64_t object_pixels = 0, masked_object = 0;
+        for (size_t p = 0; p < vi.mask.data.size(); ++p) {
+          const bool on = vi.mask.data[p] > 0.5f;
+          const bool object = rt.mask.data[p] > 0.5f || rsrc.mask.data[p] > 0.5f;
+          vi.mask_pixels += on;
+          object_pixels += object;
+          masked_object += on && object;
+        }
+        vi.object_share = object_pixels ? double(masked_object) / double(object_pixels) : 0.0;
         const std::string tag = "view_" + std::to_string(views.size() + 1);
         write_png(fs::join(dir, tag + "_edited.png"), vi.edited);
         write_png(fs::join(dir, tag + "_mask.png"), vi.mask);
         write_png(fs::join(dir, tag + "_source.png"), rgb_over_white(rsrc));
+        sum_share += vi.object_share;
+        ++n_share;
         views.push_back(vi);
       }
       nlohmann::json per = nlohmann::json::array();
@@ -240,27 +260,41 @@ void run(const CalibrateArgs& a) {
         const auto out_src =
             outside_masks(geometry::sample_surface(source, 20480, seed + 1).points, used);
         const auto out_truth = outside_masks(truth_pts, used);
-        const double outside_before = geometry::chamfer_distance(out_src, out_truth);
+        const double outside_before = chamfer_or_nan(out_src, out_truth);
         e["outside_masks_chamfer_source"] = figure(outside_before);
+        nlohmann::json shares = nlohmann::json::array();
+        for (const auto& v : used) shares.push_back(v.object_share);
+        e["mask_share_of_object"] = shares;
+        Mesh result;
+        if (!first) {
+          try {
+            result = api::to_mesh(engine.edit(r).mesh, "calibrated");
+          } catch (const Error& err) {
+            e["error"] = err.what();
+            log::warn("calibrate: seed ", seed, ", ", count, " view(s): ", err.what());
+          }
+        }
         if (first) {
           e["skipped"] = "no view's mask covers anything";
-        } else {
-          const Mesh result = api::to_mesh(engine.edit(r).mesh, "calibrated");
+        } else if (!result.empty()) {
           io::write_glb(fs::join(dir, "calibrated_" + std::to_string(count) + ".glb"), result);
           const double after = chamfer(result);
           const auto out_res =
               outside_masks(geometry::sample_surface(result, 20480, seed + 2).points, used);
-          const double outside_after = geometry::chamfer_distance(out_res, out_truth);
+          const double outside_after = chamfer_or_nan(out_res, out_truth);
           e["chamfer"] = after;
           e["ratio_to_front_only"] = after / before;
           e["outside_masks_chamfer"] = figure(outside_after);
           sum_after[count - 1] += after;
-          sum_out_before[count - 1] += outside_before;
-          sum_out_after[count - 1] += outside_after;
+          if (std::isfinite(outside_before) && std::isfinite(outside_after)) {
+            sum_out_before[count - 1] += outside_before;
+            sum_out_after[count - 1] += outside_after;
+            ++n_out[count - 1];
+          }
           ++n_after[count - 1];
           if (count == 1) {
             better_07 += after <= 0.7 * before;
-            kept_outside += outside_after <= outside_before * 1.0 + 1e-9;
+            kept_outside += outside_after <= outside_before;
           }
         }
         per.push_back(e);
@@ -299,15 +333,17 @@ void run(const CalibrateArgs& a) {
         {{"views", c + 1},
          {"cases", n_after[c]},
          {"mean_chamfer", n_after[c] ? figure(sum_after[c] / n_after[c]) : nlohmann::json()},
+         {"outside_cases", n_out[c]},
          {"mean_outside_masks_chamfer",
-          n_after[c] ? figure(sum_out_after[c] / n_after[c]) : nlohmann::json()},
+          n_out[c] ? figure(sum_out_after[c] / n_out[c]) : nlohmann::json()},
          {"mean_outside_masks_chamfer_source",
-          n_after[c] ? figure(sum_out_before[c] / n_after[c]) : nlohmann::json()}});
+          n_out[c] ? figure(sum_out_before[c] / n_out[c]) : nlohmann::json()}});
   const nlohmann::json summary = {
       {"cases", n},
       {"mean_chamfer_front_only", n ? figure(sum_before / n) : nlohmann::json()},
       {"mean_chamfer_regenerate_from_side", n ? figure(sum_side / n) : nlohmann::json()},
       {"by_views", by_views},
+      {"mean_mask_share_of_object", n_share ? figure(sum_share / n_share) : nlohmann::json()},
       {"one_view_at_most_0_7x_front_only", better_07},
       {"one_view_no_worse_outside_masks", kept_outside}};
   const nlohmann::json report = {{"command", "bench calibrate"},

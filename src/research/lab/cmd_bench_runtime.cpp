@@ -21,6 +21,8 @@ vecset::lab::Registrar reg("bench_runtime", [](CLI::App& root) {
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("--json", args->json, "write the results to this JSON file");
+  cmd->add_flag("--cfg", args->opts.cfg_uncond,
+                "the first batch row conditioned on zeros, as a guided step's unconditional row");
   cmd->add_option("--tokens", args->opts.tokens, "DiT latent tokens (default 2048)")
       ->check(CLI::Range(int64_t(1), int64_t(1) << 20));
   cmd->add_flag("--quick", args->opts.quick, "reduced model sizes (seconds, not minutes)");

@@ -18,20 +18,6 @@ geometry::Mesh shifted(geometry::Mesh m, float dx) {
   return m;
 }
 
-geometry::Mesh merged(const std::vector<geometry::Mesh>& meshes) {
-  geometry::Mesh all;
-  for (const auto& m : meshes) {
-    const int base = static_cast<int>(all.vertices.size());
-    all.vertices.insert(all.vertices.end(), m.vertices.begin(), m.vertices.end());
-    for (const auto& f : m.faces) all.faces.emplace_back(f + geometry::Tri::Constant(base));
-    if (m.has_colors())
-      all.colors.insert(all.colors.end(), m.colors.begin(), m.colors.end());
-    else
-      all.colors.resize(all.vertices.size(), m.base_color.head<3>());
-  }
-  return all;
-}
-
 }  // namespace
 
 std::vector<geometry::Mesh> ToyScene::world_meshes(bool target) const {
@@ -77,8 +63,10 @@ ToyScene make_toy_scene(uint64_t seed, const SceneCaseOptions& o) {
   s.view.ortho_half = 0.6f;
   s.view.height = int(std::lround(1.2f * float(o.pixels_per_unit)));
   s.view.width = int(std::lround((float(n - 1) * o.spacing + 1.2f) * float(o.pixels_per_unit)));
-  s.source_view = render_view(merged(s.world_meshes(false)), s.view, o.object.render);
-  s.edited_view = render_view(merged(s.world_meshes(true)), s.view, o.object.render);
+  s.source_view =
+      render_view(geometry::concatenated(s.world_meshes(false)), s.view, o.object.render);
+  s.edited_view =
+      render_view(geometry::concatenated(s.world_meshes(true)), s.view, o.object.render);
   const ToyCase& e = s.objects[s.edited].c;
   s.mask = difference_mask(s.source_view, s.edited_view, e.mask_threshold, e.mask_dilate);
   return s;
