@@ -48,18 +48,6 @@ struct AddedView {
 // The views a person would add after a front photo: the right side, the left side, above.
 const AddedView kViews[] = {{90.f, 0.f}, {-90.f, 0.f}, {0.f, 35.f}};
 
-render::Camera camera_of(const PlacedCamera& p, int size) {
-  render::Camera c;
-  c.eye = Vec3(p.eye[0], p.eye[1], p.eye[2]);
-  c.target = Vec3(p.target[0], p.target[1], p.target[2]);
-  c.up = Vec3(p.up[0], p.up[1], p.up[2]);
-  c.orthographic = p.orthographic;
-  c.fov_deg = p.fov_deg;
-  c.ortho_half = p.ortho_half;
-  c.width = c.height = size;
-  return c;
-}
-
 // The generated mesh coloured from the truth's nearest vertex (as a textured generation would
 // look; the edit's source view then shows the object's colours, as its edited view does).
 Mesh coloured_from(Mesh m, const Mesh& truth) {
@@ -79,7 +67,7 @@ Mesh coloured_from(Mesh m, const Mesh& truth) {
 }
 
 // Where the two renders differ: one covers and the other not, or both cover at depths apart by
-// more than `tol`; dilated by `dilate` pixels.
+// more than `tol`; dilated by `dilate` pixels (the toy cases' square window).
 Image geometry_mask(const render::RenderResult& a, const render::RenderResult& b, float tol,
                     int dilate) {
   const int W = a.width, H = a.height;
@@ -90,18 +78,7 @@ Image geometry_mask(const render::RenderResult& a, const render::RenderResult& b
       const bool ca = a.mask.data[p] > 0.5f, cb = b.mask.data[p] > 0.5f;
       if (ca != cb || (ca && cb && std::fabs(a.depth[p] - b.depth[p]) > tol)) m.at(x, y, 0) = 1.f;
     }
-  Image d(W, H, 1, 0.f);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      bool on = false;
-      for (int dy = -dilate; dy <= dilate && !on; ++dy)
-        for (int dx = -dilate; dx <= dilate && !on; ++dx) {
-          const int xx = x + dx, yy = y + dy;
-          on = xx >= 0 && yy >= 0 && xx < W && yy < H && m.at(xx, yy, 0) > 0.5f;
-        }
-      d.at(x, y, 0) = on ? 1.f : 0.f;
-    }
-  return d;
+  return toy::dilate_square(m, dilate);
 }
 
 Image rgb_over_white(const render::RenderResult& r) {
@@ -201,15 +178,13 @@ void run(const CalibrateArgs& a) {
       render::RenderOptions ro;
       ro.supersample = 2;
       for (const auto& v : kViews) {
-        RenderSettings rs;
-        rs.camera.azimuth_deg = v.azimuth;
-        rs.camera.elevation_deg = v.elevation;
-        rs.camera.projection = Projection::kModel;
-        rs.model = mc;
-        rs.size = S;
+        ViewCamera vc;  // the camera the edit places about the source for this view
+        vc.azimuth_deg = v.azimuth;
+        vc.elevation_deg = v.elevation;
         ViewInputs vi;
         vi.angles = v;
-        vi.camera = camera_of(place_camera(api::to_buffer(source), rs), S);
+        vi.camera = api::to_camera(vc, source, api::to_model_camera(mc),
+                                   api::to_internal(Frame::kAuto), S, S);
         const auto rt = render::render(truth, vi.camera, ro);
         const auto rsrc = render::render(source, vi.camera, ro);
         vi.edited = rgb_over_white(rt);

@@ -98,15 +98,19 @@ Image difference_mask(const Image& a, const Image& b, float threshold, int dilat
       for (int c = 0; c < a.channels; ++c) d = std::max(d, std::abs(a.at(x, y, c) - b.at(x, y, c)));
       raw.at(x, y, 0) = d > threshold ? 1.f : 0.f;
     }
-  if (dilate <= 0) return raw;
-  Image out(a.width, a.height, 1, 0.f);
-  for (int y = 0; y < a.height; ++y)
-    for (int x = 0; x < a.width; ++x) {
-      if (raw.at(x, y, 0) == 0.f) continue;
-      for (int dy = -dilate; dy <= dilate; ++dy)
-        for (int dx = -dilate; dx <= dilate; ++dx) {
+  return dilate_square(raw, dilate);
+}
+
+Image dilate_square(const Image& mask, int radius) {
+  if (radius <= 0) return mask;
+  Image out(mask.width, mask.height, 1, 0.f);
+  for (int y = 0; y < mask.height; ++y)
+    for (int x = 0; x < mask.width; ++x) {
+      if (mask.at(x, y, 0) == 0.f) continue;
+      for (int dy = -radius; dy <= radius; ++dy)
+        for (int dx = -radius; dx <= radius; ++dx) {
           const int xx = x + dx, yy = y + dy;
-          if (xx >= 0 && yy >= 0 && xx < a.width && yy < a.height) out.at(xx, yy, 0) = 1.f;
+          if (xx >= 0 && yy >= 0 && xx < mask.width && yy < mask.height) out.at(xx, yy, 0) = 1.f;
         }
     }
   return out;

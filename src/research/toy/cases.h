@@ -76,6 +76,8 @@ ToyCase make_toy_case(uint64_t seed, const CaseOptions& options = {});
 
 // The 2-D mask: max-channel |a - b| > threshold, dilated by `dilate` pixels (square window).
 Image difference_mask(const Image& a, const Image& b, float threshold, int dilate);
+// A 0/1 mask (1 channel) dilated by `radius` pixels (square window); radius <= 0: unchanged.
+Image dilate_square(const Image& mask, int radius);
 
 void write_toy_case(const ToyCase& c, const std::string& dir);
 // Reads a case folder written by write_toy_case (checks the format string and every file).
