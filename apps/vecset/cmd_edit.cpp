@@ -131,6 +131,9 @@ void add_edit_command(CLI::App& root) {
   cli::add_choice(c, "--frame", s.frame, parse_frame, "auto | bench | normalize | model");
   cli::add_encode_options(c, s.encode);
   cli::add_extract_options(c, s.extract);
+  c->add_flag("--decode-everywhere", s.extract.everywhere,
+              "keeping the source, refine the decodes over the whole box, not only near the mask")
+      ->group("Extraction");
   c->callback([a, cam, views, scene, min_share] {
     cli::finish_camera(a->files.camera, *cam);
     for (const auto& v : *views) a->files.more_views.push_back(parse_view(v, a->files.camera));

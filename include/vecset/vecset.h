@@ -277,6 +277,10 @@ struct ExtractSettings {
   int octree_depth = 0;          // TripoSG ladder depth instead of a resolution (0: unused)
   bool dense = false;            // one dense grid at the finest resolution
   bool reference_scale = false;  // reproduce the reference's vertex scale quirk
+  // Edits that keep the source: refine the decodes over the whole box instead of only near the
+  // mask's frustum, where the result takes triangles from them (the same mesh up to the
+  // decoder's rounding, more queries).
+  bool everywhere = false;
 };
 
 // One tunable of the edit (docs/edit-presets.md): name, meaning, switch or number, the range the

@@ -234,6 +234,7 @@ struct Engine::Impl {
     opt.encode = encode_options(s.encode, s.seed, d);
     opt.extract.resolutions = api::extract_resolutions(s.extract, d);
     opt.extract.reference_scale = s.extract.reference_scale;
+    opt.decode_everywhere = s.extract.everywhere;
     opt.mask_mapping =
         s.full_frame_mask ? model::MaskMapping::kFullFrame : model::MaskMapping::kCropAligned;
     opt.mask_patch_threshold = s.mask_threshold >= 0.f ? s.mask_threshold : d.mask_threshold;

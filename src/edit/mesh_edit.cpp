@@ -1,8 +1,10 @@
 #include "edit/mesh_edit.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "core/error.h"
 #include "core/fs.h"
@@ -87,6 +89,89 @@ Image grow_mask(const Image& mask, int radius) {
       out.at(x, y, 0) = m > 0.5f ? 1.f : 0.f;
     }
   return out;
+}
+
+std::vector<float> mask_distance(const Image& mask) {
+  const int W = mask.width, H = mask.height;
+  const double big = 1e30;
+  std::vector<double> g(static_cast<size_t>(W) * H);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      g[static_cast<size_t>(y) * W + x] = mask.at(x, y, 0) > 0.5f ? 0 : big;
+  // The lower envelope of the parabolas (q - v)^2 + f[v] along one line of n samples, stride s.
+  std::vector<int> v(static_cast<size_t>(std::max(W, H)));
+  std::vector<double> z(v.size() + 1), f(v.size()), d(v.size());
+  auto pass = [&](double* line, int n, int stride) {
+    for (int q = 0; q < n; ++q) f[q] = line[static_cast<size_t>(q) * stride];
+    int k = 0;
+    v[0] = 0;
+    z[0] = -std::numeric_limits<double>::infinity();
+    z[1] = std::numeric_limits<double>::infinity();
+    for (int q = 1; q < n; ++q) {
+      double sx = 0;
+      while (true) {
+        const int r = v[k];
+        sx = ((f[q] + double(q) * q) - (f[r] + double(r) * r)) / (2.0 * (q - r));
+        if (sx > z[k] || k == 0) break;
+        --k;
+      }
+      if (sx <= z[k]) {  // k == 0 and the new parabola is lower everywhere
+        v[0] = q;
+        z[1] = std::numeric_limits<double>::infinity();
+        continue;
+      }
+      ++k;
+      v[k] = q;
+      z[k] = sx;
+      z[k + 1] = std::numeric_limits<double>::infinity();
+    }
+    k = 0;
+    for (int q = 0; q < n; ++q) {
+      while (z[k + 1] < q) ++k;
+      d[q] = (double(q) - v[k]) * (double(q) - v[k]) + f[v[k]];
+    }
+    for (int q = 0; q < n; ++q) line[static_cast<size_t>(q) * stride] = d[q];
+  };
+  for (int y = 0; y < H; ++y) pass(g.data() + static_cast<size_t>(y) * W, W, 1);
+  for (int x = 0; x < W; ++x) pass(g.data() + x, H, W);
+  std::vector<float> out(g.size());
+  for (size_t i = 0; i < g.size(); ++i)
+    out[i] = g[i] >= 0.5 * big ? std::numeric_limits<float>::infinity()
+                               : static_cast<float>(std::sqrt(g[i]));
+  return out;
+}
+
+float decode_region_reach(const KeepSourceOptions& keep, const geometry::ExtractOptions& extract) {
+  const float cell = 2.f * geometry::kDecodeHalfExtent / static_cast<float>(keep.grid);
+  return static_cast<float>(keep.margin + 5) * cell + keep.tau + geometry::refine_margin(extract);
+}
+
+std::function<bool(const geometry::Vec3&)> decode_region(const EditJob& job,
+                                                         const geometry::Similarity& to_user,
+                                                         const EditParams& params,
+                                                         const geometry::ExtractOptions& extract) {
+  const int W = job.edited_view.width, H = job.edited_view.height;
+  const auto cam = view_camera(job.inputs, W, H);
+  const Image grown =
+      grow_mask(job.mask, static_cast<int>(std::ceil(params.keep_source.mask_grow * W)));
+  auto dist = std::make_shared<const std::vector<float>>(mask_distance(grown));
+  const float reach_user = decode_region_reach(params.keep_source, extract) * to_user.scale;
+  // Pixels per user-frame unit across the view: at depth z for a perspective camera.
+  const float focal =
+      cam.orthographic ? 0.f : 0.5f * H / std::tan(0.5f * cam.fov_deg * 3.14159265f / 180.f);
+  const float ortho_ppu = cam.orthographic ? 0.5f * H / cam.ortho_half : 0.f;
+  return [cam, to_user, dist, reach_user, focal, ortho_ppu, W, H](const geometry::Vec3& p) {
+    const auto q = cam.project(to_user.apply(p));
+    if (!(q.z() > 0)) return true;  // behind the camera: not the view's to decide
+    const float px = std::floor(q.x()), py = std::floor(q.y());
+    const float cx = std::clamp(px, 0.f, W - 1.f), cy = std::clamp(py, 0.f, H - 1.f);
+    // Off the image, the nearest mask pixel is at least as far as the hypotenuse of the step to
+    // the image's edge and the edge pixel's distance (the mask lies in the image, a convex set).
+    const float edge = (*dist)[static_cast<size_t>(cy) * W + static_cast<size_t>(cx)];
+    const float d = std::hypot(px - cx, py - cy, edge);
+    const float ppu = cam.orthographic ? ortho_ppu : focal / q.z();
+    return d <= 1.5f * reach_user * ppu + 2.f;
+  };
 }
 
 static float bilinear_grey(const Image& im, float px, float py) {
@@ -619,11 +704,14 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   out.result = edit_latents(dit, sched, enc.latents, cond_S, cond_E, patch_mask, patch_mask, params,
                             override_set, progress);
 
-  // Decode and return to the user's frame.
+  // Decode and return to the user's frame. With the source kept, only near the mask's frustum.
   t0 = Clock::now();
-  auto decoded = pipe.decode_to_mesh(out.result.latents, options.extract);
+  geometry::ExtractOptions extract = options.extract;
+  const bool in_region = params.keep_source.enabled && !options.decode_everywhere;
+  if (in_region) extract.refine_where = decode_region(job, fr.to_user, params, extract);
+  auto decoded = pipe.decode_to_mesh(out.result.latents, extract);
   VECSET_CHECK(
-      !decoded.mesh.empty(), ErrorCode::kRuntime,
+      !decoded.mesh.empty() || (in_region && decoded.first_level_surface), ErrorCode::kRuntime,
       "the edited latent decoded to an empty surface (no zero crossing in the decode box)");
   out.edited = geometry::transformed(decoded.mesh, fr.to_user);
   const double t_decode = since(t0);
@@ -631,8 +719,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   double t_keep = 0;
   if (params.keep_source.enabled) {
     t0 = Clock::now();
-    out.kept_source =
-        keep_source_in_view(pipe, job, enc, decoded.mesh, fr, params, options.extract);
+    out.kept_source = keep_source_in_view(pipe, job, enc, decoded.mesh, fr, params, extract);
     out.edited = out.kept_source->region_empty
                      ? job.mesh
                      : merge_parts(out.kept_source->kept, out.kept_source->added);
@@ -642,6 +729,8 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   if (options.diagnostics) add_diagnostics(pipe, job, enc, fr, options.extract, out);
 
   out.report = edit_report(job, options, params, fr, pm, enc, decoded, out);
+  // Where the decodes were refined: near the mask's frustum (decode_region) or everywhere.
+  out.report["decode"]["refined"] = in_region ? "edit region" : "everywhere";
   out.report["seconds"] = {{"images", t_images},
                            {"encode", t_encode},
                            {"selection", out.report["edit"]["seconds"].value("selection", 0.0)},

@@ -20,6 +20,7 @@
 
 #include "core/image.h"
 #include "edit/vecset_edit.h"
+#include "geometry/frame.h"
 #include "geometry/mesh.h"
 #include "model/image_processor.h"
 #include "render/camera.h"
@@ -80,6 +81,9 @@ struct EditOptions {
   model::MaskMapping mask_mapping = model::MaskMapping::kCropAligned;
   float mask_patch_threshold = 0.5f;  // a patch is masked when more than this share of it is
   bool diagnostics = false;           // token overlay and V_E / V_P meshes
+  // With the source kept, the decodes are refined only where the result can use them
+  // (decode_region); true refines them over the whole box (the same result, more queries).
+  bool decode_everywhere = false;
   // When set, V_E comes from this function of the encoded source (model frame) instead of
   // Token Seeding and Gating: baselines and ablations (all tokens, tokens in a known box).
   std::function<TokenSet(const sampling::EncodedMesh&)> editable_override;
@@ -152,6 +156,25 @@ Image same_pixels(const Image& a, const Image& b, float tolerance);
 
 // The 2-D mask grown by `radius` pixels (square neighbourhood), binary.
 Image grow_mask(const Image& mask, int radius);
+
+// Per pixel (row-major), the Euclidean distance in pixels from its centre to the nearest pixel
+// over 0.5 (0 on the mask, +inf everywhere when it is empty): the exact transform of
+// Felzenszwalb and Huttenlocher, one pass per axis.
+std::vector<float> mask_distance(const Image& mask);
+
+// Where the kept result can take triangles from a decode (keep_source.h: the change region lies
+// in the grown mask's frustum, grown by its voxel margin and smoothing, and its tests read the
+// decodes up to tau from there), widened by the extraction's refine_margin: a model-frame point
+// is in it when its edit-view pixel lies within that reach of the grown mask, measured laterally
+// at the point's depth (x1.5 for the slant of a perspective ray, +2 px for the pixel grid).
+// The decodes of a keep-source edit are refined only there (ExtractOptions::refine_where): the
+// result is the same, bit for bit where the field is.
+std::function<bool(const geometry::Vec3&)> decode_region(const EditJob& job,
+                                                         const geometry::Similarity& to_user,
+                                                         const EditParams& params,
+                                                         const geometry::ExtractOptions& extract);
+// The reach above, model frame: (margin + 5) change-region voxels + tau + refine_margin.
+float decode_region_reach(const KeepSourceOptions& keep, const geometry::ExtractOptions& extract);
 
 // A white-background shaded render of `mesh` (grey when it has no colours or texture).
 Image render_shaded(const geometry::Mesh& mesh, const render::Camera& camera);

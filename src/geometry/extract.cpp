@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "core/error.h"
@@ -26,9 +27,8 @@ class Querier {
     out_.resize(size_t(batch));
   }
   void add(int64_t i, int64_t j, int64_t k) {
-    xyz_.push_back(grid_.origin.x() + float(i) * grid_.spacing.x());
-    xyz_.push_back(grid_.origin.y() + float(j) * grid_.spacing.y());
-    xyz_.push_back(grid_.origin.z() + float(k) * grid_.spacing.z());
+    const Vec3 p = grid_.point(i, j, k);
+    xyz_.insert(xyz_.end(), {p.x(), p.y(), p.z()});
     idx_.push_back(grid_.index(i, j, k));
     if (static_cast<int64_t>(idx_.size()) == batch_) flush();
   }
@@ -144,6 +144,20 @@ int next_pow2(int x) {
 
 }  // namespace
 
+float refine_margin(const ExtractOptions& o) {
+  const auto& res = o.resolutions;
+  const int levels = static_cast<int>(res.size());
+  auto h = [&](int l) { return (o.bound_max - o.bound_min) / float(res[size_t(l)]); };
+  float m = 0;
+  // Level 1's marks come from the dense level 0, the same everywhere; from level 2 on, a level's
+  // marks read the partial level below it.
+  for (int l = 2; l < levels; ++l) {
+    const bool last = l + 1 == levels;
+    m += h(l - 1) * (last ? 1.f : 3.f) + h(l) * (last ? 2.f : 1.f);
+  }
+  return m + std::sqrt(3.f) * h(levels - 1);
+}
+
 std::vector<int> flash_ladder(int depth) {
   VECSET_CHECK(depth >= 6, ErrorCode::kUsage, "flash_ladder: octree depth ", depth,
                " is below 6 (the ladder starts at 63 cells)");
@@ -200,6 +214,10 @@ ExtractResult extract_mesh(const FieldFn& field, const ExtractOptions& opt) {
     out.levels.push_back({res[0], q.queries, since(t0)});
   }
   progress.step(1, str(res[0], " cells, ", out.levels.back().queries, " queries"));
+  {
+    const auto first = near_surface(grid, opt.iso, opt.band);
+    out.first_level_surface = std::find(first.begin(), first.end(), uint8_t{1}) != first.end();
+  }
 
   std::vector<uint8_t> tmp;
   for (size_t l = 1; l < res.size(); ++l) {
@@ -224,10 +242,11 @@ ExtractResult extract_mesh(const FieldFn& field, const ExtractOptions& opt) {
     {
       ScalarGrid().values.swap(grid.values);  // release the coarse grid
       Querier q(field, fine, opt.batch);
+      const auto& where = opt.refine_where;
       for (int64_t i = 0; i < nf; ++i)
         for (int64_t j = 0; j < nf; ++j)
           for (int64_t k = 0; k < nf; ++k)
-            if (mf[fine.index(i, j, k)]) q.add(i, j, k);
+            if (mf[fine.index(i, j, k)] && (!where || where(fine.point(i, j, k)))) q.add(i, j, k);
       q.flush();
       out.queries += q.queries;
       out.query_seconds += q.seconds;

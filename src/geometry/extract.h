@@ -42,7 +42,17 @@ struct ExtractOptions {
   float iso = 0.f;
   int64_t batch = 65536;         // points per field call
   bool reference_scale = false;  // reproduce the 504/512 (255/256) vertex scale of the reference
+  // Where the levels after the first are refined (empty: everywhere). Only the marked voxels whose
+  // point it accepts are queried; the others stay unknown. Farther than refine_margin() from every
+  // point it rejects, the extraction is the whole one's (the marks near that border differ).
+  std::function<bool(const Vec3&)> refine_where;
 };
+
+// How far inside the region that ExtractOptions::refine_where accepts the extraction equals the
+// whole one: sum over the partial levels l >= 1 of what the next level's mark reads around a
+// voxel (its 6 neighbours, h_l; the coarse dilations, 2 h_l before a level that is not the last;
+// the fine dilations, h_(l+1) or 2 h_(l+1) at the last), plus a finest cell's diagonal.
+float refine_margin(const ExtractOptions& options);
 
 struct ExtractLevel {
   int cells = 0;
@@ -58,6 +68,9 @@ struct ExtractResult {
   double marching_seconds = 0;  // time of the iso-surface pass
   double seconds = 0;           // total wall time
   MarchingStats marching;
+  // The dense first level saw the surface (a voxel near it or a sign change): with refine_where,
+  // an empty mesh then means only that the surface lies outside the refined region.
+  bool first_level_surface = false;
 };
 
 // TripoSG's resolution ladder for an octree depth (spec §4.1): 63 * 2^k cells, k = 0 .. depth - 6

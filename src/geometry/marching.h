@@ -37,6 +37,10 @@ struct ScalarGrid {
 
   int64_t index(int64_t i, int64_t j, int64_t k) const { return (i * dims[1] + j) * dims[2] + k; }
   float at(int64_t i, int64_t j, int64_t k) const { return values[index(i, j, k)]; }
+  Vec3 point(int64_t i, int64_t j, int64_t k) const {
+    return Vec3(origin.x() + float(i) * spacing.x(), origin.y() + float(j) * spacing.y(),
+                origin.z() + float(k) * spacing.z());
+  }
   int64_t size() const { return dims[0] * dims[1] * dims[2]; }
 };
 

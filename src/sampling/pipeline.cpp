@@ -455,6 +455,7 @@ DecodeResult Pipeline::decode_to_mesh(const torch::Tensor& latents,
   d.marching_seconds = r.marching_seconds;
   d.seconds = seconds_since(t0);
   d.adaptive_kv = options_.adaptive_kv.keep;
+  d.first_level_surface = r.first_level_surface;
   std::string ladder;
   for (const auto& l : d.levels) ladder += (ladder.empty() ? "" : "->") + std::to_string(l.cells);
   log::info("decode: ladder ", ladder, ", ", d.queries, " SDF queries, ", d.mesh.vertices.size(),

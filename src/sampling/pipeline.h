@@ -157,9 +157,10 @@ struct DecodeResult {
   double prepare_seconds = 0;  // decoder self-attention stack (once per latent)
   double query_seconds = 0;    // inside the field
   double marching_seconds = 0;
-  double seconds = 0;              // total
-  double adaptive_kv = 0;          // the decoder's adaptive KV share (0: full attention)
-  nlohmann::json to_json() const;  // the numbers above and the mesh size
+  double seconds = 0;                // total
+  double adaptive_kv = 0;            // the decoder's adaptive KV share (0: full attention)
+  bool first_level_surface = false;  // ExtractResult::first_level_surface
+  nlohmann::json to_json() const;    // the numbers above and the mesh size
 };
 
 struct GenerateOptions {

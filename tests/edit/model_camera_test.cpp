@@ -4,11 +4,14 @@
 // expectation is built from the frame functions and render::orbit_camera alone.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "core/error.h"
 #include "edit/mesh_edit.h"
+#include "geometry/extract.h"
 #include "geometry/frame.h"
 #include "render/camera.h"
 #include "sampling/pipeline.h"
@@ -158,6 +161,79 @@ TEST(UnitModelCamera, AViewFromAnotherCameraIsNamedInTheWarnings) {
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("outline"), std::string::npos) << w[0];
   EXPECT_NE(w[0].find("model's"), std::string::npos) << w[0];
+}
+
+TEST(UnitDecodeRegion, TheMaskDistanceIsTheNearestMaskPixelsEuclideanDistance) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 3; ++trial) {
+    const int W = 37 + 11 * trial, H = 23 + 5 * trial;
+    Image mask(W, H, 1);
+    std::vector<std::pair<int, int>> on;
+    for (int n = 0; n < 4 + trial; ++n) {
+      const int x = static_cast<int>(rng() % W), y = static_cast<int>(rng() % H);
+      mask.at(x, y, 0) = 1.f;
+      on.emplace_back(x, y);
+    }
+    const auto d = edit::mask_distance(mask);
+    ASSERT_EQ(d.size(), static_cast<size_t>(W) * H);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        float best = std::numeric_limits<float>::infinity();
+        for (const auto& [u, v] : on) best = std::min(best, std::hypot(float(x - u), float(y - v)));
+        ASSERT_NEAR(d[static_cast<size_t>(y) * W + x], best, 1e-4f) << x << "," << y;
+      }
+  }
+  const auto none = edit::mask_distance(Image(8, 5, 1));
+  for (float v : none) EXPECT_TRUE(std::isinf(v));
+}
+
+TEST(UnitDecodeRegion, PointsNearTheMasksFrustumAreInAndFarOnesOut) {
+  render::ModelCamera ortho;
+  ortho.orthographic = true;
+  ortho.distance = 3.f;
+  edit::EditInputs in;
+  in.model_camera = ortho;
+  const int W = 128, H = 128;
+  const auto mesh = box({-0.5f, -0.5f, -0.5f}, {0.5f, 0.5f, 0.5f});
+  const auto cam = edit::model_view_camera(mesh, 0.f, 0.f, ortho, sampling::FrameMode::kAuto, W, H);
+  const Image view = edit::render_shaded(mesh, cam);
+  Image mask(W, H, 1);
+  for (int y = 20; y < 40; ++y)
+    for (int x = 50; x < 70; ++x) mask.at(x, y, 0) = 1.f;
+  const auto job = edit::make_edit_job(in, mesh, view, view, mask);
+  const auto params = edit::EditParams::preset_params(edit::Preset::kOfficial, 4);
+  geometry::ExtractOptions extract;
+  const geometry::Similarity to_user;  // the test's model frame is the user's
+  const auto where = edit::decode_region(job, to_user, params, extract);
+  const auto vcam = edit::view_camera(job.inputs, W, H);
+  ASSERT_TRUE(vcam.orthographic);
+  const float ppu = 0.5f * H / vcam.ortho_half;
+  const float reach = edit::decode_region_reach(params.keep_source, extract);
+  EXPECT_GT(reach, geometry::refine_margin(extract));
+  const Image grown =
+      edit::grow_mask(mask, static_cast<int>(std::ceil(params.keep_source.mask_grow * W)));
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  int in_count = 0, out_count = 0;
+  for (int n = 0; n < 4000; ++n) {
+    const geometry::Vec3 p(u(rng), u(rng), u(rng));
+    const auto q = vcam.project(p);
+    float best = std::numeric_limits<float>::infinity();
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        if (grown.at(x, y, 0) > 0.5f)
+          best = std::min(best, std::hypot(q.x() - (x + 0.5f), q.y() - (y + 0.5f)));
+    if (best <= reach * ppu) {
+      ASSERT_TRUE(where(p)) << "lateral " << best / ppu << " within the reach " << reach;
+      ++in_count;
+    } else if (best > 1.5f * reach * ppu + 4.f && q.x() >= 0 && q.y() >= 0 && q.x() < W &&
+               q.y() < H) {  // (off the image the region errs on the side of more)
+      ASSERT_FALSE(where(p)) << "lateral " << best / ppu << " beyond the reach " << reach;
+      ++out_count;
+    }
+  }
+  EXPECT_GT(in_count, 100);
+  EXPECT_GT(out_count, 100);
 }
 
 }  // namespace

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <utility>
@@ -243,6 +245,59 @@ TEST(UnitExtract, QueryCountsFollowTheReferenceBandAndDilation) {
   EXPECT_EQ(r.levels[1].queries, 16 * 17 * 17);
   EXPECT_EQ(r.levels[2].queries, 19 * 33 * 33);
   EXPECT_EQ(r.queries, 9 * 9 * 9 + 16 * 17 * 17 + 19 * 33 * 33);
+}
+
+TEST(UnitExtract, RefiningOnlyWhereAskedKeepsTheWholeExtractionInsideTheMargin) {
+  // A wavy sphere with a wide band (as a decoder's field: many marks near the surface) on a
+  // four-level ladder, refined only at x < 0.1.
+  auto f = [](const Vec3& p) {
+    return 0.4f * (sphere_sdf(p, Vec3(0.05f, 0.f, 0.f), 0.62f) +
+                   0.05f * std::sin(9.f * p.x()) * std::sin(7.f * p.y() + 1.f));
+  };
+  ExtractOptions whole;
+  whole.resolutions = {15, 30, 60, 120};
+  whole.band = 0.02f;
+  whole.batch = 4096;
+  ExtractOptions part = whole;
+  const float border = 0.1f;
+  part.refine_where = [&](const Vec3& p) { return p.x() < border; };
+  const auto rw = extract_mesh(batched(f), whole);
+  const auto rp = extract_mesh(batched(f), part);
+  EXPECT_LT(rp.queries, rw.queries * 3 / 4);
+  EXPECT_EQ(rp.levels[0].queries, rw.levels[0].queries);  // the first level is dense
+  // h = 2.01 / (15, 30, 60, 120): 3 h_1 + h_2 at level 2, h_2 + 2 h_3 at the last, a diagonal.
+  const float h1 = 2.01f / 30, h2 = 2.01f / 60, h3 = 2.01f / 120;
+  EXPECT_NEAR(vecset::geometry::refine_margin(part), 3 * h1 + 2 * h2 + 2 * h3 + std::sqrt(3.f) * h3,
+              1e-5f);
+  const float inner = border - vecset::geometry::refine_margin(part);
+  using Face = std::array<float, 9>;
+  auto faces_below = [](const Mesh& m, float x) {
+    std::vector<Face> out;
+    for (const auto& t : m.faces) {
+      Face k;
+      bool in = true;
+      for (int c = 0; c < 3; ++c) {
+        const Vec3& v = m.vertices[t[c]];
+        in = in && v.x() < x;
+        for (int d = 0; d < 3; ++d) k[3 * c + d] = v[d];
+      }
+      if (in) out.push_back(k);
+    }
+    return out;
+  };
+  const auto a = faces_below(rw.mesh, inner), b = faces_below(rp.mesh, inner);
+  ASSERT_GT(a.size(), 1000u);
+  EXPECT_EQ(a, b);  // the same triangles, bit for bit and in the same order
+  // Nothing past the border is queried at the last level, so no face reaches it.
+  for (const auto& v : rp.mesh.vertices) ASSERT_LT(v.x(), border);
+  EXPECT_GT(faces_below(rw.mesh, 2.f).size(), faces_below(rp.mesh, 2.f).size());
+  // The dense first level tells a surface outside the region from no surface at all.
+  EXPECT_TRUE(rp.first_level_surface);
+  part.refine_where = [](const Vec3&) { return false; };
+  const auto outside = extract_mesh(batched(f), part);
+  EXPECT_TRUE(outside.mesh.empty());
+  EXPECT_TRUE(outside.first_level_surface);
+  EXPECT_FALSE(extract_mesh(batched([](const Vec3&) { return -1.f; }), part).first_level_surface);
 }
 
 TEST(UnitExtract, BoxThroughTheBandAndReferenceScale) {

@@ -31,7 +31,7 @@ struct EditTimeArgs {
   std::string sample, work = "edit-time", json;
   std::string dtype = "auto", preset = "official", schedule = "preset";
   std::vector<std::string> params;  // NAME=VALUE on top of the preset
-  bool quick = false, no_texture = false;
+  bool quick = false, no_texture = false, decode_everywhere = false;
   float azimuth = 0.f, elevation = 0.f;
   train::RandomModelOptions model;
 };
@@ -92,9 +92,10 @@ nlohmann::json run(const EditTimeArgs& a) {
   f.settings.params = parse_params(a.params);
   f.settings.params["pin-mask-tokens"] = 1;
   f.settings.texture = !a.no_texture;
-  if (a.quick) {
+  f.settings.extract.everywhere = a.decode_everywhere;
+  if (a.quick) {  // two levels, so that the decodes' region is refined as in a full run
     f.settings.encode.surface_points = 20480;
-    f.settings.extract.resolution = 64;
+    f.settings.extract.resolution = 128;
   }
 
   // Each stage's first and last event, for the seconds between them and a line per stage.
@@ -159,6 +160,8 @@ vecset::lab::Registrar reg("bench_edit_time", [](CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--json", a->json, "write the figures to this JSON file");
   cmd->add_flag("--quick", a->quick, "small model sizes and a coarse extraction (under a minute)");
+  cmd->add_flag("--decode-everywhere", a->decode_everywhere,
+                "refine the decodes over the whole box (vecset edit --decode-everywhere)");
   cmd->add_option("--dtype", a->dtype, "auto | fp32 | bf16")->capture_default_str();
   cmd->add_option("--preset", a->preset, "official | paper")->capture_default_str();
   cmd->add_option("--schedule", a->schedule, "preset | fast | faster (vecset edit --schedule)")

@@ -10,6 +10,7 @@
 
 #include "core/fs.h"
 #include "eval/toy_edit.h"
+#include "geometry/closest_point.h"
 #include "geometry/frame.h"
 #include "toy/cases.h"
 #include "toy/world.h"
@@ -257,6 +258,44 @@ TEST(E2ETinyEdit, KeepingTheSourceReturnsItsOwnTrianglesAndBeatsTheDecode) {
   }
   EXPECT_LT(kept, 0.8 * plain);
   EXPECT_LT(moved, 1.25 * moved_plain);  // the edit itself is not made worse
+}
+
+// With the source kept, the decodes are refined only where the result can use them
+// (edit::decode_region): the result is the whole decodes' one from fewer queries, up to the
+// decoder's rounding (a query's value depends in its last bits on the batch it is computed in).
+TEST(E2ETinyEdit, KeepingTheSourceDecodesOnlyNearTheMaskAndGivesTheSameMesh) {
+  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  Fixture f;
+  edit::EditOptions region = f.opt;
+  region.params.keep_source.enabled = true;
+  region.extract.resolutions = sampling::resolution_ladder(192);  // 48 -> 96 -> 192
+  edit::EditOptions whole = region;
+  whole.decode_everywhere = true;
+  {
+    const auto c = make_case(1);  // its mask covers a part of the object
+    const auto job = eval::toy_edit_job(c);
+    const auto a = edit::run_edit(f.pipe, job, region);
+    const auto b = edit::run_edit(f.pipe, job, whole);
+    EXPECT_EQ(a.report["decode"]["refined"], "edit region");
+    EXPECT_EQ(b.report["decode"]["refined"], "everywhere");
+    const int64_t qa = a.report["decode"]["queries"], qb = b.report["decode"]["queries"];
+    EXPECT_LT(qa, qb);
+    ASSERT_TRUE(a.kept_source && b.kept_source);
+    EXPECT_FALSE(a.kept_source->region_empty) << c.name;
+    EXPECT_EQ(a.kept_source->region_volume, b.kept_source->region_volume) << c.name;
+    // The same surface: every vertex of each result within 1e-4 (1% of the finest cell) of the
+    // other's surface, and the same triangle count to 0.1%.
+    const auto da = geometry::SurfaceLocator(b.edited).distances(a.edited.vertices);
+    const auto db = geometry::SurfaceLocator(a.edited).distances(b.edited.vertices);
+    const float worst =
+        std::max(*std::max_element(da.begin(), da.end()), *std::max_element(db.begin(), db.end()));
+    std::printf("%s: decode queries %lld in the region, %lld everywhere; results %g apart\n",
+                c.name.c_str(), static_cast<long long>(qa), static_cast<long long>(qb), worst);
+    EXPECT_LT(worst, 1e-4f) << c.name;
+    EXPECT_NEAR(static_cast<double>(a.edited.faces.size()),
+                static_cast<double>(b.edited.faces.size()), 1e-3 * b.edited.faces.size())
+        << c.name;
+  }
 }
 
 // The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model): does
