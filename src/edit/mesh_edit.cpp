@@ -98,7 +98,8 @@ std::vector<float> mask_distance(const Image& mask) {
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x)
       g[static_cast<size_t>(y) * W + x] = mask.at(x, y, 0) > 0.5f ? 0 : big;
-  // The lower envelope of the parabolas (q - v)^2 + f[v] along one line of n samples, stride s.
+  // The lower envelope of the parabolas (q - v)^2 + f[v] along one line of n samples (v: the
+  // parabolas kept, z: where each starts to be the lowest).
   std::vector<int> v(static_cast<size_t>(std::max(W, H)));
   std::vector<double> z(v.size() + 1), f(v.size()), d(v.size());
   auto pass = [&](double* line, int n, int stride) {
@@ -114,11 +115,6 @@ std::vector<float> mask_distance(const Image& mask) {
         sx = ((f[q] + double(q) * q) - (f[r] + double(r) * r)) / (2.0 * (q - r));
         if (sx > z[k] || k == 0) break;
         --k;
-      }
-      if (sx <= z[k]) {  // k == 0 and the new parabola is lower everywhere
-        v[0] = q;
-        z[1] = std::numeric_limits<double>::infinity();
-        continue;
       }
       ++k;
       v[k] = q;

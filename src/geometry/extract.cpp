@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <utility>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -214,17 +215,17 @@ ExtractResult extract_mesh(const FieldFn& field, const ExtractOptions& opt) {
     out.levels.push_back({res[0], q.queries, since(t0)});
   }
   progress.step(1, str(res[0], " cells, ", out.levels.back().queries, " queries"));
-  {
-    const auto first = near_surface(grid, opt.iso, opt.band);
-    out.first_level_surface = std::find(first.begin(), first.end(), uint8_t{1}) != first.end();
-  }
+  std::vector<uint8_t> first_marks = near_surface(grid, opt.iso, opt.band);
+  out.first_level_surface =
+      std::find(first_marks.begin(), first_marks.end(), uint8_t{1}) != first_marks.end();
 
   std::vector<uint8_t> tmp;
   for (size_t l = 1; l < res.size(); ++l) {
     t0 = Clock::now();
     const bool last = l + 1 == res.size();
     const int64_t nc = grid.dims[0];
-    std::vector<uint8_t> mc = near_surface(grid, opt.iso, opt.band);
+    std::vector<uint8_t> mc =
+        l == 1 ? std::move(first_marks) : near_surface(grid, opt.iso, opt.band);
     if (!last) {
       dilate(mc, nc, tmp);
       dilate(mc, nc, tmp);
