@@ -30,7 +30,7 @@ function(vecset_test_dir folder)
   target_compile_options(test_${layer} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   # -fPIC (not -fPIE) so that the shared precompiled header of the libraries stays valid.
   target_compile_options(test_${layer} PRIVATE -fPIC)
-  vecset_use_pch(test_${layer})
+  vecset_use_pch(test_${layer} UNITY)
   target_compile_definitions(test_${layer} PRIVATE
     VECSET_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -10,7 +10,8 @@
 
 int main(int argc, char** argv) {
   using namespace vecset;
-  keep_freed_memory_for_reuse();  // before the first large tensor
+  restart_with_tuned_allocator(argv);  // returns in the restarted program, or when not wanted
+  keep_freed_memory_for_reuse();       // before the first large tensor
   CLI::App app{"vecset: VecSet 3D generative models and VecSet-Edit, native C++"};
   app.require_subcommand(1);
   auto& g = cli::globals();

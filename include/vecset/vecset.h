@@ -64,6 +64,15 @@ VECSET_API int threads();
 // on this kind of machine; docs in src/core/allocator.h). Process-wide, so a host program opts in;
 // call it before the first Engine. Leaves a user-tuned allocator alone; returns whether it is on.
 VECSET_API bool keep_freed_memory_for_reuse();
+// For a program's main(), first thing: runs the program again (same arguments and PID) with glibc
+// malloc tunables that keep freed blocks and give large blocks transparent huge pages, which
+// mallopt() cannot do from inside the process (1.45x faster released-size decodes on a 2-core
+// machine; src/core/allocator.h). Returns without restarting when the user tunes malloc
+// (GLIBC_TUNABLES, MALLOC_*_), VECSET_ALLOCATOR=system is set, or it cannot help.
+VECSET_API void restart_with_tuned_allocator(char** argv);
+// The allocator policy in force: "glibc tunables (huge pages)", "freed blocks kept (mallopt)" or
+// "system".
+VECSET_API std::string allocator_policy();
 // Returns the freed memory the allocator keeps to the system, so that the resident size of a
 // long-lived host (a server between jobs) is what it uses. Cheap between jobs; not thread-bound.
 VECSET_API void release_freed_memory();

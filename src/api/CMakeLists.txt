@@ -13,7 +13,7 @@ target_compile_options(vecset_api_objects PRIVATE -Wall -Wextra -Wno-unused-para
 set_target_properties(vecset_api_objects PROPERTIES POSITION_INDEPENDENT_CODE ON
                                                     CXX_VISIBILITY_PRESET hidden
                                                     VISIBILITY_INLINES_HIDDEN ON)
-vecset_use_pch(vecset_api_objects)
+vecset_use_pch(vecset_api_objects UNITY)
 
 add_library(vecset_api STATIC $<TARGET_OBJECTS:vecset_api_objects>)
 target_include_directories(vecset_api PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)

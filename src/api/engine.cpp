@@ -5,6 +5,7 @@
 
 #include "api/convert.h"
 #include "api/scene_job.h"
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "edit/bake_edit.h"
@@ -17,11 +18,6 @@
 
 namespace vecset {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Forwards progress to the caller and stops the job when its cancel flag is set.
 struct Control {

@@ -25,7 +25,7 @@ namespace vecset {
 std::string version_string() {
   return str("vecset ", VECSET_VERSION_STRING, " (LibTorch ", TORCH_VERSION, ", CUDA ",
              torch::cuda::is_available() ? "available" : "not available", ", ",
-             torch::get_num_threads(), " threads)");
+             torch::get_num_threads(), " threads, allocator: ", allocator_policy(), ")");
 }
 
 void set_log_sink(LogSink sink) {
@@ -61,6 +61,12 @@ void release_freed_memory() {
 }
 bool keep_freed_memory_for_reuse() {
   return vecset::keep_freed_memory_for_reuse(std::size_t(1) << 30);
+}
+void restart_with_tuned_allocator(char** argv) {
+  vecset::restart_with_allocator_tunables(argv);
+}
+std::string allocator_policy() {
+  return vecset::allocator_policy_in_force();
 }
 
 MeshBuffer load_mesh(const std::string& path, const std::string& what) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <string>
 
 namespace vecset {
 
@@ -15,6 +16,32 @@ namespace vecset {
 // Leaves the allocator alone when the user tunes it (GLIBC_TUNABLES naming malloc, or
 // MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ set). Returns whether the policy is in force.
 bool keep_freed_memory_for_reuse(std::size_t bytes = std::size_t(1) << 30);
+
+// The glibc malloc tunables the vecset program runs under: the same 1 GB mmap and trim thresholds,
+// and transparent huge pages for the heap and for mapped blocks (glibc.malloc.hugetlb=1, glibc
+// 2.35+; older versions ignore it). mallopt() from main() cannot reach every block: a block that
+// a worker thread allocates comes from that thread's arena, and one larger than an arena's 64 MB
+// heap is mapped and unmapped every time whatever the thresholds, and nothing but a tunable turns
+// huge pages on for the heap. Measured on the 2-core machine (`vecset bench runtime --skip-dit
+// --skip-vae-encoder --vae-dtype bf16 --vae-queries 300000`, the released decoder): 1.93 M page
+// faults and 10,500-11,100 queries/s under mallopt(), 12 k and 15,300 under these tunables.
+std::string allocator_tunables();
+
+// Runs this program again (execv of /proc/self/exe, the same arguments, PID and environment) with
+// allocator_tunables() added to GLIBC_TUNABLES, since glibc reads them only at start-up. Returns
+// without restarting where that cannot help or was not wanted: not glibc, a sanitizer's allocator,
+// the tunables already in force, GLIBC_TUNABLES naming malloc or MALLOC_*_ set by the user,
+// VECSET_ALLOCATOR=system, or an execv that fails. Call it first thing in main(), before threads
+// or files exist.
+void restart_with_allocator_tunables(char** argv);
+
+// Whether this build can run under allocator_tunables() at all (glibc on Linux, no sanitizer's
+// allocator).
+bool allocator_tunables_can_apply();
+
+// The allocator policy in force in this process, for reports: "glibc tunables (...)", "freed
+// blocks kept (mallopt)" or "system".
+std::string allocator_policy_in_force();
 
 // Gives the freed memory the allocator keeps back to the system (glibc: malloc_trim), so that a
 // long-lived process's resident size is what it uses. Cheap between jobs, not inside them.

@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
@@ -16,10 +17,6 @@
 namespace vecset::edit {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 constexpr float kDegToRad = 3.14159265358979f / 180.f;
 
 Image shaded_view(const geometry::Mesh& mesh, const render::Camera& cam) {
@@ -673,12 +670,12 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   auto cond_E = pipe.encode_image(job.edited_view);
   const auto pm = mask_patches(pipe, job, options);
   auto patch_mask = pm.selected.to(torch::kFloat32).to(cond_S.device());
-  const double t_images = since(t0);
+  const double t_images = seconds_since(t0);
 
   // Encode the source mesh (seeded).
   t0 = Clock::now();
   auto enc = pipe.encode_mesh(fr.model_mesh, options.encode);
-  const double t_encode = since(t0);
+  const double t_encode = seconds_since(t0);
 
   // Edit the token set (the blocks observed: those the transformer has).
   auto& dit = pipe.transformer();
@@ -710,7 +707,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
       !decoded.mesh.empty() || (in_region && decoded.first_level_surface), ErrorCode::kRuntime,
       "the edited latent decoded to an empty surface (no zero crossing in the decode box)");
   out.edited = geometry::transformed(decoded.mesh, fr.to_user);
-  const double t_decode = since(t0);
+  const double t_decode = seconds_since(t0);
 
   double t_keep = 0;
   if (params.keep_source.enabled) {
@@ -719,7 +716,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
     out.edited = out.kept_source->region_empty
                      ? job.mesh
                      : merge_parts(out.kept_source->kept, out.kept_source->added);
-    t_keep = since(t0);
+    t_keep = seconds_since(t0);
   }
 
   if (options.diagnostics) add_diagnostics(pipe, job, enc, fr, options.extract, out);
@@ -733,7 +730,7 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
                            {"repaint", out.report["edit"]["seconds"].value("repaint", 0.0)},
                            {"decode", t_decode},
                            {"keep_source", t_keep},
-                           {"total", since(t_all)}};
+                           {"total", seconds_since(t_all)}};
   return out;
 }
 

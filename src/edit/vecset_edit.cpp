@@ -7,17 +7,13 @@
 #include <numeric>
 #include <string>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "sampling/sampler.h"
 
 namespace vecset::edit {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Counts DiT forwards and routes the observer to the conditional row of the batch.
 struct DitRunner {

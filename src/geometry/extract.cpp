@@ -7,16 +7,12 @@
 #include <limits>
 #include <utility>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/log.h"
 
 namespace vecset::geometry {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Streams points to the field in batches and scatters the answers into a grid.
 class Querier {
@@ -38,7 +34,7 @@ class Querier {
     if (n == 0) return;
     const auto t0 = Clock::now();
     field_(xyz_.data(), n, out_.data());
-    seconds += since(t0);
+    seconds += seconds_since(t0);
     for (int64_t q = 0; q < n; ++q) grid_.values[idx_[q]] = out_[q];
     queries += n;
     xyz_.clear();
@@ -212,7 +208,7 @@ ExtractResult extract_mesh(const FieldFn& field, const ExtractOptions& opt) {
     q.flush();
     out.queries += q.queries;
     out.query_seconds += q.seconds;
-    out.levels.push_back({res[0], q.queries, since(t0)});
+    out.levels.push_back({res[0], q.queries, seconds_since(t0)});
   }
   progress.step(1, str(res[0], " cells, ", out.levels.back().queries, " queries"));
   std::vector<uint8_t> first_marks = near_surface(grid, opt.iso, opt.band);
@@ -251,7 +247,7 @@ ExtractResult extract_mesh(const FieldFn& field, const ExtractOptions& opt) {
       q.flush();
       out.queries += q.queries;
       out.query_seconds += q.seconds;
-      out.levels.push_back({res[l], q.queries, since(t0)});
+      out.levels.push_back({res[l], q.queries, seconds_since(t0)});
     }
     grid = std::move(fine);
     progress.step(static_cast<long>(l) + 1,
@@ -261,14 +257,14 @@ ExtractResult extract_mesh(const FieldFn& field, const ExtractOptions& opt) {
 
   t0 = Clock::now();
   out.mesh = marching_cubes(grid, opt.iso, &out.marching);
-  out.marching_seconds = since(t0);
+  out.marching_seconds = seconds_since(t0);
   if (opt.reference_scale) {
     const int cells = res.back();
     const float s = float(cells) / float(next_pow2(cells));
     const Vec3 lo(opt.bound_min, opt.bound_min, opt.bound_min);
     for (auto& v : out.mesh.vertices) v = lo + s * (v - lo);
   }
-  out.seconds = since(t_all);
+  out.seconds = seconds_since(t_all);
   progress.step(static_cast<long>(res.size()) + 1,
                 str(out.mesh.vertices.size(), " vertices, ", out.mesh.faces.size(), " faces, ",
                     out.queries, " queries"));

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <optional>
 
+#include "core/clock.h"
 #include "core/cpu_features.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -15,12 +16,6 @@
 namespace vecset::sampling {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Independent sub-seeds of one user seed (splitmix64 finaliser over seed + stream constant).
 uint64_t derive_seed(uint64_t seed, uint64_t stream) {

@@ -12,6 +12,7 @@
 
 #include <dlfcn.h>
 
+#include "core/clock.h"
 #include "core/cpu_features.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -24,12 +25,6 @@
 namespace vecset::sampling {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 double status_field_mb(const char* field) {
   std::ifstream in("/proc/self/status");
@@ -308,32 +303,44 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
     }
     auto t0 = Clock::now();
     torch::manual_seed(1);
-    model::TripoSGVAE vae(vc);
+    const auto vae_dtype = parse_dtype(o.vae_dtype);
+    check_device_dtype(torch::kCPU, vae_dtype);
+    const ThreadsFor threads(vae_dtype);
+    j["vae_threads"] = torch::get_num_threads();
+    model::TripoSGVAE vae(vc, torch::TensorOptions().dtype(vae_dtype));
     vae->eval();
     j["vae_build_seconds"] = seconds_since(t0);
     j["vae_config"] = vc.to_json();
+    j["vae_dtype"] = dtype_label(vae_dtype);
     j["vae_tokens"] = num_tokens;
     j["vae_points"] = points;
     j["vae_queries"] = queries;
-    // A unit sphere's surface with its normals.
-    auto xyz = torch::randn({1, points, 3});
-    xyz = xyz / xyz.norm(2, -1, true);
-    auto surface = torch::cat({xyz, xyz}, -1);
-    torch::Tensor idx;
-    j["vae_select_queries_seconds"] =
-        best_time(1, false, [&] { idx = vae->select_queries(surface, num_tokens, 42); }).wall;
-    model::Posterior post;
-    const Timing te = best_time(1, false, [&] { post = vae->encode(surface, idx); });
-    j["vae_encoder_seconds"] = te.wall;
-    j["vae_encoder_cpu_seconds"] = te.cpu;
-    log::info("bench: VAE encoder ", j["vae_encoder_seconds"].get<double>(), " s for ", points,
-              " points");
-    auto latent = post.mode();
+    torch::Tensor latent;
+    if (o.skip_vae_encoder) {
+      latent = torch::randn({1, num_tokens, vc.latent_channels}).to(vae_dtype);
+    } else {
+      // A unit sphere's surface with its normals.
+      auto xyz = torch::randn({1, points, 3});
+      xyz = xyz / xyz.norm(2, -1, true);
+      auto surface = torch::cat({xyz, xyz}, -1);
+      torch::Tensor idx;
+      j["vae_select_queries_seconds"] =
+          best_time(1, false, [&] { idx = vae->select_queries(surface, num_tokens, 42); }).wall;
+      model::Posterior post;
+      const Timing te =
+          best_time(1, false, [&] { post = vae->encode(surface.to(vae_dtype), idx); });
+      j["vae_encoder_seconds"] = te.wall;
+      j["vae_encoder_cpu_seconds"] = te.cpu;
+      log::info("bench: VAE encoder ", j["vae_encoder_seconds"].get<double>(), " s for ", points,
+                " points");
+      latent = post.mode();
+    }
     model::DecoderCache cache;
     j["vae_decoder_prepare_seconds"] =
         best_time(1, false, [&] { cache = vae->prepare(latent); }).wall;
     auto pts = torch::rand({1, queries, 3}) * 2.01f - 1.005f;
-    const Timing tq = best_time(1, o.quick, [&] { vae->query(cache, pts, queries); });
+    const Timing tq =
+        best_time(1, o.quick, [&] { vae->query(cache, pts, std::min<int64_t>(queries, 50000)); });
     j["vae_decoder_query_seconds"] = tq.wall;
     j["vae_decoder_queries_per_second"] = double(queries) / tq.wall;
     j["vae_decoder_queries_per_cpu_second"] = double(queries) / tq.cpu;

@@ -20,13 +20,16 @@ struct RuntimeBenchOptions {
   int64_t batch = 2;            // DiT batch (2 = one CFG step)
   int64_t cond_tokens = 257;    // DINOv2 tokens at 224 px
   int64_t vae_points = 204800;  // encoder surface points
-  int64_t vae_queries = 32768;  // decoder query points timed (one chunk)
+  int64_t vae_queries = 32768;  // decoder query points timed (in chunks of 50,000, as the edit)
   int64_t sgemm_n = 4096;       // square matrix side of the SGEMM yardstick
   // The batch's first row conditioned on zeros, as a guided step's unconditional row is (bf16
   // leaves its cross-attention out: model/dit.h); off: every row a random condition.
   bool cfg_uncond = false;
   bool skip_dit = false;
   bool skip_vae = false;
+  bool skip_vae_encoder = false;   // time the decoder only (its latent: random tokens)
+  std::string vae_dtype = "fp32";  // the VAE's dtype (fp32, bf16; the edit's decode runs in bf16
+                                   // where --dtype auto picks it)
   // DiT forwards, one per dtype ("fp32", "bf16"), on the same random weights; the first one's
   // figures are also the report's top-level dit_* keys.
   std::vector<std::string> dtypes = {"fp32"};

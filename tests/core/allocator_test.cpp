@@ -4,9 +4,13 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
+#include <optional>
+
 #include <cstdlib>
 #include <cstring>
 #include <string>
+
+#include "cli_run.h"
 
 namespace {
 
@@ -47,6 +51,62 @@ TEST(UnitAllocator, LeavesAnAllocatorTheUserTunedAlone) {
     ::setenv("GLIBC_TUNABLES", saved.c_str(), 1);
   else
     ::unsetenv("GLIBC_TUNABLES");
+}
+
+// Sets (or with nullopt unsets) an environment variable for one scope.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, std::optional<std::string> value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    if (value)
+      ::setenv(name, value->c_str(), 1);
+    else
+      ::unsetenv(name);
+  }
+  ~ScopedEnv() {
+    if (old_)
+      ::setenv(name_, old_->c_str(), 1);
+    else
+      ::unsetenv(name_);
+  }
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+// The allocator policy that `vecset version` reports: "... allocator: <policy>)".
+std::string allocator_of_program() {
+  const auto r = vecset::testing::run_vecset("version");
+  EXPECT_EQ(r.code, 0) << r.out;
+  const auto at = r.out.find("allocator: "), end = r.out.rfind(')');
+  if (at == std::string::npos || end == std::string::npos || end < at)
+    return "(none: " + r.out + ")";
+  return r.out.substr(at + 11, end - at - 11);
+}
+
+// The program starts itself again under the tunables (glibc reads them only at start-up), keeps
+// a user's own malloc tuning and other tunables, and VECSET_ALLOCATOR=system opts out.
+TEST(E2EAllocator, TheProgramRestartsUnderTheTunablesUnlessTheUserChoseTheAllocator) {
+  if (!vecset::allocator_tunables_can_apply())
+    GTEST_SKIP() << "not glibc, or a sanitizer's allocator";
+  {
+    ScopedEnv t("GLIBC_TUNABLES", std::nullopt), a("VECSET_ALLOCATOR", std::nullopt);
+    EXPECT_EQ(allocator_of_program(), "glibc tunables (huge pages)");
+  }
+  {
+    ScopedEnv t("GLIBC_TUNABLES", "glibc.elision.enable=0"), a("VECSET_ALLOCATOR", std::nullopt);
+    EXPECT_EQ(allocator_of_program(), "glibc tunables (huge pages)");
+  }
+  {
+    ScopedEnv t("GLIBC_TUNABLES", std::nullopt), a("VECSET_ALLOCATOR", "system");
+    EXPECT_EQ(allocator_of_program(), "freed blocks kept (mallopt)");
+  }
+  {
+    ScopedEnv t("GLIBC_TUNABLES", "glibc.malloc.mmap_threshold=65536"),
+        a("VECSET_ALLOCATOR", std::nullopt);
+    EXPECT_EQ(allocator_of_program(), "system");
+  }
 }
 
 }  // namespace

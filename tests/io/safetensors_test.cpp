@@ -15,7 +15,7 @@ using vecset::Error;
 using vecset::ErrorCode;
 using vecset::io::SafeTensors;
 
-std::string tmp_path(const std::string& name) {
+std::string tensor_file_path(const std::string& name) {
   auto dir = std::filesystem::temp_directory_path() / "vecset_io_test";
   std::filesystem::create_directories(dir);
   return (dir / name).string();
@@ -31,7 +31,7 @@ void write_raw(const std::string& path, const std::string& header, const std::st
 using vecset::testing::code_of;
 
 TEST(UnitSafeTensors, RoundTripKeepsValuesShapesAndDtypes) {
-  const std::string p = tmp_path("rt.safetensors");
+  const std::string p = tensor_file_path("rt.safetensors");
   auto a = torch::arange(12, torch::kFloat32).reshape({3, 4});
   auto b = torch::tensor({1, -2, 3}, torch::kInt64);
   auto c = torch::randn({2, 5}).to(torch::kFloat16);
@@ -47,7 +47,7 @@ TEST(UnitSafeTensors, RoundTripKeepsValuesShapesAndDtypes) {
 }
 
 TEST(UnitSafeTensors, Bf16IsWidenedExactly) {
-  const std::string p = tmp_path("bf16.safetensors");
+  const std::string p = tensor_file_path("bf16.safetensors");
   auto x = torch::tensor({1.0f, -2.5f, 3.140625f}).to(torch::kBFloat16);
   vecset::io::save_safetensors(p, {{"x", x}});
   SafeTensors st(p);
@@ -59,7 +59,7 @@ TEST(UnitSafeTensors, MissingFileIsNotFound) {
 }
 
 TEST(UnitSafeTensors, CorruptHeadersAreRejectedWithTheTensorName) {
-  const std::string p = tmp_path("bad.safetensors");
+  const std::string p = tensor_file_path("bad.safetensors");
   struct Case {
     std::string header, data, needle;
   } cases[] = {
@@ -105,7 +105,7 @@ struct Tiny : torch::nn::Module {
 };
 
 TEST(UnitStateDict, StrictLoadCopiesValues) {
-  const std::string p = tmp_path("ok.safetensors");
+  const std::string p = tensor_file_path("ok.safetensors");
   auto w = torch::randn({2, 3});
   auto b = torch::randn({2});
   vecset::io::save_safetensors(p, {{"m.weight", w}, {"m.bias", b}, {"other.x", torch::ones({1})}});
@@ -116,7 +116,7 @@ TEST(UnitStateDict, StrictLoadCopiesValues) {
 }
 
 TEST(UnitStateDict, StrictLoadNamesEveryBadKey) {
-  const std::string p = tmp_path("badkeys.safetensors");
+  const std::string p = tensor_file_path("badkeys.safetensors");
   vecset::io::save_safetensors(p, {{"weight", torch::zeros({3, 3})}, {"extra", torch::zeros({1})}});
   Tiny m;
   try {

@@ -7,4 +7,4 @@ target_include_directories(vecset_lab PRIVATE ${PROJECT_SOURCE_DIR}/src/research
 target_compile_options(vecset_lab PRIVATE -Wall -Wextra -Wno-unused-parameter)
 set_target_properties(vecset_lab PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_definitions(vecset_lab PRIVATE VECSET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-vecset_use_pch(vecset_lab)
+vecset_use_pch(vecset_lab UNITY)

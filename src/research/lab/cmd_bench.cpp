@@ -69,7 +69,7 @@ void run_score(const ScoreArgs& a) {
   std::printf("%s\n", out["methods"].dump(2).c_str());
 }
 
-vecset::lab::Registrar reg("bench_toy", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_toy("bench_toy", [](CLI::App& root) {
   auto args = std::make_shared<MakeToyArgs>();
   auto* cmd = vecset::lab::group(root, "bench", "measure performance on this machine")
                   ->add_subcommand("make-toy",

@@ -332,7 +332,7 @@ void run(const CalibrateArgs& a) {
   log::info("calibrate: ", summary.dump());
 }
 
-vecset::lab::Registrar reg("bench_calibrate", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_calibrate("bench_calibrate", [](CLI::App& root) {
   auto* bench = vecset::lab::group(root, "bench", "measure performance on this machine");
   auto a = std::make_shared<CalibrateArgs>();
   auto* c = bench->add_subcommand(

@@ -147,7 +147,7 @@ nlohmann::json run(const EditTimeArgs& a) {
   return j;
 }
 
-vecset::lab::Registrar reg("bench_edit_time", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_edit_time("bench_edit_time", [](CLI::App& root) {
   auto* cmd = vecset::lab::group(root, "bench", "measure performance on this machine")
                   ->add_subcommand("edit-time",
                                    "one whole edit at TripoSG's released sizes (random weights) "

@@ -109,7 +109,7 @@ void run(RunArgs a) {
     log::warn("bench run: ", summary["missing"].size(), " (case, method) pairs have no result");
 }
 
-vecset::lab::Registrar reg("bench_run", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_run("bench_run", [](CLI::App& root) {
   CLI::App* bench = vecset::lab::group(root, "bench", "measure performance on this machine");
   auto a = std::make_shared<RunArgs>();
   auto* c = bench->add_subcommand("run", "run edit methods on toy cases and score them");

@@ -9,7 +9,7 @@
 
 namespace {
 
-vecset::lab::Registrar reg("bench_runtime", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_runtime("bench_runtime", [](CLI::App& root) {
   auto* cmd =
       vecset::lab::group(root, "bench", "measure performance on this machine")
           ->add_subcommand(
@@ -32,6 +32,11 @@ vecset::lab::Registrar reg("bench_runtime", [](CLI::App& root) {
       ->check(CLI::Range(int64_t(1), int64_t(1) << 26));
   cmd->add_flag("--skip-dit", args->opts.skip_dit, "leave out the DiT forward");
   cmd->add_flag("--skip-vae", args->opts.skip_vae, "leave out the VAE");
+  cmd->add_flag("--skip-vae-encoder", args->opts.skip_vae_encoder,
+                "time the VAE decoder only (on a random latent)");
+  cmd->add_option("--vae-dtype", args->opts.vae_dtype,
+                  "the VAE's dtype (fp32 or bf16; default fp32)")
+      ->check(CLI::IsMember({"fp32", "bf16"}));
   cmd->add_option("--dtypes", args->opts.dtypes,
                   "DiT forwards in these dtypes, one after the other (fp32, bf16; default fp32)")
       ->delimiter(',');

@@ -161,7 +161,7 @@ void run(const SceneArgs& a) {
   log::info("toy-scenes: ", summary.dump());
 }
 
-vecset::lab::Registrar reg("bench_toy_scenes", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_toy_scenes("bench_toy_scenes", [](CLI::App& root) {
   auto* bench = vecset::lab::group(root, "bench", "measure performance on this machine");
   auto a = std::make_shared<SceneArgs>();
   auto* c = bench->add_subcommand(

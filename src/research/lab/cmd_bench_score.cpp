@@ -51,7 +51,7 @@ void run(const ScoreEditArgs& a) {
   std::printf("%s\n", out.dump(2).c_str());
 }
 
-vecset::lab::Registrar reg("bench_score_edit", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_score_edit("bench_score_edit", [](CLI::App& root) {
   auto a = std::make_shared<ScoreEditArgs>();
   auto* c = vecset::lab::group(root, "bench", "measure performance on this machine")
                 ->add_subcommand("score-edit",

@@ -207,7 +207,7 @@ void merge(const MergeArgs& m) {
                "); run the missing shards again (finished pairs are kept) and merge again");
 }
 
-vecset::lab::Registrar reg("bench_slurm", [](CLI::App& root) {
+vecset::lab::Registrar registered_bench_slurm("bench_slurm", [](CLI::App& root) {
   CLI::App* bench = vecset::lab::group(root, "bench", "measure performance on this machine");
   auto s = std::make_shared<SlurmArgs>();
   auto* c = bench->add_subcommand(

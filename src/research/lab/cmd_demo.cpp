@@ -74,7 +74,7 @@ void run(const DemoArgs& a) {
             " (source: ", fig.untouched.chamfer, "); see ", fs::join(a.out, "side_by_side.png"));
 }
 
-vecset::lab::Registrar reg("demo", [](CLI::App& root) {
+vecset::lab::Registrar registered_demo("demo", [](CLI::App& root) {
   auto a = std::make_shared<DemoArgs>();
   auto* c = root.add_subcommand("demo", "edit a toy object with the bundled vecset-tiny model");
   c->add_option("-o,--output", a->out, "output folder");

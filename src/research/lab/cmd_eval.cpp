@@ -31,7 +31,7 @@ struct EvalArgs {
   bool no_generation = false, no_sampling = false, no_locality = false;
 };
 
-vecset::lab::Registrar reg("eval", [](CLI::App& root) {
+vecset::lab::Registrar registered_eval("eval", [](CLI::App& root) {
   auto* ev = root.add_subcommand("eval", "evaluation of trained models");
   ev->require_subcommand(1);
   auto a = std::make_shared<EvalArgs>();

@@ -46,7 +46,7 @@ void run(const SelftestArgs& a) {
                " tensors outside tolerance in ", a.dir);
 }
 
-vecset::lab::Registrar reg("selftest", [](CLI::App& root) {
+vecset::lab::Registrar registered_selftest("selftest", [](CLI::App& root) {
   auto* cmd = root.add_subcommand("selftest", "check this build against reference data");
   cmd->require_subcommand(1);
   auto args = std::make_shared<SelftestArgs>();

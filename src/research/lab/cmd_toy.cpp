@@ -30,7 +30,7 @@ struct CasesArgs {
   std::string out;
 };
 
-vecset::lab::Registrar reg("toy", [](CLI::App& root) {
+vecset::lab::Registrar registered_toy("toy", [](CLI::App& root) {
   auto* toy =
       root.add_subcommand("toy", "procedural toy world: shapes, training samples, edit cases");
   toy->require_subcommand(1);

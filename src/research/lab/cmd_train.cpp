@@ -68,7 +68,7 @@ void report(const char* what, const train::TrainSummary& s, const std::string& o
               train::format_duration(s.seconds).c_str(), s.last_loss, out.c_str());
 }
 
-vecset::lab::Registrar reg("train", [](CLI::App& root) {
+vecset::lab::Registrar registered_train("train", [](CLI::App& root) {
   auto* tr = root.add_subcommand("train", "train vecset-tiny on the procedural toy world");
   tr->require_subcommand(1);
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "edit/attention_stats.h"
@@ -48,10 +49,6 @@ nlohmann::json TinyEvalOptions::to_json() const {
 }
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 geometry::ExtractOptions extract_options(const std::vector<int>& ladder) {
   geometry::ExtractOptions eo;

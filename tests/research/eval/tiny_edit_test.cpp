@@ -19,7 +19,7 @@ namespace {
 using namespace vecset;
 
 // The shipped model, or a candidate folder named by VECSET_TINY_MODEL (docs/training.md).
-const std::string kTiny = [] {
+const std::string kTinyOrCandidate = [] {
   const char* m = std::getenv("VECSET_TINY_MODEL");
   return m && *m ? std::string(m) : std::string(VECSET_SOURCE_DIR) + "/models/vecset-tiny";
 }();
@@ -27,7 +27,7 @@ const std::string kTiny = [] {
 // The latent edit's properties are tested on the decoded mesh (the paper's output): `opt` does not
 // keep the source; KeepingTheSource* turns it on.
 struct Fixture {
-  sampling::Pipeline pipe{kTiny};
+  sampling::Pipeline pipe{kTinyOrCandidate};
   edit::EditOptions opt;
   Fixture() {
     opt.params = edit::EditParams::preset_params(
@@ -53,7 +53,7 @@ toy::ToyCase make_case(uint64_t k) {
 // round-trip floor outside, nearer the target inside) need a model that follows the image; the
 // toy benchmark reports them (docs/benchmarks.md).
 TEST(E2ETinyEdit, SelectionKeepsTheRestBetterThanRegeneratingEveryToken) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   Fixture f;
   edit::EditOptions all = f.opt;
   all.params.use_pruning = false;
@@ -82,7 +82,7 @@ TEST(E2ETinyEdit, SelectionKeepsTheRestBetterThanRegeneratingEveryToken) {
 }
 
 TEST(E2ETinyEdit, SameSeedGivesTheSameMesh) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   Fixture f;
   const auto c = make_case(0);
   const auto job = eval::toy_edit_job(c);
@@ -102,7 +102,7 @@ TEST(E2ETinyEdit, SameSeedGivesTheSameMesh) {
 // and says so; a case with region tokens whose figure is not finite (their decode leaves the region
 // empty) fails. The library's figure (eval::geometry_property) must be the test's own for case 0.
 TEST(E2ETinyEdit, GeometryPropertyHoldsInTheRegion) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   Fixture f;
   double own = 0, elsewhere = 0;
   int measured = 0;
@@ -200,7 +200,7 @@ Sums edit_against_floor(Fixture& f, edit::EditOptions opt, bool oracle) {
 // as the editable set (and no pruning), the rest of the object stays within twice the
 // round-trip floor (mesh -> latent -> mesh) of the same cases.
 TEST(E2ETinyEdit, WithTheRegionsTokensTheRestStaysNearTheRoundTripFloor) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   Fixture f;
   edit::EditOptions region = f.opt;
   region.params.use_pruning = false;
@@ -215,7 +215,7 @@ TEST(E2ETinyEdit, WithTheRegionsTokensTheRestStaysNearTheRoundTripFloor) {
 // round-trip floor or below it is what the toy benchmark reports, docs/benchmarks.md: the change
 // region still takes in the decode's drift behind unchanged pixels.)
 TEST(E2ETinyEdit, KeepingTheSourceReturnsItsOwnTrianglesAndBeatsTheDecode) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   Fixture f;
   ASSERT_TRUE(edit::EditParams::preset_params(edit::Preset::kOfficial, 1).keep_source.enabled);
   edit::EditOptions keep = f.opt, decoded = f.opt;
@@ -264,7 +264,7 @@ TEST(E2ETinyEdit, KeepingTheSourceReturnsItsOwnTrianglesAndBeatsTheDecode) {
 // (edit::decode_region): the result is the whole decodes' one from fewer queries, up to the
 // decoder's rounding (a query's value depends in its last bits on the batch it is computed in).
 TEST(E2ETinyEdit, KeepingTheSourceDecodesOnlyNearTheMaskAndGivesTheSameMesh) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   Fixture f;
   edit::EditOptions region = f.opt;
   region.params.keep_source.enabled = true;
@@ -301,7 +301,7 @@ TEST(E2ETinyEdit, KeepingTheSourceDecodesOnlyNearTheMaskAndGivesTheSameMesh) {
 // The model's own measured quality (eval.json of `vecset eval tiny`, kept beside the model): does
 // it meet `bar` (a key of eval.json's "bars")?
 bool model_meets(const std::string& bar, std::string* why) {
-  const std::string path = kTiny + "/eval.json";
+  const std::string path = kTinyOrCandidate + "/eval.json";
   if (!fs::exists(path)) {
     *why = path + " is missing";
     return false;
@@ -324,7 +324,7 @@ bool model_meets(const std::string& bar, std::string* why) {
 //   is 0.011-0.041), i.e. the 0.02 goal; above it, the regenerated tokens land nearer the model's
 //   own guess than the target.
 TEST(E2ETinyEdit, OutsideStaysNearTheFloor) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   std::string why;
   if (!model_meets("image_to_3d_must_0.04", &why)) GTEST_SKIP() << why;
   Fixture f;
@@ -333,7 +333,7 @@ TEST(E2ETinyEdit, OutsideStaysNearTheFloor) {
 }
 
 TEST(E2ETinyEdit, InsideMovesTowardsTheTarget) {
-  ASSERT_TRUE(fs::is_dir(kTiny)) << kTiny;
+  ASSERT_TRUE(fs::is_dir(kTinyOrCandidate)) << kTinyOrCandidate;
   std::string why;
   if (!model_meets("image_to_3d_goal_0.02", &why)) GTEST_SKIP() << why;
   Fixture f;
