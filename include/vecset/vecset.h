@@ -66,8 +66,8 @@ VECSET_API int threads();
 VECSET_API bool keep_freed_memory_for_reuse();
 // For a program's main(), first thing: runs the program again (same arguments and PID) with glibc
 // malloc tunables that keep freed blocks and give large blocks transparent huge pages, which
-// mallopt() cannot do from inside the process (1.45x faster released-size decodes on a 2-core
-// machine; src/core/allocator.h). Returns without restarting when the user tunes malloc
+// mallopt() cannot do from inside the process (a released-size decode takes 98% fewer page
+// faults; docs/conventions.md, "Memory"). Returns without restarting when the user tunes malloc
 // (GLIBC_TUNABLES, MALLOC_*_), VECSET_ALLOCATOR=system is set, or it cannot help.
 VECSET_API void restart_with_tuned_allocator(char** argv);
 // The allocator policy in force: "glibc tunables (huge pages)", "freed blocks kept (mallopt)" or

@@ -23,8 +23,10 @@ bool keep_freed_memory_for_reuse(std::size_t bytes = std::size_t(1) << 30);
 // a worker thread allocates comes from that thread's arena, and one larger than an arena's 64 MB
 // heap is mapped and unmapped every time whatever the thresholds, and nothing but a tunable turns
 // huge pages on for the heap. Measured on the 2-core machine (`vecset bench runtime --skip-dit
-// --skip-vae-encoder --vae-dtype bf16 --vae-queries 300000`, the released decoder): 1.93 M page
-// faults and 10,500-11,100 queries/s under mallopt(), 12 k and 15,300 under these tunables.
+// --skip-vae-encoder --vae-dtype bf16 --vae-queries 300000`, the released decoder): 1.8-1.9 M page
+// faults under mallopt() alone, 12-29 k under these tunables; the same speed where faults are
+// cheap, and 10,500-11,400 against 13,900-15,500 queries/s where the virtual machine made them
+// slow (docs/conventions.md, "Memory").
 std::string allocator_tunables();
 
 // Runs this program again (execv of /proc/self/exe, the same arguments, PID and environment) with
