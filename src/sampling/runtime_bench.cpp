@@ -340,7 +340,7 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
         best_time(1, false, [&] { cache = vae->prepare(latent); }).wall;
     auto pts = torch::rand({1, queries, 3}) * 2.01f - 1.005f;
     const Timing tq =
-        best_time(1, o.quick, [&] { vae->query(cache, pts, std::min<int64_t>(queries, 50000)); });
+        best_time(1, o.quick, [&] { vae->query(cache, pts, PipelineOptions{}.decode_chunk); });
     j["vae_decoder_query_seconds"] = tq.wall;
     j["vae_decoder_queries_per_second"] = double(queries) / tq.wall;
     j["vae_decoder_queries_per_cpu_second"] = double(queries) / tq.cpu;

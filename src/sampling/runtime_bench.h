@@ -20,7 +20,7 @@ struct RuntimeBenchOptions {
   int64_t batch = 2;            // DiT batch (2 = one CFG step)
   int64_t cond_tokens = 257;    // DINOv2 tokens at 224 px
   int64_t vae_points = 204800;  // encoder surface points
-  int64_t vae_queries = 32768;  // decoder query points timed (in chunks of 50,000, as the edit)
+  int64_t vae_queries = 32768;  // decoder query points timed (in the edit's decode chunks)
   int64_t sgemm_n = 4096;       // square matrix side of the SGEMM yardstick
   // The batch's first row conditioned on zeros, as a guided step's unconditional row is (bf16
   // leaves its cross-attention out: model/dit.h); off: every row a random condition.
