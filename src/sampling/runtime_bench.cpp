@@ -12,6 +12,7 @@
 
 #include <dlfcn.h>
 
+#include "core/allocator.h"
 #include "core/clock.h"
 #include "core/cpu_features.h"
 #include "core/error.h"
@@ -250,6 +251,7 @@ nlohmann::json run_runtime_bench(const RuntimeBenchOptions& o) {
   j["torch_version"] = TORCH_VERSION;
   j["onednn_version"] = onednn_version();
   j["cpu_features"] = cpu_features().names();
+  j["allocator"] = allocator_policy_in_force();
   j["cpu_native_bf16"] = cpu_features().native_bf16();
   j["quick"] = o.quick;
   j["peak_rss_per_stage"] = reset_ok;

@@ -13,6 +13,7 @@
 
 #include <vecset/vecset.h>
 
+#include "core/allocator.h"
 #include "core/cpu_features.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -126,6 +127,7 @@ nlohmann::json run(const EditTimeArgs& a) {
   j["threads"] = torch::get_num_threads();
   j["blas_pool_threads"] = blas_pool_threads();
   j["cpu_features"] = cpu_features().names();
+  j["allocator"] = allocator_policy_in_force();
   j["torch_version"] = TORCH_VERSION;
   j["preset"] = a.preset;
   j["schedule"] = a.schedule;
