@@ -37,6 +37,17 @@ inline CliRun run_vecset(const std::string& args) {
   return r;
 }
 
+// The allocator policy that `vecset version` reports ("... allocator: <policy>)") in this
+// environment.
+inline std::string program_allocator_policy() {
+  const auto r = run_vecset("version");
+  EXPECT_EQ(r.code, 0) << r.out;
+  const auto at = r.out.find("allocator: "), end = r.out.rfind(')');
+  if (at == std::string::npos || end == std::string::npos || end < at)
+    return "(none: " + r.out + ")";
+  return r.out.substr(at + 11, end - at - 11);
+}
+
 // A refused command: exactly `code`, a message that contains `needle`, and none of `outputs`
 // written (nor a temporary file beside one of them).
 inline void expect_cli_failure(const CliRun& r, int code, const std::string& needle,

@@ -75,16 +75,6 @@ class ScopedEnv {
   std::optional<std::string> old_;
 };
 
-// The allocator policy that `vecset version` reports: "... allocator: <policy>)".
-std::string allocator_of_program() {
-  const auto r = vecset::testing::run_vecset("version");
-  EXPECT_EQ(r.code, 0) << r.out;
-  const auto at = r.out.find("allocator: "), end = r.out.rfind(')');
-  if (at == std::string::npos || end == std::string::npos || end < at)
-    return "(none: " + r.out + ")";
-  return r.out.substr(at + 11, end - at - 11);
-}
-
 // The program starts itself again under the tunables (glibc reads them only at start-up), keeps
 // a user's own malloc tuning and other tunables, and VECSET_ALLOCATOR=system opts out.
 TEST(E2EAllocator, TheProgramRestartsUnderTheTunablesUnlessTheUserChoseTheAllocator) {
@@ -92,20 +82,20 @@ TEST(E2EAllocator, TheProgramRestartsUnderTheTunablesUnlessTheUserChoseTheAlloca
     GTEST_SKIP() << "not glibc, or a sanitizer's allocator";
   {
     ScopedEnv t("GLIBC_TUNABLES", std::nullopt), a("VECSET_ALLOCATOR", std::nullopt);
-    EXPECT_EQ(allocator_of_program(), "glibc tunables (huge pages)");
+    EXPECT_EQ(vecset::testing::program_allocator_policy(), "glibc tunables (huge pages)");
   }
   {
     ScopedEnv t("GLIBC_TUNABLES", "glibc.elision.enable=0"), a("VECSET_ALLOCATOR", std::nullopt);
-    EXPECT_EQ(allocator_of_program(), "glibc tunables (huge pages)");
+    EXPECT_EQ(vecset::testing::program_allocator_policy(), "glibc tunables (huge pages)");
   }
   {
     ScopedEnv t("GLIBC_TUNABLES", std::nullopt), a("VECSET_ALLOCATOR", "system");
-    EXPECT_EQ(allocator_of_program(), "freed blocks kept (mallopt)");
+    EXPECT_EQ(vecset::testing::program_allocator_policy(), "freed blocks kept (mallopt)");
   }
   {
     ScopedEnv t("GLIBC_TUNABLES", "glibc.malloc.mmap_threshold=65536"),
         a("VECSET_ALLOCATOR", std::nullopt);
-    EXPECT_EQ(allocator_of_program(), "system");
+    EXPECT_EQ(vecset::testing::program_allocator_policy(), "system");
   }
 }
 

@@ -89,11 +89,8 @@ TEST(E2EBenchEditTime, AQuickRunTimesEveryStageOfTheOfficialEdit) {
   EXPECT_GT(j["peak_rss_mb"].get<double>(), 10.0);
   EXPECT_TRUE(j["dtype"] == "fp32" || j["dtype"] == "bf16") << j["dtype"];
   // The allocator policy the run had, as `vecset version` names it in the same environment.
-  const auto v = vecset::testing::run_vecset("version");
-  ASSERT_EQ(v.code, 0) << v.out;
-  EXPECT_NE(v.out.find("allocator: " + j.value("allocator", std::string("(none)")) + ")"),
-            std::string::npos)
-      << j.value("allocator", std::string("(none)")) << " vs " << v.out;
+  ASSERT_TRUE(j.contains("allocator"));
+  EXPECT_EQ(j["allocator"].get<std::string>(), vecset::testing::program_allocator_policy());
   EXPECT_TRUE(std::filesystem::exists(dir / "work" / "edited.glb"));
   EXPECT_TRUE(std::filesystem::exists(dir / "work" / "model-quick" / "random_model.json"));
 
