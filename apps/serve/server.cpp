@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include <sys/socket.h>
 #include <sys/stat.h>
 
 #include "assets.h"
@@ -201,6 +202,7 @@ struct Server::Impl {
   nlohmann::json model_info;
   nlohmann::json demos = nlohmann::json::array();
   std::atomic<int> open_streams{0};  // event streams being served
+  int listen_socket = -1;            // the bound socket, recorded by the socket-options hook
   // Held while the quota is enforced and while a job is accepted and queued, so that an asset
   // a new job names is not removed in between.
   std::mutex quota_mutex;
@@ -389,6 +391,10 @@ struct Server::Impl {
     h.new_task_queue = [n = options.http_threads] {
       return new httplib::ThreadPool(static_cast<size_t>(n));
     };
+    h.set_socket_options([this](int sock) {
+      httplib::default_socket_options(sock);
+      listen_socket = static_cast<int>(sock);
+    });
     h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       res.set_header("X-Content-Type-Options", "nosniff");
       const std::string refused = foreign(req);
@@ -690,6 +696,10 @@ void Server::start() {
     throw Error(ErrorCode::kUsage, "cannot listen on " + m.options.host + ":" +
                                        std::to_string(m.options.port) +
                                        " (in use, or not an address of this machine)");
+  // cpp-httplib listens with a backlog of 5: clients that connect at once beyond it (a page's
+  // requests while the listener waits for a core) wait a second per SYN retransmission. Listening
+  // again on the bound socket only raises the queue's length.
+  if (m.listen_socket >= 0) ::listen(m.listen_socket, SOMAXCONN);
   set_log_sink([this](LogLevel level, const std::string& message) {
     static const char* names[] = {"debug", "info", "warn", "error", "quiet"};
     std::cerr << "vecset " << names[static_cast<int>(level)] << ": " << message << "\n";

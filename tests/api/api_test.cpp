@@ -269,7 +269,9 @@ TEST_F(E2EApi, ACancelledEditThrowsTheCancelCodeAndWritesNothing) {
   EXPECT_EQ(after_cancel, 0);  // stopped at the step that saw the flag
   EXPECT_FALSE(stdfs::exists(f.output));
   EXPECT_FALSE(stdfs::exists(f.report));
-  if (stdfs::exists(dir / "out")) EXPECT_TRUE(stdfs::is_empty(dir / "out"));
+  if (stdfs::exists(dir / "out")) {
+    EXPECT_TRUE(stdfs::is_empty(dir / "out"));
+  }
   // A flag set before the job starts stops it before any work.
   cancel = true;
   after_cancel = 0;

@@ -84,7 +84,9 @@ TEST(UnitInside, CubeAndSphere) {
   int checked = 0;
   for (size_t i = 0; i < pts.size(); ++i) {
     const float inf = pts[i].cwiseAbs().maxCoeff();
-    if (std::abs(inf - 1.f) > 1e-3f) EXPECT_EQ(in_cube[i], inf < 1.f) << pts[i].transpose();
+    if (std::abs(inf - 1.f) > 1e-3f) {
+      EXPECT_EQ(in_cube[i], inf < 1.f) << pts[i].transpose();
+    }
     // The icosphere (subdivision 3) is inside the true sphere by at most ~0.3% of the radius.
     const float r = (pts[i] - Vec3(0.2f, 0, 0)).norm();
     if (r < 0.49f || r > 0.501f) {
@@ -135,8 +137,9 @@ TEST(UnitInside, RayParityFastPathAgreesWithTheWindingNumber) {
   const Mesh sphere = make_icosphere(3, 0.6f);
   const auto fast = inside_volume(sphere, pts);
   for (size_t i = 0; i < pts.size(); ++i)
-    if (std::abs(pts[i].norm() - 0.6f) > 0.01f)
+    if (std::abs(pts[i].norm() - 0.6f) > 0.01f) {
       EXPECT_EQ(fast[i], std::abs(winding_number(sphere, pts[i])) >= 0.5 ? 1 : 0);
+    }
   // An open box (one triangle missing) uses the winding number: the centre is still inside.
   EXPECT_EQ(inside_volume(open, {Vec3(0, 0, 0)})[0], 1);
 }

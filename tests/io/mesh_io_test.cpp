@@ -645,7 +645,9 @@ TEST(UnitMeshIo, ChickenRacerExample) {
   int n_inside = 0;
   for (size_t i = 0; i < around.size(); ++i) {
     const double w = winding_number(region, around[i]);
-    if (std::abs(std::abs(w) - 0.5) > 0.25) EXPECT_EQ(inside[i], std::abs(w) >= 0.5 ? 1 : 0);
+    if (std::abs(std::abs(w) - 0.5) > 0.25) {
+      EXPECT_EQ(inside[i], std::abs(w) >= 0.5 ? 1 : 0);
+    }
     n_inside += inside[i];
   }
   EXPECT_GT(n_inside, 100);  // the head

@@ -23,9 +23,10 @@ temporary folder; all are killed and the folder removed at the end.
 3. A client goes away mid event stream (GET /jobs/{id}/events of the running job, a few bytes
    read, or none, closed), several times and once as a burst of more streams than the server has
    HTTP threads: /health still answers (its latency is printed). A full stream still ends with
-   `event: done`, and the job ends "done". Then 40 streams are held open on a long job (200
-   steps, cancelled afterwards): at most half the HTTP threads (16) stream and the rest get 503,
-   and /health answers within 2 s while they are held.
+   `event: done`, and the job ends "done". Then 40 streams are held open on a long job (1000
+   steps, cancelled afterwards): each of the 40 connects in under 0.9 s (the listen queue has
+   room for them all, so no SYN is dropped and retried), at most half the HTTP threads (16)
+   stream and the rest get 503, and /health answers within 2 s while they are held.
 4. A flood of bad requests (malformed and 64 KB JSON bodies, unknown kinds, bad ids, '..' paths,
    wrong content types, bodies over --max-upload-mb, truncated multipart, garbage request lines):
    each gets its expected 4xx (or, for garbage, a 4xx or a closed connection). The server's VmRSS
@@ -386,14 +387,19 @@ def read_event_stream_to_done(port, jid, timeout):
 def check_held_streams(s, image):
     """40 event streams held open on a long job: each holds an HTTP thread, so the server streams
     to at most half of its 32 threads and answers the rest 503, and /health must not wait for
-    them. The job (200 steps, so that it cannot end while the streams are held) is cancelled
-    afterwards."""
+    them. The job has the most steps a request may ask for (1000, about 30 s on 2 idle cores;
+    holding the streams takes under 10 s even on busy ones), so that it cannot end while the
+    streams are held, and it is cancelled afterwards."""
     jid = s.submit({"kind": "generate", "inputs": {"image": image},
-                    "params": {"seed": 42, "steps": 200}})
+                    "params": {"seed": 42, "steps": 1000}})
     s.wait_for(jid, running_with_a_step, 120, "running with a step")
-    held, statuses = [], []
+    held, statuses, slowest_connect = [], [], 0.0
     for i in range(40):
+        t = time.monotonic()
         c = socket.create_connection((HOST, s.port), timeout=30)
+        # The kernel completes the handshake while the listen queue has room, however busy the
+        # server's threads are; a full queue drops the SYN and the client retries after 1 s.
+        slowest_connect = max(slowest_connect, time.monotonic() - t)
         c.sendall(("GET /api/v1/jobs/%s/events HTTP/1.1\r\nHost: %s\r\n\r\n" %
                    (jid, HOST)).encode())
         held.append(c)
@@ -411,18 +417,22 @@ def check_held_streams(s, image):
     streaming = sum(1 for x in statuses if x == 200)
     refused = sum(1 for x in statuses if x == 503)
     check(still_running, "3. the long job %s was not running all through the held streams" % jid)
+    check(slowest_connect < 0.9,
+          "3. a connection of 40 opened at once took %.2f s: the listen queue was full"
+          % slowest_connect)
     check(ok and health_while_held < 2.0,
           "3. /health took %.1f s while 40 event streams were held open" % health_while_held)
     check(streaming <= 16 and streaming + refused == len(held),
           "3. of 40 event streams held open, %d streamed and %d got 503 (others: %s); at most 16 "
           "may stream" % (streaming, refused, [x for x in statuses if x not in (200, 503)]))
-    say("3. 40 event streams held open on a running job: %d streamed, %d got 503; /health in "
-        "%.2f s" % (streaming, refused, health_while_held))
+    say("3. 40 event streams held open on a running job: %d streamed, %d got 503; slowest "
+        "connect %.3f s; /health in %.2f s" % (streaming, refused, slowest_connect,
+                                                health_while_held))
     s.json("POST", "/api/v1/jobs/%s/cancel" % jid, expect=(200, 202))
     j = s.wait_ended(jid)
     check(j["state"] == "cancelled", "3. the long job ended %s after its cancel" % j["state"])
     return {"held_streaming": streaming, "held_refused": refused,
-            "health_while_held_s": health_while_held}
+            "slowest_connect_s": slowest_connect, "health_while_held_s": health_while_held}
 
 
 def check_event_disconnects(s, jid):

@@ -195,7 +195,9 @@ TEST(UnitSampler, HooksSeeEachStepBeforeAndAfterAndMayDropTokens) {
       [&](const StepState& s) {
         order.push_back("before " + std::to_string(s.step));
         EXPECT_FALSE(s.noise_pred.defined());
-        if (s.step > 0) EXPECT_TRUE(torch::equal(s.latents, after_prev)) << s.step;
+        if (s.step > 0) {
+          EXPECT_TRUE(torch::equal(s.latents, after_prev)) << s.step;
+        }
       });
   EXPECT_EQ(order, (std::vector<std::string>{"before 0", "after 0", "before 1", "after 1",
                                              "before 2", "after 2", "before 3", "after 3"}));
