@@ -346,6 +346,7 @@ async function showSource(mesh, bytes) {
   $('viewport-empty').hidden = true;
   $('mesh-info').textContent = describeMesh(mesh);
   $('mesh-info').classList.remove('muted');
+  showDomainNotice();
 }
 
 async function loadMeshAsset(id, name) {
@@ -1216,10 +1217,18 @@ function showModelInfo(camera, domain) {
   } else {
     line.hidden = true;
   }
+  showDomainNotice();
+}
+
+// A toy model's notice, unless the object loaded is a toy-world object (the asset's toy_world:
+// the demos and the edits of them). Before any object is loaded it is advice for the one to open.
+function showDomainNotice() {
   const toy = state.domain && state.domain.domain !== 'general' && state.domain.notice;
+  const toyObject = Boolean(state.mesh && state.mesh.info && state.mesh.info.toy_world);
+  const show = Boolean(toy) && !toyObject;
   for (const id of ['domain-notice', 'run-notice']) {
-    $(id).textContent = toy ? `Note: ${state.domain.notice}` : '';
-    $(id).hidden = !toy;
+    $(id).textContent = show ? `Note: ${state.domain.notice}` : '';
+    $(id).hidden = !show;
   }
 }
 

@@ -155,6 +155,8 @@ std::pair<nlohmann::json, bool> AssetStore::add(const std::string& bytes,
       info["triangles"] = m.triangle_count();
       info["colors"] = !m.colors.empty();
       info["textured"] = !m.texture.empty();
+      // A toy model's notice is for meshes that are not toy-world objects (the editor shows it).
+      info["toy_world"] = is_toy_world_mesh(staged);
       nlohmann::json names = nlohmann::json::array();
       for (size_t i = 0; i < ignored.size() && i < kMaxIgnoredListed; ++i)
         names.push_back(ignored[i].substr(0, 200));

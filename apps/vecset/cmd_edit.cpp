@@ -11,7 +11,8 @@ using namespace vecset;
 
 void run(const cli::ModelJob<EditFiles>& a) {
   Engine engine(a.engine);
-  if (engine.domain().is_toy()) write_log(LogLevel::kWarn, "note: " + engine.domain().notice);
+  const std::string notice = engine.domain().notice_for(a.files.mesh);
+  if (!notice.empty()) write_log(LogLevel::kWarn, "note: " + notice);
   const EditResult r = engine.edit(a.files);
   write_log(LogLevel::kInfo, "edited " + a.files.mesh + " -> " + a.files.output + ": " +
                                  std::to_string(r.editable_tokens) + " of " +
@@ -38,7 +39,8 @@ void run_scene(const cli::ModelJob<EditFiles>& a, double min_share) {
   f.settings.diagnostics = false;  // the scene's own diagnostics (its views, ids and result)
   f.min_share = min_share;
   Engine engine(a.engine);
-  if (engine.domain().is_toy()) write_log(LogLevel::kWarn, "note: " + engine.domain().notice);
+  const std::string notice = engine.domain().notice_for(f.scene);
+  if (!notice.empty()) write_log(LogLevel::kWarn, "note: " + notice);
   const SceneEditResult r = engine.edit_scene(f);
   std::string names;
   for (const auto& n : r.edited_nodes) names += (names.empty() ? "" : ", ") + n;

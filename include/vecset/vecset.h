@@ -182,8 +182,15 @@ struct ModelDomain {
   std::string domain = "general";
   std::string notice;
   bool is_toy() const { return domain != "general"; }
+  // The notice for an input mesh file: empty when the model is general or the file is a
+  // toy-world object (is_toy_world_mesh), `notice` otherwise.
+  VECSET_API std::string notice_for(const std::string& mesh_path) const;
 };
 VECSET_API ModelDomain model_domain(const std::string& model_dir);
+// Whether a mesh file carries the toy world's mark (asset.extras.vecset_toy_world of a .glb or
+// .gltf): the objects the toy world writes (the bundled demos among them) and the edits of them.
+// Any other file, or one that cannot be read, is not (reading it is left to the job).
+VECSET_API bool is_toy_world_mesh(const std::string& path);
 
 // How a view's camera is given. kModel (the default): the model's camera (ModelCamera), placed
 // about the object exactly as the job frames it (the view turned to the model's front, the mesh

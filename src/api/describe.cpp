@@ -9,6 +9,7 @@
 #include "api/convert.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "io/mesh_io.h"
 #include "io/state_dict.h"
 #include "model/checkpoint.h"
 
@@ -134,5 +135,13 @@ ModelDomain model_domain(const std::string& model_dir) try {
   return d;
 }
 VECSET_API_CATCH
+
+std::string ModelDomain::notice_for(const std::string& mesh_path) const {
+  return is_toy() && !is_toy_world_mesh(mesh_path) ? notice : std::string();
+}
+
+bool is_toy_world_mesh(const std::string& path) {
+  return !io::toy_world_mark(path).is_null();
+}
 
 }  // namespace vecset

@@ -148,12 +148,15 @@ struct Engine::Impl {
     domain.notice = api::domain_notice(d.domain);
   }
 
-  // The job's notices beside the edit's own (edit::camera_warnings): a toy model given a mesh,
-  // an explicit camera that is not the model's.
-  void add_warnings(const edit::EditJob& job, const EditSettings& s, nlohmann::json& report) const {
+  // The job's notices beside the edit's own (edit::camera_warnings): a toy model given a mesh
+  // file that is not a toy-world object (`mesh_file`: the request's; empty for a mesh given in
+  // memory, which gets the notice), an explicit camera that is not the model's.
+  void add_warnings(const edit::EditJob& job, const EditSettings& s, const std::string& mesh_file,
+                    nlohmann::json& report) const {
     auto& w = report["warnings"];
     if (!w.is_array()) w = nlohmann::json::array();
-    if (domain.is_toy()) w.push_back(domain.notice);
+    const std::string notice = domain.notice_for(mesh_file);
+    if (!notice.empty()) w.push_back(notice);
     const auto& in = job.inputs;
     if (!in.model_camera) {
       edit::EditInputs placed = in;
@@ -238,14 +241,15 @@ struct Engine::Impl {
     return opt;
   }
 
-  edit::EditOutput run_edit(const edit::EditJob& job, const EditSettings& s, const Control& c) {
+  edit::EditOutput run_edit(const edit::EditJob& job, const EditSettings& s, const Control& c,
+                            const std::string& mesh_file) {
     const auto opt = edit_options(s);
     c.check();
     const Attached attached(pipe(), c);
     auto out = edit::run_edit(
         pipe(), job, opt,
         [&c](const std::string& stage, int step, int steps) { c.report(stage, step, steps); });
-    add_warnings(job, s, out.report);
+    add_warnings(job, s, mesh_file, out.report);
     if (s.texture) {
       c.report("texture", 0, 1);
       out.report["texture"] = edit::bake_edit_result(job, &out).to_json();
@@ -275,7 +279,7 @@ struct Engine::Impl {
                              const EditSettings& s, const Control& c) {
     const size_t count = later.size() + 1;
     if (count > 1) log::info("edit: view 1 of ", count);
-    auto out = run_edit(first, s, c);
+    auto out = run_edit(first, s, c, first.inputs.mesh_path);
     if (later.empty()) return out;
     nlohmann::json views = nlohmann::json::array();
     views.push_back(view_entry(str("view 1 of ", count), first, out.report));
@@ -287,7 +291,7 @@ struct Engine::Impl {
       out = for_view(v.name, [&] {
         const auto job = edit::make_edit_job(v.inputs, out.edited, v.source_view, v.edited_view,
                                              v.mask, &first.mesh);
-        auto o = run_edit(job, si, c);
+        auto o = run_edit(job, si, c, first.inputs.mesh_path);
         views.push_back(view_entry(v.name, job, o.report));
         return o;
       });
@@ -407,7 +411,7 @@ SceneEditResult Engine::edit_scene(const SceneEditFiles& f, const JobControl& co
   hooks.run = [&](const edit::EditJob& job, uint64_t seed) {
     EditSettings s = f.settings;
     s.seed = seed;
-    return impl_->run_edit(job, s, c);
+    return impl_->run_edit(job, s, c, f.scene);
   };
   hooks.check = [&] { c.check(); };
   hooks.model_camera = api::to_model_camera(impl_->camera);

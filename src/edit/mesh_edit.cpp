@@ -734,12 +734,17 @@ EditOutput run_edit(sampling::Pipeline& pipe, const EditJob& job, const EditOpti
   return out;
 }
 
-void write_edited_mesh(const EditOutput& out, const std::string& path) {
+void write_edited_mesh(const EditOutput& out, const std::string& path,
+                       const nlohmann::json& toy_world) {
   const auto* ks = out.kept_source ? &*out.kept_source : nullptr;
-  const bool parts = ks && !ks->region_empty && ks->kept.has_texture() && !ks->added.empty() &&
-                     fs::extension_lower(path) == ".glb";
-  if (parts)  // the kept part with its own UVs and texture, the added part with vertex colours
-    io::write_glb_parts(path, {&ks->kept, &ks->added});
+  const bool glb = fs::extension_lower(path) == ".glb";
+  io::GlbWriteOptions options;
+  options.toy_world = toy_world;
+  if (glb && ks && !ks->region_empty && ks->kept.has_texture() && !ks->added.empty())
+    // the kept part with its own UVs and texture, the added part with vertex colours
+    io::write_glb_parts(path, {&ks->kept, &ks->added}, options);
+  else if (glb)
+    io::write_glb(path, out.edited, options);
   else
     io::write_mesh(path, out.edited);
 }
@@ -750,7 +755,9 @@ void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::st
                                         job.inputs.edited_view_path, job.inputs.mask_path};
   fs::check_not_input(mesh_path, inputs);
   if (!report_path.empty()) fs::check_not_input(report_path, inputs);
-  write_edited_mesh(out, mesh_path);
+  nlohmann::json mark = io::toy_world_mark(job.inputs.mesh_path);
+  if (!mark.is_null()) mark["edited"] = true;
+  write_edited_mesh(out, mesh_path, mark);
   if (!diagnostics_dir.empty()) {
     fs::make_dirs(diagnostics_dir);
     if (!out.token_overlay.empty())

@@ -131,11 +131,14 @@ EditOutput run_edit(sampling::Pipeline& pipeline, const EditJob& job, const Edit
                     const EditProgress& progress = {});
 
 // Writes the edited mesh atomically: out.edited, or, with the source kept and textured, a .glb of
-// two primitives (the kept part with its own UVs and texture, the added part with colours).
-void write_edited_mesh(const EditOutput& out, const std::string& path);
+// two primitives (the kept part with its own UVs and texture, the added part with colours). A .glb
+// carries `toy_world` as its toy-world mark when it is not null (io::toy_world_mark).
+void write_edited_mesh(const EditOutput& out, const std::string& path,
+                       const nlohmann::json& toy_world = nullptr);
 
 // Writes the edited mesh to `mesh_path` (write_edited_mesh), the report to `report_path` when not
 // empty and the diagnostics into `diagnostics_dir` when not empty. Refuses to overwrite any input.
+// The edit of a toy-world object is one too: the source file's mark goes on, with "edited": true.
 void write_edit_outputs(const EditOutput& out, const EditJob& job, const std::string& mesh_path,
                         const std::string& report_path, const std::string& diagnostics_dir);
 

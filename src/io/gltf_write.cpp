@@ -168,6 +168,8 @@ std::vector<uint8_t> encode_glb_scene(const std::vector<GlbNode>& nodes,
                          {"scene", 0},
                          {"scenes", {{{"nodes", roots}}}},
                          {"nodes", gltf_nodes}};
+  if (!options.toy_world.is_null())
+    gltf["asset"]["extras"] = {{"vecset_toy_world", options.toy_world}};
   if (!images.empty()) {
     gltf["images"] = images;
     // Repeat wrap and linear filtering, as geometry::surface_color samples.

@@ -43,6 +43,8 @@
 
 #include <Eigen/Core>
 
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -75,6 +77,9 @@ struct GlbWriteOptions {
   bool texture = true;  // write UVs and the texture as an embedded PNG when the mesh has them
   bool colors = true;   // otherwise write COLOR_0 (float RGB) when the mesh has vertex colours
   std::string generator = "vecset";
+  // When not null: written as asset.extras.vecset_toy_world, the mark of a toy-world object (its
+  // family and seed) or of an edit of one (see toy_world_mark).
+  nlohmann::json toy_world;
 };
 
 // Encodes a mesh as glTF 2.0 binary: one node, one triangle primitive with POSITION (float VEC3,
@@ -112,6 +117,11 @@ void write_ply(const std::string& path, const geometry::Mesh& mesh);
 void write_obj(const std::string& path, const geometry::Mesh& mesh);
 // Dispatches by extension: .glb, .ply or .obj.
 void write_mesh(const std::string& path, const geometry::Mesh& mesh);
+
+// The toy-world mark of a glTF file (.glb, .gltf): its asset.extras.vecset_toy_world, or null when
+// it has none, is not glTF or cannot be read. Only the GLB header and its JSON chunk are read. The
+// mark decides whether a toy model's notice is given, never whether the file is read.
+nlohmann::json toy_world_mark(const std::string& path);
 
 // What this build can read: glTF always; OBJ/PLY/STL/OFF only with assimp.
 bool gltf_supported();

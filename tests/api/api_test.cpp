@@ -72,6 +72,32 @@ ImageBuffer difference_mask(const ImageBuffer& a, const ImageBuffer& b, int grow
   return mask;
 }
 
+// Marks a .glb as a toy-world object the way the glTF format allows any writer to: an object in
+// asset.extras (here vecset_toy_world), the JSON chunk rewritten and the lengths updated.
+void mark_as_toy_world(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) v |= uint32_t(uint8_t(b[at + i])) << (8 * i);
+    return v;
+  };
+  const uint32_t n = u32(12);
+  auto doc = nlohmann::json::parse(b.substr(20, n));
+  doc["asset"]["extras"] = {{"vecset_toy_world", {{"family", "pedestal"}, {"role", "source"}}}};
+  std::string js = doc.dump();
+  while (js.size() % 4) js += ' ';
+  const std::string rest = b.substr(20 + n);
+  std::string out = b.substr(0, 20) + js + rest;
+  auto put = [&](size_t at, uint32_t v) {
+    for (int i = 0; i < 4; ++i) out[at + i] = char((v >> (8 * i)) & 0xff);
+  };
+  put(8, static_cast<uint32_t>(out.size()));
+  put(12, static_cast<uint32_t>(js.size()));
+  std::ofstream(path, std::ios::binary) << out;
+}
+
 class E2EApi : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -158,6 +184,31 @@ TEST_F(E2EApi, AnEditFromBuffersReportsProgressAndEqualsTheSameEditFromFiles) {
   ASSERT_TRUE(stdfs::exists(f.report));
   const MeshBuffer written = load_mesh(f.output);
   EXPECT_EQ(written.triangle_count(), r.mesh.triangle_count());
+  // The toy model's notice: in the report of a mesh from elsewhere (this one), not in that of a
+  // toy-world object; and the edit of one is one too.
+  const ModelDomain domain = model_domain(model_dir());
+  ASSERT_TRUE(domain.is_toy());
+  auto warnings = [](const std::string& report) {
+    return nlohmann::json::parse(report).at("warnings").get<std::vector<std::string>>();
+  };
+  auto has = [](const std::vector<std::string>& v, const std::string& s) {
+    return std::find(v.begin(), v.end(), s) != v.end();
+  };
+  EXPECT_TRUE(has(warnings(from_files.report_json), domain.notice));
+  EXPECT_TRUE(has(warnings(r.report_json), domain.notice));  // a mesh in memory: no mark to read
+  EXPECT_FALSE(is_toy_world_mesh(f.mesh));
+  EXPECT_FALSE(is_toy_world_mesh(f.output));
+  EXPECT_EQ(domain.notice_for(f.mesh), domain.notice);
+  mark_as_toy_world(f.mesh);
+  ASSERT_TRUE(is_toy_world_mesh(f.mesh));
+  EXPECT_EQ(load_mesh(f.mesh).positions, req.mesh.positions);  // the mark changes nothing else
+  EXPECT_TRUE(domain.notice_for(f.mesh).empty());
+  const EditResult marked = engine.edit(f);
+  EXPECT_EQ(marked.mesh.positions, r.mesh.positions);
+  EXPECT_FALSE(has(warnings(marked.report_json), domain.notice));
+  EXPECT_TRUE(is_toy_world_mesh(f.output));
+  // A general model gives no notice for any mesh.
+  EXPECT_TRUE(ModelDomain{}.notice_for(path("nothing.glb")).empty());
 }
 
 TEST_F(E2EApi, AScheduleSetsTheStepsOfEveryPassAndAGivenStepCountWins) {

@@ -429,6 +429,7 @@ class ClientTest(unittest.TestCase):
         self.assertEqual(a["id"], hashlib.sha256(blob).hexdigest())
         self.assertEqual(a["kind"], "mesh")
         self.assertEqual(a["vertices"], 6476)
+        self.assertTrue(a["toy_world"])
         self.assertEqual(self.c.asset_info(a["id"])["format"], "glb")
         self.assertEqual(self.c.asset(a["id"]), blob)
 
@@ -530,9 +531,10 @@ class ClientTest(unittest.TestCase):
         report = json.loads(self.c.download(job["id"], "report.json"))
         self.assertIn("tokens", report["edit"])
         self.assertIsInstance(report["warnings"], list)
+        # The demo is a toy-world object (its glTF mark): a toy model has nothing to warn of.
         domain = self.c.schema()["domain"]
         if domain["domain"] != "general":
-            self.assertIn(domain["notice"], report["warnings"])
+            self.assertNotIn(domain["notice"], report["warnings"])
         # The hat (the top fifth) is gone or changed; the bottom is the source's own mesh.
         src = glb.read(DEMO)[0].vertices
         res = [v for m in glb.parse(blob) for v in m.vertices]

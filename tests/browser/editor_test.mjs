@@ -7,7 +7,7 @@
 // view drops it; an advanced parameter (from the schema's edit parameters) refused out of its
 // range and then set, run the edit, wait for it, and check that the parameter reached the job,
 // the 3-D view, the result download, the report (its warnings shown), the model's camera and
-// toy-model notice, the job history a page at a time, a two-view edit (the view kept, a second
+// toy-model notice (shown with no object or one of our own, not with a toy-world object), the job history a page at a time, a two-view edit (the view kept, a second
 // painted at elevation 15, both in the job), files dropped on the page (a broken mesh
 // refused with its error shown, a GLB opened, a picture as the mask), the 50 undo steps, and the
 // console.
@@ -46,6 +46,21 @@ function log(msg) {
   const line = `[browser ${((Date.now() - t0) / 1000).toFixed(1).padStart(6)} s] ${msg}`;
   console.log(line);
   logLines.push(line);
+}
+
+// A toy model's notice (above the object and before the run) is shown exactly when `shown` is
+// expected, which is never for a general model.
+async function checkNotice(page, schema, shown, when) {
+  const expected = shown && schema.domain.domain !== 'general';
+  for (const id of ['#domain-notice', '#run-notice']) {
+    const is = await visible(page, id);
+    log(`${id} ${is ? 'shown' : 'hidden'} ${when}`);
+    check(is === expected, `${id} is ${is ? 'shown' : 'hidden'} ${when}`);
+    if (expected) {
+      const t = await text(page, id);
+      check(t.includes(schema.domain.notice), `${id} says "${t}", not the schema's notice`);
+    }
+  }
 }
 
 async function step(name, fn) {
@@ -620,6 +635,7 @@ async function main() {
       );
     });
 
+    // No object is loaded yet: a toy model's notice is advice for the one to open.
     const schema = await step("the model's camera and the toy-model notice", async () => {
       const s = await page.evaluate(async () => (await fetch('/api/v1/schema')).json());
       check(s.camera && s.camera.projection, `the schema has no camera: ${JSON.stringify(s.camera)}`);
@@ -686,6 +702,7 @@ async function main() {
       log(`3-D view: ${(cov.share * 100).toFixed(1)} % of ${cov.width}x${cov.height} pixels are the object`);
       check(cov.share > 0.005, `the 3-D view looks blank (${(cov.share * 100).toFixed(2)} % non-background)`);
       await shot(page, 'loaded.png');
+      await checkNotice(page, schema, false, 'with the snowman demo (a toy-world object) loaded');
     });
 
     await step('render an oblique view (azimuth 30, elevation 15): camera and overlay', async () => {
@@ -994,8 +1011,9 @@ async function main() {
       const warnings = Array.isArray(report.warnings) ? report.warnings : [];
       log(`report warnings: ${JSON.stringify(warnings)}`);
       check(Array.isArray(report.warnings), 'the report has no warnings array');
+      // The demo is a toy-world object: a toy model has nothing to warn of.
       if (schema.domain.domain !== 'general')
-        check(warnings.includes(schema.domain.notice), "the report's warnings lack the toy-model notice");
+        check(!warnings.includes(schema.domain.notice), "the report warns of a toy-world object");
       const shownWarnings = await page.$$eval('#job-warnings li', (lis) => lis.map((li) => li.textContent));
       const boxShown = await visible(page, '#job-warnings-box');
       check(
@@ -1177,6 +1195,7 @@ async function main() {
       check(cov.share > 0.005, `the 3-D view looks blank after the drop (${(cov.share * 100).toFixed(2)} %)`);
       check((await text(page, '#mask-coverage')) === '0.0 %', 'the mask of the old object is still there');
       await shot(page, 'dropped.png');
+      await checkNotice(page, schema, false, 'with a copy of the mushroom demo opened');
     });
 
     await step('an off-centre mesh: camera and overlay at azimuth 30, elevation 15', async () => {
@@ -1188,6 +1207,7 @@ async function main() {
         () => /off_centre\.obj/.test(document.querySelector('#mesh-info').textContent),
         { timeout: STEP_TIMEOUT_MS },
       );
+      await checkNotice(page, schema, true, 'with an OBJ of our own (not a toy-world object) opened');
       await renderAt(page, 30, 15);
       await checkViewerCamera(page, schema);
       const rendered = renderCameras.filter((r) => r.body && r.body.pass === 'color');

@@ -11,6 +11,8 @@
 #include <iterator>
 #include <random>
 
+#include <sys/stat.h>
+
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -385,6 +387,52 @@ json triangle_gltf_with_external_buffer(const std::string& bin_name) {
            {{{"bufferView", 0}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"}},
             {{"bufferView", 1}, {"componentType", 5125}, {"count", 3}, {"type", "SCALAR"}}}},
           {"meshes", json::array({mesh_of(primitive(json::object({{"POSITION", 0}}), 1))})}};
+}
+
+TEST(UnitMeshIo, TheToyWorldMarkIsWrittenInTheAssetExtrasAndReadFromGlbOrGltf) {
+  const Mesh m = make_icosphere(1, 0.5f);
+  io::GlbWriteOptions marked;
+  marked.toy_world = {{"family", "snowman"}, {"seed", 12}};
+  const std::string with = tmp_path("marked.glb"), without = tmp_path("unmarked.glb");
+  io::write_glb(with, m, marked);
+  io::write_glb(without, m);
+  // Written where the glTF schema keeps an application's own data, and nothing else changes.
+  const json doc = glb_json(vecset::fs::read_bytes(with, "glb"));
+  EXPECT_EQ(doc["asset"]["extras"]["vecset_toy_world"]["family"], "snowman");
+  EXPECT_EQ(doc["asset"]["version"], "2.0");
+  EXPECT_EQ(io::read_mesh(with).vertices, io::read_mesh(without).vertices);
+  EXPECT_EQ(io::toy_world_mark(with), marked.toy_world);
+  EXPECT_TRUE(io::toy_world_mark(without).is_null());
+  // A .gltf: the document itself.
+  json gltf = triangle_gltf_with_external_buffer("tri.bin");
+  gltf["asset"]["extras"] = {{"vecset_toy_world", {{"family", "lamp"}}}};
+  write_file(tmp_path("marked.gltf"), gltf.dump());
+  EXPECT_EQ(io::toy_world_mark(tmp_path("marked.gltf"))["family"], "lamp");
+  // Anything else is not marked, and nothing throws: other formats, a missing or cut file, a mark
+  // that is not an object, extras that are not an object, a JSON chunk that is not JSON.
+  write_file(tmp_path("tri_mark.ply"), "ply\nformat ascii 1.0\nend_header\n");
+  EXPECT_TRUE(io::toy_world_mark(tmp_path("tri_mark.ply")).is_null());
+  EXPECT_TRUE(io::toy_world_mark(tmp_path("absent.glb")).is_null());
+  const std::string device = tmp_path("zero.glb");
+  std::filesystem::remove(device);
+  std::filesystem::create_symlink("/dev/zero", device);
+  EXPECT_TRUE(io::toy_world_mark(device).is_null());
+  const std::string fifo = tmp_path("fifo.glb");
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_TRUE(io::toy_world_mark(fifo).is_null());  // not opened: no writer would ever come
+  std::filesystem::remove(fifo);
+  const auto bytes = vecset::fs::read_bytes(with, "glb");
+  write_file(tmp_path("cut.glb"), std::string(bytes.begin(), bytes.begin() + 40));
+  EXPECT_TRUE(io::toy_world_mark(tmp_path("cut.glb")).is_null());
+  for (const json& extras : {json{{"vecset_toy_world", 5}}, json(json::array({1})),
+                             json{{"other", {{"family", "snowman"}}}}}) {
+    gltf["asset"]["extras"] = extras;
+    write_file(tmp_path("odd.gltf"), gltf.dump());
+    EXPECT_TRUE(io::toy_world_mark(tmp_path("odd.gltf")).is_null()) << extras.dump();
+  }
+  write_file(tmp_path("odd.gltf"), "{\"asset\": ");
+  EXPECT_TRUE(io::toy_world_mark(tmp_path("odd.gltf")).is_null());
 }
 
 TEST(UnitMeshIo, AsciiGltfWithExternalBuffer) {

@@ -223,6 +223,14 @@ TEST_F(E2EServe, UploadsAreContentAddressedAndReadBeforeTheyAreKept) {
   EXPECT_EQ(ja["kind"], "mesh");
   EXPECT_EQ(b->status, 200);  // known content
   EXPECT_GT(ja["triangles"].get<int>(), 100);
+  // The demo is a toy-world object (its glTF mark), the same mesh saved by a host program is not:
+  // the editor keeps a toy model's notice for the second.
+  EXPECT_TRUE(ja["toy_world"].get<bool>());
+  const std::string resaved = (stdfs::temp_directory_path() / "serve_suite_resaved.glb").string();
+  save_mesh(resaved, load_mesh(kDemo));
+  auto plain = c.upload(read_file(resaved), "resaved.glb");
+  ASSERT_TRUE(plain);
+  EXPECT_FALSE(json::parse(plain->body)["toy_world"].get<bool>());
   // The file comes back as it was.
   EXPECT_EQ(c.get("/api/v1/assets/" + ja["id"].get<std::string>())->body, glb);
 
@@ -1474,6 +1482,7 @@ TEST(UnitServe, AJobGetsAStoredMeshAloneSoThatTheFilesItNamesAreNotRead) {
   const json& quad = infos[a.quad];
   ASSERT_EQ(quad["kind"], "mesh") << quad;
   EXPECT_FALSE(quad["textured"].get<bool>());
+  EXPECT_FALSE(quad["toy_world"].get<bool>());
   EXPECT_EQ(quad["external_references_ignored"], json::array({a.library + ".obj"}));
   // The check is not blind: read where it is stored, with what it names, A shows B.
   ASSERT_TRUE(carries_marker(load_mesh(store.path(a.quad), "quad")))

@@ -34,8 +34,8 @@ void run(const DemoArgs& a) {
   co.image_size = a.image_size;
   auto c = toy::make_toy_case(a.seed, co);
   fs::make_dirs(a.out);
-  io::write_glb(fs::join(a.out, "source.glb"), c.source_mesh);
-  io::write_glb(fs::join(a.out, "target.glb"), c.target_mesh);
+  io::write_glb(fs::join(a.out, "source.glb"), c.source_mesh, toy::toy_glb_options(c, "source"));
+  io::write_glb(fs::join(a.out, "target.glb"), c.target_mesh, toy::toy_glb_options(c, "target"));
   write_png(fs::join(a.out, "source_view.png"), c.source_view);
   write_png(fs::join(a.out, "edited_view.png"), c.edited_view);
   // The mask is the projection of the edit region, as Edit3D-Bench's 2d_mask.png.

@@ -1,1 +1,1 @@
-vecset_library(NAME toy DEPS vecset_render PRIVATE_DEPS vecset_io)
+vecset_library(NAME toy DEPS vecset_render vecset_io)

@@ -201,6 +201,12 @@ ToyCase make_toy_case(uint64_t seed, const CaseOptions& opt) {
   return c;
 }
 
+io::GlbWriteOptions toy_glb_options(const ToyCase& c, const std::string& role) {
+  io::GlbWriteOptions o;
+  o.toy_world = {{"seed", c.seed}, {"family", c.source.family}, {"role", role}};
+  return o;
+}
+
 void write_toy_case(const ToyCase& c, const std::string& dir) {
   fs::make_dirs(dir);
   auto file = [&](const char* role) {
@@ -208,9 +214,9 @@ void write_toy_case(const ToyCase& c, const std::string& dir) {
       if (std::strcmp(f[0], role) == 0) return fs::join(dir, f[1]);
     fail(ErrorCode::kRuntime, "toy case: unknown file role ", role);
   };
-  io::write_glb(file("source_mesh"), c.source_mesh);
-  io::write_glb(file("target_mesh"), c.target_mesh);
-  io::write_glb(file("edit_region_mesh"), c.region_mesh);
+  io::write_glb(file("source_mesh"), c.source_mesh, toy_glb_options(c, "source"));
+  io::write_glb(file("target_mesh"), c.target_mesh, toy_glb_options(c, "target"));
+  io::write_glb(file("edit_region_mesh"), c.region_mesh, toy_glb_options(c, "edit_region"));
   write_png(file("source_view"), c.source_view);
   write_png(file("edited_view"), c.edited_view);
   write_png(file("mask"), c.mask);

@@ -25,6 +25,7 @@
 
 #include "core/image.h"
 #include "geometry/mesh.h"
+#include "io/mesh_io.h"
 #include "toy/view.h"
 #include "toy/world.h"
 
@@ -80,6 +81,10 @@ Image difference_mask(const Image& a, const Image& b, float threshold, int dilat
 Image dilate_square(const Image& mask, int radius);
 
 void write_toy_case(const ToyCase& c, const std::string& dir);
+// How the toy world writes its meshes: marked as toy-world objects (io::toy_world_mark) with the
+// case's seed and family and the mesh's role ("source", "target", "edit_region", "scene"), so that
+// a toy model's notice is kept for inputs from elsewhere.
+io::GlbWriteOptions toy_glb_options(const ToyCase& c, const std::string& role);
 // Reads a case folder written by write_toy_case (checks the format string and every file).
 ToyCase read_toy_case(const std::string& dir);
 

@@ -90,8 +90,11 @@ void write_toy_scene(const ToyScene& s, const std::string& dir) {
     nodes.push_back(ground);
     return nodes;
   };
-  io::write_glb_scene(fs::join(dir, "scene.glb"), nodes_of(false));
-  io::write_glb_scene(fs::join(dir, "target_scene.glb"), nodes_of(true));
+  io::GlbWriteOptions marked;
+  marked.toy_world = {{"seed", s.seed}, {"role", "scene"}, {"objects", s.objects.size()}};
+  io::write_glb_scene(fs::join(dir, "scene.glb"), nodes_of(false), marked);
+  marked.toy_world["role"] = "target_scene";
+  io::write_glb_scene(fs::join(dir, "target_scene.glb"), nodes_of(true), marked);
   write_png(fs::join(dir, "source_view.png"), s.source_view);
   write_png(fs::join(dir, "edited_view.png"), s.edited_view);
   write_png(fs::join(dir, "mask.png"), s.mask);

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "expect_error.h"
+#include "io/mesh_io.h"
 
 namespace {
 using namespace vecset::toy;
@@ -106,6 +107,18 @@ TEST(UnitToyCases, WriteReadRoundTrip) {
   EXPECT_EQ(j.at("format"), "vecset-toy-case/1");
   for (const auto& [role, name] : j.at("files").items())
     EXPECT_TRUE(vecset::fs::exists(vecset::fs::join(dir, name.get<std::string>()))) << role;
+  // Its meshes are marked as toy-world objects, with the case's seed and family.
+  for (const auto& [role, mark_role] :
+       std::vector<std::pair<std::string, std::string>>{{"source_mesh", "source"},
+                                                        {"target_mesh", "target"},
+                                                        {"edit_region_mesh", "edit_region"}}) {
+    const auto mark = vecset::io::toy_world_mark(
+        vecset::fs::join(dir, j.at("files").at(role).get<std::string>()));
+    ASSERT_TRUE(mark.is_object()) << role;
+    EXPECT_EQ(mark.at("seed").get<uint64_t>(), c.seed);
+    EXPECT_EQ(mark.at("family"), c.source.family);
+    EXPECT_EQ(mark.at("role"), mark_role);
+  }
   const ToyCase r = read_toy_case(dir);
   EXPECT_EQ(r.name, c.name);
   EXPECT_EQ(r.seed, c.seed);

@@ -7,6 +7,7 @@
 
 #include "core/fs.h"
 #include "io/gltf_scene.h"
+#include "io/mesh_io.h"
 #include "render/object_ids.h"
 #include "toy/scene_cases.h"
 
@@ -49,6 +50,8 @@ TEST(UnitToyScene, AWrittenSceneHasOneNodePerObjectAtItsOffset) {
   std::filesystem::remove_all(dir);
   toy::write_toy_scene(s, dir);
   const io::GltfScene scene = io::GltfScene::read(fs::join(dir, "scene.glb"));
+  EXPECT_EQ(io::toy_world_mark(fs::join(dir, "scene.glb")).value("role", ""), "scene");
+  EXPECT_EQ(io::toy_world_mark(fs::join(dir, "target_scene.glb")).value("seed", 0ull), s.seed);
   const auto nodes = scene.mesh_nodes();
   ASSERT_EQ(nodes.size(), s.objects.size() + 1);
   for (size_t j = 0; j < s.objects.size(); ++j) {
