@@ -391,8 +391,12 @@ struct Server::Impl {
     h.new_task_queue = [n = options.http_threads] {
       return new httplib::ThreadPool(static_cast<size_t>(n));
     };
+    // cpp-httplib's default sets SO_REUSEPORT, with which a second server binds the same port and
+    // the kernel shares the connections between the two. SO_REUSEADDR alone still lets a server
+    // restart at once on a port whose old connections wait in TIME_WAIT.
     h.set_socket_options([this](int sock) {
-      httplib::default_socket_options(sock);
+      const int yes = 1;
+      ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
       listen_socket = static_cast<int>(sock);
     });
     h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {

@@ -1103,6 +1103,36 @@ TEST(E2EServeBind, ANetworkAddressWithoutATokenRefusesToStart) {
   EXPECT_EQ(out.find("vecset serve: http://"), std::string::npos) << out;
 }
 
+// A port that a server listens on is refused to a second one (no SO_REUSEPORT: the kernel would
+// share the connections between the two), and is taken again at once when the first has stopped.
+TEST(E2EServeBind, ASecondServerOnTheSamePortIsRefusedAndThePortIsFreeAfterAStop) {
+  auto first = std::make_unique<serve::Server>(
+      options_for((stdfs::temp_directory_path() / "serve_port_a").string()));
+  first->start();
+  const int port = first->port();
+  ASSERT_GT(port, 0);
+  {
+    Client c(port);  // a connection, so that the port has one in TIME_WAIT after the stop
+    EXPECT_TRUE(c.get("/api/v1/health"));
+  }
+  auto o = options_for((stdfs::temp_directory_path() / "serve_port_b").string());
+  o.port = port;
+  try {
+    serve::Server second(o);
+    second.start();
+    ADD_FAILURE() << "a second server started on port " << port;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kUsage);
+    EXPECT_NE(std::string(e.what()).find("in use"), std::string::npos) << e.what();
+  }
+  first.reset();
+  serve::Server third(o);
+  EXPECT_NO_THROW(third.start());
+  EXPECT_EQ(third.port(), port);
+  Client c(port);
+  EXPECT_TRUE(c.get("/api/v1/health"));
+}
+
 // A generate job of `steps` steps on a picture of the demo.
 json long_job(Client& c, int steps) {
   const std::string img = c.asset(png_bytes(hat_removal(load_mesh(kDemo), 64).view), "view.png");
