@@ -1,14 +1,21 @@
-// Internal to the glTF writers: the numbers of the GLB container and the glTF enums they use, and
-// the little-endian helpers of its chunks.
+// Internal to the glTF writers and readers: the numbers of the GLB container and the glTF enums
+// they use, and the little-endian helpers of its chunks.
 #pragma once
+
+#include <nlohmann/json.hpp>
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "geometry/mesh.h"
 
 namespace vecset::io::detail {
+
+// The JSON document of a .glb (its first chunk; `bytes` may end after it) or of a .gltf (the whole
+// file, after a UTF-8 BOM). Throws kCorrupt naming `what` when it is not one (gltf_scene.cpp).
+nlohmann::json document_json(const std::vector<uint8_t>& bytes, bool glb, const std::string& what);
 
 constexpr uint32_t kGlbMagic = 0x46546C67;                        // "glTF"
 constexpr uint32_t kChunkJson = 0x4E4F534A;                       // "JSON"

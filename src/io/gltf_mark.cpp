@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
 #include "core/fs.h"
 #include "io/glb_format.h"
 #include "io/mesh_io.h"
@@ -14,44 +15,45 @@
 namespace vecset::io {
 namespace {
 
-// The JSON of a glTF document: a .gltf whole, a .glb's first chunk; at most this many bytes.
+// The bytes of a glTF document that hold its JSON: a .gltf whole, a .glb's header and first chunk;
+// at most this many bytes.
 constexpr uint32_t kMaxJsonBytes = 64u << 20;
 
-std::string gltf_json(const std::string& path) {
-  const std::string ext = fs::extension_lower(path);
+std::vector<uint8_t> json_bytes(const std::string& path, bool glb) {
   std::error_code ec;  // a FIFO or a device would block or never end: regular files only
-  if ((ext != ".gltf" && ext != ".glb") || !std::filesystem::is_regular_file(path, ec)) return {};
+  if (!std::filesystem::is_regular_file(path, ec)) return {};
   std::ifstream in(path, std::ios::binary);
-  if (!in) return {};
-  if (ext == ".gltf") {
-    in.seekg(0, std::ios::end);
-    const std::streamoff size = in.tellg();
-    if (size < 0 || size > static_cast<std::streamoff>(kMaxJsonBytes)) return {};
-    in.seekg(0);
-    std::string text(static_cast<size_t>(size), '\0');
-    in.read(text.data(), size);
-    if (in.gcount() != size) return {};
-    return text;
+  uint64_t size = 0;
+  if (glb) {  // header (magic, version, length) and the first chunk's (length, type)
+    std::vector<uint8_t> head(20);
+    in.read(reinterpret_cast<char*>(head.data()), 20);
+    if (in.gcount() != 20) return {};
+    size = 20 + uint64_t(detail::get_u32(head, 12));
+  } else {
+    size = std::filesystem::file_size(path, ec);
+    if (ec) return {};
   }
-  // Header (magic, version, length) and the first chunk's (length, type).
-  std::vector<uint8_t> head(20);
-  in.read(reinterpret_cast<char*>(head.data()), 20);
-  if (in.gcount() != 20 || detail::get_u32(head, 0) != detail::kGlbMagic ||
-      detail::get_u32(head, 16) != detail::kChunkJson)
-    return {};
-  const uint32_t length = detail::get_u32(head, 12);
-  if (length > kMaxJsonBytes) return {};
-  std::string text(length, '\0');
-  in.read(text.data(), length);
-  if (in.gcount() != static_cast<std::streamsize>(length)) return {};
-  return text;
+  if (size > kMaxJsonBytes) return {};
+  std::vector<uint8_t> bytes(size);
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size));
+  if (in.gcount() != static_cast<std::streamsize>(size)) return {};
+  return bytes;
 }
 
 }  // namespace
 
 nlohmann::json toy_world_mark(const std::string& path) {
-  const auto doc = nlohmann::json::parse(gltf_json(path), nullptr, /*allow_exceptions=*/false);
-  if (!doc.is_object()) return nullptr;
+  const std::string ext = fs::extension_lower(path);
+  if (ext != ".glb" && ext != ".gltf") return nullptr;
+  const auto bytes = json_bytes(path, ext == ".glb");
+  if (bytes.empty()) return nullptr;
+  nlohmann::json doc;
+  try {
+    doc = detail::document_json(bytes, ext == ".glb", path);
+  } catch (const Error&) {
+    return nullptr;  // not glTF: the mesh reader says why, when the file is read
+  }
   const auto asset = doc.find("asset");
   if (asset == doc.end() || !asset->is_object()) return nullptr;
   const auto extras = asset->find("extras");

@@ -24,14 +24,7 @@ namespace vecset::io {
 using geometry::Mesh;
 using nlohmann::json;
 
-namespace {
-
-using namespace detail;  // the GLB numbers and chunk helpers (glb_format.h)
-constexpr int kTriangles = 4, kStrip = 5, kFan = 6;
-constexpr int kMaxDepth = 256;  // as the mesh reader
-
-// The JSON of a .glb (its first chunk) or of a .gltf (the whole file, after a UTF-8 BOM).
-json document_json(const std::vector<uint8_t>& bytes, bool glb, const std::string& what) {
+json detail::document_json(const std::vector<uint8_t>& bytes, bool glb, const std::string& what) {
   const char* begin = reinterpret_cast<const char*>(bytes.data());
   const char* end = begin + bytes.size();
   if (glb) {
@@ -56,6 +49,12 @@ json document_json(const std::vector<uint8_t>& bytes, bool glb, const std::strin
   VECSET_CHECK(j.is_object(), ErrorCode::kCorrupt, what, ": the glTF JSON is not an object");
   return j;
 }
+
+namespace {
+
+using namespace detail;  // the GLB numbers and chunk helpers (glb_format.h)
+constexpr int kTriangles = 4, kStrip = 5, kFan = 6;
+constexpr int kMaxDepth = 256;  // as the mesh reader
 
 size_t array_size(const json& j, const char* key) {
   auto it = j.find(key);

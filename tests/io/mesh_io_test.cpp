@@ -408,6 +408,8 @@ TEST(UnitMeshIo, TheToyWorldMarkIsWrittenInTheAssetExtrasAndReadFromGlbOrGltf) {
   gltf["asset"]["extras"] = {{"vecset_toy_world", {{"family", "lamp"}}}};
   write_file(tmp_path("marked.gltf"), gltf.dump());
   EXPECT_EQ(io::toy_world_mark(tmp_path("marked.gltf"))["family"], "lamp");
+  write_file(tmp_path("bom.gltf"), "\xEF\xBB\xBF" + gltf.dump());  // read as the mesh reader reads
+  EXPECT_EQ(io::toy_world_mark(tmp_path("bom.gltf"))["family"], "lamp");
   // Anything else is not marked, and nothing throws: other formats, a missing or cut file, a mark
   // that is not an object, extras that are not an object, a JSON chunk that is not JSON.
   write_file(tmp_path("tri_mark.ply"), "ply\nformat ascii 1.0\nend_header\n");
