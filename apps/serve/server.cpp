@@ -397,7 +397,7 @@ struct Server::Impl {
     h.set_socket_options([this](int sock) {
       const int yes = 1;
       ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
-      listen_socket = static_cast<int>(sock);
+      listen_socket = sock;
     });
     h.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       res.set_header("X-Content-Type-Options", "nosniff");

@@ -15,29 +15,23 @@
 namespace vecset::io {
 namespace {
 
-// The bytes of a glTF document that hold its JSON: a .gltf whole, a .glb's header and first chunk;
-// at most this many bytes.
+// The most bytes of JSON read for a mark.
 constexpr uint32_t kMaxJsonBytes = 64u << 20;
 
-std::vector<uint8_t> json_bytes(const std::string& path, bool glb) {
-  std::error_code ec;  // a FIFO or a device would block or never end: regular files only
+// A .glb's header and first chunk, or as much of them as the file has (document_json checks
+// them). fs::read_bytes would read the whole file; its regular-file rule is kept here.
+std::vector<uint8_t> glb_head_and_json(const std::string& path) {
+  std::error_code ec;  // a FIFO or a device would block or never end
   if (!std::filesystem::is_regular_file(path, ec)) return {};
   std::ifstream in(path, std::ios::binary);
-  uint64_t size = 0;
-  if (glb) {  // header (magic, version, length) and the first chunk's (length, type)
-    std::vector<uint8_t> head(20);
-    in.read(reinterpret_cast<char*>(head.data()), 20);
-    if (in.gcount() != 20) return {};
-    size = 20 + uint64_t(detail::get_u32(head, 12));
-  } else {
-    size = std::filesystem::file_size(path, ec);
-    if (ec) return {};
-  }
-  if (size > kMaxJsonBytes) return {};
-  std::vector<uint8_t> bytes(size);
-  in.seekg(0);
-  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size));
-  if (in.gcount() != static_cast<std::streamsize>(size)) return {};
+  std::vector<uint8_t> bytes(20);  // magic, version, length; the first chunk's length and type
+  in.read(reinterpret_cast<char*>(bytes.data()), 20);
+  if (in.gcount() != 20) return {};
+  const uint32_t length = detail::get_u32(bytes, 12);
+  if (length > kMaxJsonBytes) return {};
+  bytes.resize(20 + size_t(length));
+  in.read(reinterpret_cast<char*>(bytes.data()) + 20, length);
+  bytes.resize(20 + static_cast<size_t>(in.gcount()));
   return bytes;
 }
 
@@ -46,13 +40,13 @@ std::vector<uint8_t> json_bytes(const std::string& path, bool glb) {
 nlohmann::json toy_world_mark(const std::string& path) {
   const std::string ext = fs::extension_lower(path);
   if (ext != ".glb" && ext != ".gltf") return nullptr;
-  const auto bytes = json_bytes(path, ext == ".glb");
-  if (bytes.empty()) return nullptr;
   nlohmann::json doc;
   try {
-    doc = detail::document_json(bytes, ext == ".glb", path);
+    const bool glb = ext == ".glb";
+    doc = detail::document_json(
+        glb ? glb_head_and_json(path) : fs::read_bytes(path, path, kMaxJsonBytes), glb, path);
   } catch (const Error&) {
-    return nullptr;  // not glTF: the mesh reader says why, when the file is read
+    return nullptr;  // not glTF, or not a file to read: the mesh reader says why, if it reads it
   }
   const auto asset = doc.find("asset");
   if (asset == doc.end() || !asset->is_object()) return nullptr;
